@@ -1,0 +1,115 @@
+"""RBF neural-network estimator of a drift f(x) and an input gain g(x) (eqs (29)-(39)).
+
+The network corrects a nominal model instead of replacing it, the way practitioners use
+(29): f_hat = f_nom + W_F^T h(x), g_hat = g_nom + W_G^T h(x). From zero weights this starts
+at the nominal model, where (29) alone would start at g_hat = 0, a singular law.
+
+Robustness, on top of the gradient law (39):
+- sigma-modification (leakage -sigma*W), so weights do not drift under bounded noise;
+- projection onto the ball |W| <= w_max after every step (bounded weights);
+- g_hat clipped to [g_low, g_high] * g_nom: it keeps the sign of g_nom and stays away
+  from zero, so dividing by it is always safe.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import require
+
+__all__ = ["RBFSettings", "RBFEstimator"]
+
+
+@dataclass(frozen=True)
+class RBFSettings:
+    """Network layout and adaptation rates.
+
+    Attributes:
+        spans: half-range of each network input; centres lie on a grid over
+            [-span, span] per input, and inputs are divided by their span before the
+            Gaussian (30), so one width serves inputs of different units.
+        nodes: grid points per input (nodes**len(spans) hidden nodes in all), >= 1.
+        width: Gaussian width b_j of (30), in span units [-], > 0.
+        gamma_f: adaptation rate of W_F (Upsilon_1 of (39)), >= 0.
+        gamma_g: adaptation rate of W_G (Upsilon_2 of (39)), >= 0.
+        sigma: leakage of the sigma-modification [1/s], >= 0.
+        w_max: bound on |W_F| and on |W_G|, > 0.
+        g_low: lower bound of g_hat / g_nom [-], in (0, 1].
+        g_high: upper bound of g_hat / g_nom [-], >= 1.
+    """
+
+    spans: tuple[float, ...]
+    nodes: int = 5
+    width: float = 0.5
+    gamma_f: float = 5.0
+    gamma_g: float = 0.5
+    sigma: float = 0.01
+    w_max: float = 50.0
+    g_low: float = 0.5
+    g_high: float = 2.0
+
+    def __post_init__(self) -> None:
+        for i, s in enumerate(self.spans):
+            require(f"rbf span {i}", s, s > 0.0, "> 0")
+        require("rbf_nodes", self.nodes, self.nodes >= 1, ">= 1")
+        require("rbf_width", self.width, self.width > 0.0, "> 0")
+        require("rbf_gamma_f", self.gamma_f, self.gamma_f >= 0.0, ">= 0")
+        require("rbf_gamma_g", self.gamma_g, self.gamma_g >= 0.0, ">= 0")
+        require("rbf_sigma", self.sigma, self.sigma >= 0.0, ">= 0")
+        require("rbf_w_max", self.w_max, self.w_max > 0.0, "> 0")
+        require("rbf_g_low", self.g_low, 0.0 < self.g_low <= 1.0, "in (0, 1]")
+        require("rbf_g_high", self.g_high, self.g_high >= 1.0, ">= 1")
+
+    @property
+    def centers(self) -> np.ndarray:
+        """Grid of centres in span units, shape (nodes**inputs, inputs)."""
+        axis = np.linspace(-1.0, 1.0, self.nodes) if self.nodes > 1 else np.zeros(1)
+        return np.array(list(itertools.product(axis, repeat=len(self.spans))))
+
+
+class RBFEstimator:
+    """Adaptive estimates f_hat, g_hat around a nominal model; weights start at zero."""
+
+    def __init__(self, settings: RBFSettings) -> None:
+        self.settings = settings
+        self._centers = settings.centers
+        self._scale = 1.0 / np.asarray(settings.spans, dtype=float)
+        self._inv_two_b2 = 1.0 / (2.0 * settings.width**2)
+        self.w_f = np.zeros(len(self._centers))
+        self.w_g = np.zeros(len(self._centers))
+
+    def features(self, x: tuple[float, ...]) -> np.ndarray:
+        """Hidden layer h(x) of (30)."""
+        d = np.asarray(x, dtype=float) * self._scale - self._centers
+        return np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_two_b2)
+
+    def estimate(self, h: np.ndarray, f_nom: float, g_nom: float) -> tuple[float, float]:
+        """f_hat and g_hat of (29) as corrections of the nominal f_nom, g_nom."""
+        s = self.settings
+        f_hat = f_nom + float(self.w_f @ h)
+        g_hat = g_nom + float(self.w_g @ h)
+        lo, hi = sorted((s.g_low * g_nom, s.g_high * g_nom))
+        return f_hat, min(max(g_hat, lo), hi)
+
+    def update(self, h: np.ndarray, sliding: float, gain: float, u: float, dt: float) -> None:
+        """One explicit Euler step of the weight law (39), with leakage and projection.
+
+        Args:
+            h: hidden layer at the sample, from :meth:`features`.
+            sliding: the outermost sliding variable at the sample.
+            gain: the coefficient through which z'' enters that variable's derivative
+                (d Fbar_i / d z_n2 in (39)).
+            u: the control input applied over the step.
+            dt: the step [s].
+        """
+        s = self.settings
+        common = sliding * gain * h
+        self.w_f += dt * (s.gamma_f * common - s.sigma * self.w_f)
+        self.w_g += dt * (s.gamma_g * common * u - s.sigma * self.w_g)
+        for w in (self.w_f, self.w_g):
+            norm = float(np.sqrt(w @ w))
+            if norm > s.w_max:
+                w *= s.w_max / norm
