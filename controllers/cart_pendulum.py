@@ -203,12 +203,18 @@ class SlidingLaw:
         self.estimator = estimator
         self.f_max = f_max
 
+    def sliding_variables(
+        self, t: float, state: tuple[float, float, float, float]
+    ) -> tuple[SurfaceTerms, PhiValue, float]:
+        """The surface terms, phi_2(Upsilon_1) and Upsilon_2 (50) at (t, state); no side effects."""
+        terms = surface_terms(t, state, self.reference, self.model, self.manifold)
+        p2 = self.attractor(terms.ups1)
+        return terms, p2, terms.dups1 + p2.value
+
     def step(self, t: float, state: tuple[float, float, float, float], dt: float) -> SlidingOutput:
         """Sample the state at t, return the force held over [t, t + dt], adapt the estimator."""
         _, _, theta, omega = state
-        terms = surface_terms(t, state, self.reference, self.model, self.manifold)
-        p2 = self.attractor(terms.ups1)
-        ups2 = terms.dups1 + p2.value  # (50)
+        terms, p2, ups2 = self.sliding_variables(t, state)
         wanted = self.reaching(terms.ups1, ups2)
         theta_dd = (wanted - terms.a1 - p2.d1 * terms.dups1) / terms.b  # (52) solved for theta''
 

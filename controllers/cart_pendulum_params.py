@@ -1,0 +1,172 @@
+"""The cart-pendulum controllers' parameters: names, defaults, units, and the law they build.
+
+One table per controller kind; the FMU adapters register exactly these names as FMU
+parameters, so a name, its default and its unit are written once.
+
+Default gains and why:
+- NSTSMC: the set of NOTES.md (alpha1 = beta1 = 0.3, alpha2 = beta2 = 1,
+  alpha_bar = beta_bar = 3, mu = 1.2, eta = 0.6, rho = 0.05, eps = 1.5 at every level).
+  Measured in-process on the paper's plant: settles (|x|, |theta| < 1e-3) from
+  (x0, theta0) = (0.5 m, 0.3 rad) in 5.8 s with peak |F| = 60 N, and from (-3, -0.8), (0, 1.0),
+  (5, 0) in about 8 s with peak |F| 130-250 N and no chattering. The manifold level is the
+  slowest (alpha1, beta1 small) so that tan(theta), the virtual input, stays well inside
+  (-pi/2, pi/2) for metre-sized offsets.
+- RBF: Gaussians on (theta, omega), 5 x 5 centres over +-0.5 rad, +-2 rad/s (the range a
+  recovery from 0.3 rad covers), width 0.5 span units (neighbours overlap at e^-0.5);
+  gamma_f = 20: under 20 % mass mismatch it cuts the IAE of theta against the nominal law
+  with the same peak |F| (60 N from (0.5, 0.3)). gamma_g = 0: the G-gradient of (39) is
+  weighted by U, about 100 N in the transient, and any gamma_g >= 0.1 doubled the peak
+  force for no measured gain; set rbf_gamma_g > 0 to adapt Ghat too.
+- Linear SMC: lambda1 = 1, lambda2 = 2, k = 3, q = 1, boundary 0.1: the fastest of a small
+  grid that settled from (0.5, 0.3) within 10 s without chattering.
+- Twisting: lambda1 = 1, r1 = 10, r2 = 5 (r1 > r2 > 0): settles from (0.5, 0.3), (0, 1.0) and
+  (5, 0) within 9 s; smaller gains (5, 2) failed from theta0 = 1.0 rad. It chatters at a 1 ms
+  sample time, as a discontinuous law must.
+- LQR: Q = diag(10, 1, 100, 1), R = 0.1: settles from (0.5, 0.3) in about 6 s, peak 37 N.
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Mapping, NamedTuple
+
+from .cart_pendulum import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
+from .errors import GainError
+from .fixed_time import FixedTimeGains, ReachingGains
+from .rbf import RBFSettings
+from .reference import Reference
+
+__all__ = ["Parameter", "KINDS", "parameters", "cart_pendulum_law"]
+
+
+class Parameter(NamedTuple):
+    """One controller parameter as the FMU exposes it."""
+
+    default: float | int | bool
+    unit: str
+    description: str
+
+
+def _fixed_time_level(level: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
+    return {
+        f"alpha{level}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)"),
+        f"beta{level}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)"),
+        f"mu{level}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)"),
+        f"eta{level}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)"),
+        f"rho{level}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)"),
+        f"eps{level}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2) (9)"),
+    }
+
+
+_COMMON = {
+    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model"),
+    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model"),
+    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model"),
+    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model"),
+    "x_ref": Parameter(0.0, "m", "cart position reference: constant part"),
+    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)"),
+    "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
+    "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0"),
+    "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
+    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none"),
+}
+
+_RBF = {
+    "rbf_on": Parameter(True, "", "RBF estimator of Fbar_2, Gbar_2 on (off: nominal model only) (29)"),
+    "rbf_nodes": Parameter(5, "1", "RBF centres per input (theta, omega); nodes^2 in all"),
+    "rbf_span_theta": Parameter(0.5, "rad", "RBF centres span [-span, span] in theta"),
+    "rbf_span_omega": Parameter(2.0, "rad/s", "RBF centres span [-span, span] in omega"),
+    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)"),
+    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)"),
+    "rbf_gamma_g": Parameter(0.0, "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_2"),
+    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage"),
+    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)"),
+    "rbf_g_low": Parameter(0.5, "1", "lower bound of Ghat / Gbar_2 nominal, in (0, 1]"),
+    "rbf_g_high": Parameter(2.0, "1", "upper bound of Ghat / Gbar_2 nominal, >= 1"),
+}
+
+_TABLES: dict[str, dict[str, Parameter]] = {
+    "nstsmc": {
+        **_COMMON,
+        **_fixed_time_level("1", "manifold varpi_1 (47)", 0.3, 0.3),
+        **_fixed_time_level("2", "attractor Upsilon_2 (50)", 1.0, 1.0),
+        "alpha_bar": Parameter(3.0, "1", "reaching law (51): gain alpha_bar, > 0"),
+        "beta_bar": Parameter(3.0, "1", "reaching law (51): gain beta_bar, > 0"),
+        "mu_bar": Parameter(1.2, "1", "reaching law (51): exponent for |s| > 1, > 1"),
+        "eta_bar": Parameter(0.6, "1", "reaching law (51): exponent for |s| <= 1, in (0, 1)"),
+        **_RBF,
+    },
+    "smc": {
+        **_COMMON,
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0"),
+        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0"),
+        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0"),
+        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0"),
+        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0"),
+    },
+    "twisting": {
+        **_COMMON,
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0"),
+        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2"),
+        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0"),
+    },
+    "lqr": {
+        **_COMMON,
+        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*"),
+        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'"),
+        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta"),
+        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega"),
+        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0"),
+    },
+}
+
+KINDS = tuple(_TABLES)
+
+
+def parameters(kind: str) -> dict[str, Parameter]:
+    """The parameter table of one controller kind (``nstsmc``, ``smc``, ``twisting``, ``lqr``)."""
+    if kind not in _TABLES:
+        raise GainError(f"unknown controller kind {kind!r}; expected one of {', '.join(KINDS)}")
+    return dict(_TABLES[kind])
+
+
+def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
+    """Build a controller of ``kind`` from parameter values (defaults for those not given).
+
+    Raises:
+        GainError: an unknown kind or parameter name (with the closest valid names), or a
+            value outside its range (naming the parameter).
+    """
+    table = parameters(kind)
+    for name in values:
+        if name not in table:
+            close = difflib.get_close_matches(name, table, n=3)
+            hint = f"; did you mean {', '.join(close)}" if close else ""
+            raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
+    p = {name: values.get(name, par.default) for name, par in table.items()}
+    model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
+    reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    f_max = p["F_max"]
+    if kind == "nstsmc":
+        level = lambda n: FixedTimeGains(*(p[f"{g}{n}"] for g in ("alpha", "beta", "mu", "eta", "rho", "eps")), name=n)
+        rbf = None
+        if p["rbf_on"]:
+            rbf = RBFSettings(
+                spans=(p["rbf_span_theta"], p["rbf_span_omega"]),
+                nodes=p["rbf_nodes"],
+                width=p["rbf_width"],
+                gamma_f=p["rbf_gamma_f"],
+                gamma_g=p["rbf_gamma_g"],
+                sigma=p["rbf_sigma"],
+                w_max=p["rbf_w_max"],
+                g_low=p["rbf_g_low"],
+                g_high=p["rbf_g_high"],
+            )
+        reaching = ReachingGains(p["alpha_bar"], p["beta_bar"], p["mu_bar"], p["eta_bar"])
+        return nstsmc(model, reference, level("1"), level("2"), reaching, rbf, f_max)
+    if kind == "smc":
+        return linear_smc(model, reference, p["lambda1"], p["lambda2"], p["k"], p["q"], p["boundary"], f_max)
+    if kind == "twisting":
+        return twisting(model, reference, p["lambda1"], p["r1"], p["r2"], f_max)
+    q = (p["q_x"], p["q_v"], p["q_theta"], p["q_omega"])
+    return LQRController(model, reference, q, p["r_F"], f_max)
