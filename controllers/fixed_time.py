@@ -114,18 +114,21 @@ class ReachingGains:
         beta: beta_bar [-], > 0.
         mu: mu_bar, exponent for |s| > 1 [-], > 1.
         eta: eta_bar, exponent for |s| <= 1 [-], in (0, 1).
+        name: suffix used in error messages (e.g. ``"alpha_bar_z"`` for ``name="_z"``).
     """
 
     alpha: float
     beta: float
     mu: float
     eta: float
+    name: str = ""
 
     def __post_init__(self) -> None:
-        require("alpha_bar", self.alpha, self.alpha > 0.0, "> 0")
-        require("beta_bar", self.beta, self.beta > 0.0, "> 0")
-        require("mu_bar", self.mu, self.mu > 1.0, "> 1")
-        require("eta_bar", self.eta, 0.0 < self.eta < 1.0, "in (0, 1)")
+        n = self.name
+        require(f"alpha_bar{n}", self.alpha, self.alpha > 0.0, "> 0")
+        require(f"beta_bar{n}", self.beta, self.beta > 0.0, "> 0")
+        require(f"mu_bar{n}", self.mu, self.mu > 1.0, "> 1")
+        require(f"eta_bar{n}", self.eta, 0.0 < self.eta < 1.0, "in (0, 1)")
 
 
 class PhiValue(NamedTuple):
