@@ -1,0 +1,582 @@
+"""Fixed-step co-simulation master over FMI 2.0 Co-Simulation FMUs (fmpy's FMU2Slave API).
+
+Time grid: t_k = t0 + k*h for k = 0..N (computed from k, never accumulated). Outputs are
+recorded every n = output_interval/h steps, t0 included, so the recorded times are exactly
+t0 + (j*n)*h.
+
+Coupling semantics, for the step from t_k to t_(k+1):
+
+- Gauss-Seidel in order [c1, c2, ...]: for each component in order, set its inputs from the
+  latest outputs of their sources (already at t_(k+1) for sources earlier in the order, still
+  at t_k for the others), then doStep(t_k, h), then read its outputs.
+- Jacobi: set all inputs from the outputs at t_k, then doStep(t_k, h) for every component,
+  then read all outputs.
+
+Before the first step, right after exitInitializationMode, the outputs are read as the t0
+record; nothing is propagated through connections during initialization, so each input
+starts at its own start value. Our controller FMUs sample their inputs in do_step(t_k) and
+expose u_k right after, so Gauss-Seidel(controller, plant) is the delay-free sampled-data
+loop, and Jacobi adds one step of delay (the plant integrates u_(k-1) over [t_k, t_(k+1)]).
+
+A recorded variable is read from its component right after that component's doStep
+(after initialization for t0); for an input this is the value it held over the last step.
+
+Failures: an FMU call that returns discard, error or fatal, or a NaN/inf Real value, ends
+the run with SimulationError, which carries every row recorded before (and the bad row if
+it falls on the output grid), the instance, the time and the FMUs' log messages. The next
+run resets every instance; one that returned fmi2Fatal is replaced by a fresh instance
+instead, because FMI 2.0 allows no further call to it.
+
+Per step the engine makes, per component, at most one set call per FMI type for its inputs,
+the doStep, and one get call per FMI type for its connected and recorded variables, into
+preallocated buffers through ctypes arrays of value references prepared once. Every Real
+value read is checked for NaN/inf at every step. Nothing here knows which FMU it runs.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import weakref
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, NamedTuple
+
+import numpy as np
+from fmpy import calloc, extract, free
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Fatal,
+    fmi2Real,
+    fmi2Integer,
+    fmi2Boolean,
+    fmi2True,
+    fmi2ValueReference,
+)
+from fmpy.logging import addLoggerProxy
+from fmpy.model_description import ScalarVariable
+
+from .errors import ConfigError, OrchestratorError, SimulationError, unknown_name
+from .system import TRANSFER_TYPES, Component, StartValue, System, check_start, check_system
+
+__all__ = ["LogMessage", "Result", "Simulator", "simulate"]
+
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_LOG_LIMIT = 1000  # messages kept per run: enough context, bounded memory for chatty FMUs
+
+# FMI type -> (API kind, ctypes element, numpy dtype); Enumeration uses the Integer API.
+_KINDS = {
+    "Real": ("Real", fmi2Real, np.float64),
+    "Integer": ("Integer", fmi2Integer, np.int32),
+    "Enumeration": ("Integer", fmi2Integer, np.int32),
+    "Boolean": ("Boolean", fmi2Boolean, np.int32),
+}
+_KIND_ORDER = ("Real", "Integer", "Boolean")
+
+
+class LogMessage(NamedTuple):
+    """A message an FMU sent through the logger callback."""
+
+    instance: str
+    status: str
+    category: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"[{self.instance} {self.status}] {self.message}"
+
+
+@dataclass(frozen=True)
+class Result:
+    """Recorded signals of one run.
+
+    Attributes:
+        time: the output grid t0 + (j*n)*h.
+        signals: one array per recorded ``instance.variable``, aligned with ``time``.
+        complete: False for the partial result of a failed run.
+        log: the FMUs' log messages of the run.
+    """
+
+    time: np.ndarray
+    signals: Mapping[str, np.ndarray]
+    complete: bool = True
+    log: tuple[LogMessage, ...] = ()
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(str(unknown_name("signal", name, self.signals))) from None
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.signals
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The recorded signal names, in recording order."""
+        return tuple(self.signals)
+
+    def final(self) -> dict[str, float | int | bool]:
+        """The last recorded value of every signal (empty if nothing was recorded)."""
+        if not len(self.time):
+            return {}
+        return {name: values[-1].item() for name, values in self.signals.items()}
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write ``time`` and every signal as CSV columns (booleans as 0/1), full precision."""
+        columns = [self.time, *(np.asarray(v, dtype=np.float64) for v in self.signals.values())]
+        table = np.column_stack(columns) if len(self.time) else np.empty((0, len(columns)))
+        np.savetxt(path, table, fmt="%.17g", delimiter=",", header=",".join(("time", *self.signals)), comments="")
+
+
+class _Failure(Exception):
+    """Internal: a run phase failed; run() turns it into SimulationError with the rows done."""
+
+    def __init__(self, instance: str | None, time: float, detail: str, rows: int, fatal: bool = False) -> None:
+        super().__init__(detail)
+        self.instance = instance
+        self.time = time
+        self.detail = detail
+        self.rows = rows
+        self.fatal = fatal
+
+    @classmethod
+    def of_call(cls, exc: FMICallException, instance: str | None, time: float, rows: int,
+                during: str = "") -> _Failure:
+        """The failure of an FMI call that returned discard, error or fatal."""
+        detail = f"{exc.function} returned {_STATUS[exc.status]}{during}"
+        return cls(instance, time, detail, rows, fatal=exc.status == fmi2Fatal)
+
+
+def _pointer(array: np.ndarray, offset: int, ctype: type) -> Any:
+    return ctypes.cast(array.ctypes.data + offset * array.itemsize, ctypes.POINTER(ctype))
+
+
+def _release(fmus: list[FMU2Slave], directories: list[str], _callbacks: fmi2CallbackFunctions) -> None:
+    # _callbacks: the instances may log while being freed, so the callbacks must outlive them.
+    for fmu in fmus:
+        fmu.freeInstance()
+    for directory in directories:
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+class Simulator:
+    """Runs one system many times: extracts and instantiates each FMU once, resets between runs.
+
+    Args:
+        system: the system to run; it is checked against its FMUs first.
+        record: what to record: ``instance.variable`` names (any causality), ``instance.*``
+            (every output of an instance) or ``*`` (every output). None means ``["*"]``.
+            String variables cannot be recorded.
+
+    Raises:
+        ConfigError: a name, causality or type in ``system`` or ``record`` is invalid.
+    """
+
+    def __init__(self, system: System, record: Sequence[str] | None = None) -> None:
+        self.system = system
+        self._models = check_system(system)
+        self._start = {
+            c.name: {name: check_start(self._models[c.name], c.name, name, value) for name, value in c.start.items()}
+            for c in system.components}
+        recorded = self._resolve_record(["*"] if record is None else record)
+        self._plan(recorded)
+        self._log: deque[LogMessage] = deque(maxlen=_LOG_LIMIT)
+        self._fmus: dict[str, FMU2Slave] = {}
+        self._callbacks = self._make_callbacks(self._log)
+        self._used = False
+        self._live: list[FMU2Slave] = []  # the instances to free on close
+        self._directories: list[str] = []
+        self._unzipped: dict[Path, str] = {}
+        self._stale: set[str] = set()  # instances that returned fmi2Fatal, replaced before the next run
+        # The finalizer holds the lists, not self, so a forgotten Simulator is still released.
+        self._finalizer = weakref.finalize(self, _release, self._live, self._directories, self._callbacks)
+        try:
+            for component in system.components:
+                self._fmus[component.name] = self._instantiate(component)
+        except BaseException:
+            self.close()
+            raise
+        self._build_sequences()
+
+    # -- setup ---------------------------------------------------------------------------
+
+    def _resolve_record(self, record: Sequence[str]) -> list[tuple[str, ScalarVariable]]:
+        if isinstance(record, str):
+            raise ConfigError(f"record: expected a list of names, received the string {record!r}")
+        chosen: dict[str, tuple[str, ScalarVariable]] = {}
+        instances = [c.name for c in self.system.components]
+        for entry in record:
+            if not isinstance(entry, str):
+                raise ConfigError(f"record: expected 'instance.variable' names, received {entry!r}")
+            if entry == "*" or entry.endswith(".*"):
+                selected = instances if entry == "*" else [entry[:-2]]
+                for instance in selected:
+                    if instance not in self._models:
+                        raise unknown_name("instance", instance, instances, "in record")
+                    for variable in self._models[instance].variables.values():
+                        if variable.causality == "output" and variable.type in TRANSFER_TYPES:
+                            chosen.setdefault(f"{instance}.{variable.name}", (instance, variable))
+                continue
+            instance, dot, name = entry.partition(".")
+            if not dot or not name:
+                raise ConfigError(f"record: expected 'instance.variable', 'instance.*' or '*', received {entry!r}")
+            if instance not in self._models:
+                raise unknown_name("instance", instance, instances, "in record")
+            variable = self._models[instance].variable(instance, name, "in record")
+            if variable.type not in TRANSFER_TYPES:
+                raise ConfigError(f"record: cannot record {entry} of type {variable.type}; "
+                                  f"expected one of {', '.join(TRANSFER_TYPES)}")
+            chosen.setdefault(entry, (instance, variable))
+        return list(chosen.values())
+
+    def _plan(self, recorded: list[tuple[str, ScalarVariable]]) -> None:
+        """Lay out the value buffers and the index arrays that move values between them."""
+        system = self.system
+        # Connected outputs come first, in connection order, so that an input set fed by one
+        # source in the same order is a contiguous slice that set calls can read in place.
+        reads: dict[str, dict[str, list[ScalarVariable]]] = {
+            c.name: {kind: [] for kind in _KIND_ORDER} for c in system.components}
+        seen: set[tuple[str, str]] = set()
+        sources = [(c.source_instance, self._models[c.source_instance].variables[c.source_variable])
+                   for c in system.connections]
+        for instance, variable in sources + recorded:
+            if (instance, variable.name) not in seen:
+                seen.add((instance, variable.name))
+                reads[instance][_KINDS[variable.type][0]].append(variable)
+
+        self._values: dict[str, np.ndarray] = {}
+        self._names: dict[str, list[str]] = {}
+        position: dict[tuple[str, str], int] = {}
+        self._read_plan: dict[str, list[tuple[str, list[int], int, int]]] = {c.name: [] for c in system.components}
+        for kind in _KIND_ORDER:
+            names: list[str] = []
+            for component in system.components:
+                variables = reads[component.name][kind]
+                if variables:
+                    self._read_plan[component.name].append(
+                        (kind, [v.valueReference for v in variables], len(names), len(variables)))
+                for variable in variables:
+                    position[(component.name, variable.name)] = len(names)
+                    names.append(f"{component.name}.{variable.name}")
+            self._names[kind] = names
+            self._values[kind] = np.zeros(len(names), dtype=_KINDS[kind][2])
+
+        # Per destination and kind: value references of the inputs and where their sources are.
+        self._write_plan: dict[str, list[tuple[str, list[int], np.ndarray]]] = {c.name: [] for c in system.components}
+        for component in system.components:
+            for kind in _KIND_ORDER:
+                vrs, idx = [], []
+                for c in system.connections:
+                    target = self._models[c.target_instance].variables[c.target_variable]
+                    if c.target_instance == component.name and _KINDS[target.type][0] == kind:
+                        vrs.append(target.valueReference)
+                        idx.append(position[(c.source_instance, c.source_variable)])
+                if vrs:
+                    self._write_plan[component.name].append((kind, vrs, np.array(idx, dtype=np.intp)))
+
+        self._record_plan = []
+        for kind in _KIND_ORDER:
+            idx = [position[(instance, v.name)] for instance, v in recorded if _KINDS[v.type][0] == kind]
+            self._record_plan.append((kind, np.array(idx, dtype=np.intp)))
+        self._recorded = [(f"{instance}.{v.name}", _KINDS[v.type][0], v.type == "Boolean") for instance, v in recorded]
+
+    @staticmethod
+    def _make_callbacks(log: deque[LogMessage]) -> fmi2CallbackFunctions:
+        def logger(_env: Any, instance: bytes | None, status: int, category: bytes | None,
+                   message: bytes | None) -> None:
+            log.append(LogMessage(
+                instance.decode(errors="replace") if instance else "",
+                _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
+                category.decode(errors="replace") if category else "",
+                message.decode(errors="replace") if message else "",
+            ))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        # The proxy formats the printf-style arguments that ctypes cannot pass to Python.
+        addLoggerProxy(ctypes.byref(callbacks))
+        return callbacks
+
+    def _instantiate(self, component: Component) -> FMU2Slave:
+        model = self._models[component.name]
+        if model.path not in self._unzipped:
+            self._unzipped[model.path] = extract(str(model.path))
+            self._directories.append(self._unzipped[model.path])
+        fmu = FMU2Slave(
+            guid=model.description.guid,
+            unzipDirectory=self._unzipped[model.path],
+            modelIdentifier=model.description.coSimulation.modelIdentifier,
+            instanceName=component.name,
+        )
+        try:
+            fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as exc:
+            fmu.freeLibrary()
+            raise SimulationError(
+                f"{component.name}: fmi2Instantiate failed ({exc}); FMU log: {self._log_text(component.name)}",
+                result=self._empty_result(), instance=component.name,
+                time=self.system.settings.start_time, log=tuple(self._log),
+            ) from None
+        self._live.append(fmu)
+        return fmu
+
+    def _replace_stale(self) -> None:
+        """Replace the instances that returned fmi2Fatal by fresh ones.
+
+        FMI 2.0 allows no call at all after fmi2Fatal, not even fmi2FreeInstance; and
+        pythonfmu 0.7 releases its Python objects on that path already, so a reset or free
+        would release them twice and crash the process. The old instance is leaked.
+        """
+        for name in [c.name for c in self.system.components if c.name in self._stale]:
+            self._live.remove(self._fmus[name])
+            self._fmus[name] = self._instantiate(self.system.component(name))
+            self._stale.discard(name)
+        self._build_sequences()
+
+    def _build_sequences(self) -> None:
+        """Prepare, once, the tuples the step loops unpack: bound calls, handles, ctypes arrays."""
+        writes, reads = {}, {}
+        for name, fmu in self._fmus.items():
+            ops = []
+            for kind, vrs, idx in self._write_plan[name]:
+                values, ctype = self._values[kind], _KINDS[kind][1]
+                vr = (fmi2ValueReference * len(vrs))(*vrs)
+                if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+                    ops.append((None, None, None, getattr(fmu, f"fmi2Set{kind}"), vr, len(vrs),
+                                _pointer(values, int(idx[0]), ctype)))
+                else:
+                    buffer = np.zeros(len(vrs), dtype=values.dtype)
+                    ops.append((values, idx, buffer, getattr(fmu, f"fmi2Set{kind}"), vr, len(vrs),
+                                _pointer(buffer, 0, ctype)))
+            writes[name] = tuple(ops)
+            reads[name] = tuple(
+                (getattr(fmu, f"fmi2Get{kind}"), (fmi2ValueReference * n)(*vrs), n,
+                 _pointer(self._values[kind], offset, _KINDS[kind][1]))
+                for kind, vrs, offset, n in self._read_plan[name])
+        order = self.system.order
+        self._gauss_seidel = tuple(
+            (name, self._fmus[name].fmi2DoStep, self._fmus[name].component, writes[name], reads[name])
+            for name in order)
+        self._jacobi_writes = tuple((name, self._fmus[name].component, writes[name]) for name in order if writes[name])
+        self._jacobi_steps = tuple((name, self._fmus[name].fmi2DoStep, self._fmus[name].component) for name in order)
+        self._read_all = tuple((name, self._fmus[name].component, reads[name]) for name in order if reads[name])
+        # sum() over a memoryview is the cheapest finite check per step (a few 0.1 us): NaN
+        # and inf propagate into the sum; a finite overflow is sorted out by _check_finite.
+        self._real_view = memoryview(self._values["Real"])
+        self._rank = {name: i for i, name in enumerate(order)}
+
+    # -- running -------------------------------------------------------------------------
+
+    def run(self, overrides: Mapping[str, StartValue] | None = None) -> Result:
+        """Run the system once from its start values.
+
+        Args:
+            overrides: ``instance.variable`` start values for this run only.
+
+        Raises:
+            ConfigError: an override names an unknown or non-settable variable, or has the
+                wrong type; nothing ran.
+            SimulationError: an FMU call failed or a value became NaN/inf; carries the
+                partial result.
+        """
+        if not self._finalizer.alive:
+            raise OrchestratorError("this Simulator is closed; create a new one")
+        starts = self._start_values(overrides or {})
+        if self._stale:
+            self._replace_stale()
+        settings = self.system.settings
+        rows = settings.n_outputs
+        self._log.clear()
+        time = settings.start_time + (np.arange(rows) * settings.output_every) * settings.step_size
+        records = {kind: np.empty((rows, len(idx)), dtype=self._values[kind].dtype)
+                   for kind, idx in self._record_plan}
+        targets = tuple((self._values[kind], idx, records[kind]) for kind, idx in self._record_plan if len(idx))
+        try:
+            self._initialize(starts, targets)
+            if settings.coupling == "jacobi":
+                self._loop_jacobi(targets)
+            else:
+                self._loop_gauss_seidel(targets)
+            self._terminate(rows)
+        except _Failure as failure:
+            if failure.fatal:
+                self._stale.add(failure.instance)
+            result = self._result(time, records, failure.rows, complete=False)
+            where = f"{failure.instance} at t = {failure.time!r}" if failure.instance else f"t = {failure.time!r}"
+            log = self._log_text(failure.instance)
+            raise SimulationError(
+                f"{where}: {failure.detail}" + (f"; FMU log: {log}" if log else ""),
+                result=result, instance=failure.instance, time=failure.time, log=result.log,
+            ) from None
+        return self._result(time, records, rows, complete=True)
+
+    def _start_values(self, overrides: Mapping[str, StartValue]) -> dict[str, list[tuple[str, list[int], list[Any]]]]:
+        merged = {name: dict(values) for name, values in self._start.items()}
+        instances = list(self._models)
+        for qualified, value in overrides.items():
+            instance, dot, name = qualified.partition(".") if isinstance(qualified, str) else ("", "", "")
+            if not dot or not name:
+                raise ConfigError(f"override: expected 'instance.variable', received {qualified!r}")
+            if instance not in self._models:
+                raise unknown_name("instance", instance, instances, f"in override {qualified!r}")
+            merged[instance][name] = check_start(self._models[instance], instance, name, value, "in the overrides")
+        grouped = {}
+        for instance, values in merged.items():
+            by_kind: dict[str, tuple[list[int], list[Any]]] = {}
+            for variable, value in values.values():
+                kind = "Integer" if variable.type == "Enumeration" else variable.type
+                vrs, vals = by_kind.setdefault(kind, ([], []))
+                vrs.append(variable.valueReference)
+                vals.append(value)
+            grouped[instance] = [(f"set{kind}", vrs, vals) for kind, (vrs, vals) in by_kind.items()]
+        return grouped
+
+    def _initialize(self, starts: dict[str, list[tuple[str, list[int], list[Any]]]], targets: tuple) -> None:
+        settings = self.system.settings
+        t0 = settings.start_time
+        instance = None
+        try:
+            for instance, fmu in self._fmus.items():
+                if self._used:
+                    fmu.reset()
+                fmu.setupExperiment(startTime=t0, stopTime=settings.end_time)
+                fmu.enterInitializationMode()
+                for setter, vrs, values in starts[instance]:
+                    getattr(fmu, setter)(vrs, values)
+                fmu.exitInitializationMode()
+            for instance, component, reads in self._read_all:
+                for getter, vr, n, pointer in reads:
+                    getter(component, vr, n, pointer)
+        except FMICallException as exc:
+            raise _Failure.of_call(exc, instance, t0, 0, " during initialization") from None
+        finally:
+            self._used = True
+        self._check_finite(0, targets)
+        for values, idx, out in targets:
+            np.take(values, idx, out=out[0])
+
+    def _loop_gauss_seidel(self, targets: tuple) -> None:
+        settings = self.system.settings
+        t0, h, every = settings.start_time, settings.step_size, settings.output_every
+        sequence, view, take, isfinite = self._gauss_seidel, self._real_view, np.take, math.isfinite
+        instance, k, row = None, 0, 1
+        try:
+            for row in range(1, settings.n_outputs):
+                first = (row - 1) * every
+                for k in range(first, first + every):
+                    t = t0 + k * h
+                    for instance, do_step, component, writes, reads in sequence:
+                        for values, idx, buffer, setter, vr, n, pointer in writes:
+                            if idx is not None:
+                                take(values, idx, out=buffer)
+                            setter(component, vr, n, pointer)
+                        do_step(component, t, h, fmi2True)
+                        for getter, vr, n, pointer in reads:
+                            getter(component, vr, n, pointer)
+                    if not isfinite(sum(view)):
+                        self._check_finite(k + 1, targets)
+                for values, idx, out in targets:
+                    take(values, idx, out=out[row])
+        except FMICallException as exc:
+            raise _Failure.of_call(exc, instance, t0 + k * h, row) from None
+
+    def _loop_jacobi(self, targets: tuple) -> None:
+        settings = self.system.settings
+        t0, h, every = settings.start_time, settings.step_size, settings.output_every
+        take, isfinite, view = np.take, math.isfinite, self._real_view
+        set_all, step_all, get_all = self._jacobi_writes, self._jacobi_steps, self._read_all
+        instance, k, row = None, 0, 1
+        try:
+            for row in range(1, settings.n_outputs):
+                first = (row - 1) * every
+                for k in range(first, first + every):
+                    t = t0 + k * h
+                    for instance, component, writes in set_all:
+                        for values, idx, buffer, setter, vr, n, pointer in writes:
+                            if idx is not None:
+                                take(values, idx, out=buffer)
+                            setter(component, vr, n, pointer)
+                    for instance, do_step, component in step_all:
+                        do_step(component, t, h, fmi2True)
+                    for instance, component, reads in get_all:
+                        for getter, vr, n, pointer in reads:
+                            getter(component, vr, n, pointer)
+                    if not isfinite(sum(view)):
+                        self._check_finite(k + 1, targets)
+                for values, idx, out in targets:
+                    take(values, idx, out=out[row])
+        except FMICallException as exc:
+            raise _Failure.of_call(exc, instance, t0 + k * h, row) from None
+
+    def _check_finite(self, k: int, targets: tuple) -> None:
+        """Raise _Failure naming the non-finite Real values after step k (the sum may only overflow)."""
+        real = self._values["Real"]
+        bad = np.flatnonzero(~np.isfinite(real))
+        if not len(bad):
+            return
+        settings = self.system.settings
+        # Earliest in execution order first: that component is the likely origin.
+        found = sorted(((self._names["Real"][i], real[i].item()) for i in bad),
+                       key=lambda item: self._rank[item[0].partition(".")[0]])
+        row, rest = divmod(k, settings.output_every)
+        if rest == 0:  # the bad values fall on the output grid: keep them in the result
+            for values, idx, out in targets:
+                np.take(values, idx, out=out[row])
+        detail = "non-finite value " + ", ".join(f"{name} = {value!r}" for name, value in found)
+        raise _Failure(found[0][0].partition(".")[0], settings.start_time + k * settings.step_size, detail, row + 1)
+
+    def _terminate(self, rows: int) -> None:
+        instance = None
+        try:
+            for instance, fmu in self._fmus.items():
+                fmu.terminate()
+        except FMICallException as exc:
+            raise _Failure.of_call(exc, instance, self.system.settings.end_time, rows) from None
+
+    def _result(self, time: np.ndarray, records: dict[str, np.ndarray], rows: int, complete: bool) -> Result:
+        columns = {kind: 0 for kind in _KIND_ORDER}
+        signals = {}
+        for name, kind, boolean in self._recorded:
+            column = records[kind][:rows, columns[kind]]
+            columns[kind] += 1
+            signals[name] = column.astype(bool) if boolean else column
+        return Result(time[:rows], MappingProxyType(signals), complete, tuple(self._log))
+
+    def _empty_result(self) -> Result:
+        records = {kind: np.empty((0, len(idx)), dtype=self._values[kind].dtype) for kind, idx in self._record_plan}
+        return self._result(np.empty(0), records, 0, complete=False)
+
+    def _log_text(self, instance: str | None) -> str:
+        # One line for error messages; the messages as sent stay in SimulationError.log.
+        return " | ".join(" ".join(m.message.split()) for m in self._log if instance is None or m.instance == instance)
+
+    # -- lifetime ------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Free the FMU instances and delete the extracted files (idempotent)."""
+        self._finalizer()
+
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def simulate(system: System, overrides: Mapping[str, StartValue] | None = None,
+             record: Sequence[str] | None = None) -> Result:
+    """Run ``system`` once (a one-shot Simulator); see :class:`Simulator`."""
+    with Simulator(system, record) as simulator:
+        return simulator.run(overrides)

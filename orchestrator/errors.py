@@ -1,0 +1,72 @@
+"""Exceptions of the orchestrator (built on builtins, as python-control does).
+
+``ConfigError`` is a ``ValueError``: the system, a file or a name is wrong and nothing ran.
+``SimulationError`` is a ``RuntimeError``: a run started and failed; it carries the partial
+result so that nothing computed before the failure is lost.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .engine import LogMessage, Result
+
+__all__ = ["OrchestratorError", "ConfigError", "SimulationError", "unknown_name"]
+
+
+class OrchestratorError(Exception):
+    """Base class of every error raised by :mod:`orchestrator`."""
+
+
+class ConfigError(OrchestratorError, ValueError):
+    """A system, a file or a name is invalid; the message says expected vs received."""
+
+
+class SimulationError(OrchestratorError, RuntimeError):
+    """A run failed; ``result`` holds every output row recorded before the failure.
+
+    Attributes:
+        result: the partial result (``result.complete`` is False).
+        instance: the component that failed, or None when no single one is to blame.
+        time: the communication time t_k of the failing call (or of the bad value).
+        log: the FMUs' log messages captured during the run.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        result: Result,
+        instance: str | None,
+        time: float,
+        log: tuple[LogMessage, ...] = (),
+    ) -> None:
+        super().__init__(message)
+        self.result = result
+        self.instance = instance
+        self.time = time
+        self.log = log
+
+
+def unknown_name(kind: str, received: str, valid: Iterable[str], where: str = "") -> ConfigError:
+    """Build the error for a name that is not one of ``valid``, suggesting the closest ones.
+
+    Args:
+        kind: what the name denotes, e.g. ``"variable of plant"``.
+        received: the name as given.
+        valid: every valid name.
+        where: where the name was given, e.g. ``"in connection plant.x -> ctrl.x"``.
+    """
+    valid = sorted(valid)
+    close = difflib.get_close_matches(received, valid, n=3, cutoff=0.5)
+    place = f" {where}" if where else ""
+    if close:
+        hint = "did you mean " + " or ".join(repr(c) for c in close) + "?"
+    elif len(valid) <= 12:
+        hint = "expected one of " + ", ".join(repr(v) for v in valid) if valid else "there are none"
+    else:
+        hint = f"expected one of {len(valid)} names: " + ", ".join(repr(v) for v in valid[:12]) + ", ..."
+    return ConfigError(f"unknown {kind} {received!r}{place}; {hint}")
