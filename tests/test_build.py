@@ -1,0 +1,209 @@
+"""The FMU builder: valid model descriptions, what travels inside, rebuilding only on change."""
+
+import shutil
+import subprocess
+import sys
+import textwrap
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+from fmpy.simulation import simulate_fmu
+from fmpy.validation import validate_fmu
+
+from fmus import build
+
+PROJECT_FMUS = build.available()
+
+HELPER_SCRIPT = '''
+"""Small FMU built with the fmus.fmi helpers: every type and causality they offer."""
+from pythonfmu import Fmi2Slave
+from fmus import fmi
+
+
+class {name}(Fmi2Slave):
+    description = "builder test"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        fmi.real(self, "gain", "parameter", 2.0, "1", "gain")
+        fmi.integer(self, "repeat", "parameter", 3, "steps per count")
+        fmi.boolean(self, "enabled", "parameter", True, "count steps")
+        fmi.real(self, "double_gain", "calculatedParameter", 0.0, "1", "2 gain", getter=lambda: 2 * self.gain)
+        fmi.real(self, "u", "input", 0.0, "m", "input")
+        fmi.real(self, "y", "output", 0.0, "m", "gain u")
+        fmi.integer(self, "count", "output", 0, "steps times repeat")
+        fmi.boolean(self, "odd", "output", False, "count is odd")
+
+    def do_step(self, current_time, step_size):
+        self.y = self.gain * self.u
+        self.count += self.repeat if self.enabled else 0
+        self.odd = self.count % 2 == 1
+        return True
+'''
+
+BARE_SCRIPT = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class {name}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u = 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def model_description(path):
+    with zipfile.ZipFile(path) as archive:
+        return ET.fromstring(archive.read("modelDescription.xml"))
+
+
+def test_available_lists_the_plants():
+    assert {"CartPendulum", "Quadcopter"} <= set(PROJECT_FMUS)
+
+
+@pytest.mark.parametrize("name", PROJECT_FMUS)
+def test_fmpy_validate_reports_nothing(built, name):
+    assert validate_fmu(str(built(name))) == []
+
+
+@pytest.mark.parametrize("name", PROJECT_FMUS)
+def test_model_description_is_complete(built, name):
+    root = model_description(built(name))
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    assert all(v.get("description") for v in variables)
+    units = {real.get("unit") for v in variables for real in v.findall("Real")}
+    assert None not in units
+    assert {u.get("name") for u in root.find("UnitDefinitions")} == units
+    outputs = [str(i) for i, v in enumerate(variables, 1) if v.get("causality") == "output"]
+    assert [u.get("index") for u in root.find("ModelStructure/InitialUnknowns")] == outputs
+    assert root.find("DefaultExperiment").get("stepSize") is not None
+
+
+def test_our_packages_travel_inside_without_build_products(built):
+    with zipfile.ZipFile(built("CartPendulum")) as archive:
+        names = set(archive.namelist())
+    assert {"resources/CartPendulum.py", "resources/fmus/plants/cart_pendulum.py", "resources/fmus/fmi.py",
+            "resources/controllers/__init__.py"} <= names
+    assert not [n for n in names if "__pycache__" in n or n.startswith(("resources/fmus/dist", "resources/fmus/sources"))]
+
+
+def identity(path):
+    return path.stat().st_ino, path.stat().st_mtime_ns
+
+
+def copy_project(destination: Path) -> Path:
+    for package in ("controllers", "fmus"):
+        shutil.copytree(build.ROOT / package, destination / package,
+                        ignore=shutil.ignore_patterns("dist", "__pycache__"))
+    return destination
+
+
+def test_ensure_built_rebuilds_only_when_a_travelling_file_changes(tmp_path):
+    root = copy_project(tmp_path)
+    fmu = build.ensure_built("CartPendulum", root=root)
+    first = identity(fmu)
+    assert identity(build.ensure_built("CartPendulum", root=root)) == first  # nothing changed: same file
+    (root / "fmus" / "sources" / "Quadcopter.py").write_text("# another FMU's source\n", encoding="utf-8")
+    (root / "fmus" / "dist" / "notes.txt").write_text("build products do not count\n")
+    assert identity(build.ensure_built("CartPendulum", root=root)) == first
+    plant = root / "fmus" / "plants" / "cart_pendulum.py"
+    plant.write_text(plant.read_text() + "\n# edited\n")
+    assert identity(build.ensure_built("CartPendulum", root=root)) != first
+    with zipfile.ZipFile(fmu) as archive:
+        assert archive.read("resources/fmus/plants/cart_pendulum.py").endswith(b"# edited\n")
+    second = identity(fmu)
+    (root / "controllers" / "__init__.py").write_text("# edited controllers\n")
+    assert identity(build.ensure_built("CartPendulum", root=root)) != second
+    third = identity(fmu)
+    source = root / "fmus" / "sources" / "CartPendulum.py"
+    source.write_text(source.read_text() + "\n# edited source\n")
+    assert identity(build.ensure_built("CartPendulum", root=root)) != third
+
+
+def test_concurrent_ensure_built_yields_one_valid_fmu(tmp_path):
+    root = copy_project(tmp_path)
+    code = f"from pathlib import Path; from fmus.build import ensure_built; print(ensure_built('Quadcopter', root=Path({str(root)!r})))"
+    workers = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True) for _ in range(3)]
+    paths = {worker.communicate(timeout=120)[0].strip() for worker in workers}
+    assert [worker.returncode for worker in workers] == [0, 0, 0]
+    assert paths == {str(root / "fmus" / "dist" / "Quadcopter.fmu")}
+    assert validate_fmu(paths.pop()) == []
+    assert not list((root / "fmus" / "dist").glob(".build-*"))  # no temporary left behind
+
+
+def test_build_script_with_the_fmi_helpers(tmp_path):
+    script = tmp_path / "HelperFmu.py"
+    script.write_text(HELPER_SCRIPT.format(name="HelperFmu"))
+    fmu = build.build_script(script, tmp_path / "out", strict=True)
+    assert fmu == tmp_path / "out" / "HelperFmu.fmu"
+    assert validate_fmu(str(fmu)) == []
+    md = read_model_description(str(fmu))
+    kinds = {v.name: (v.type, v.causality, v.variability, v.unit) for v in md.modelVariables}
+    assert kinds == {
+        "gain": ("Real", "parameter", "fixed", "1"),
+        "repeat": ("Integer", "parameter", "fixed", None),
+        "enabled": ("Boolean", "parameter", "fixed", None),
+        "double_gain": ("Real", "calculatedParameter", "fixed", "1"),
+        "u": ("Real", "input", "continuous", "m"),
+        "y": ("Real", "output", "continuous", "m"),
+        "count": ("Integer", "output", "discrete", None),
+        "odd": ("Boolean", "output", "discrete", None),
+    }
+    assert {u.variable.name for u in md.initialUnknowns} == {"double_gain", "y", "count", "odd"}
+    result = simulate_fmu(str(fmu), stop_time=0.3, step_size=0.1, output_interval=0.1,
+                          start_values={"gain": 4.0, "repeat": 1}, input=None,
+                          output=["y", "count", "odd", "double_gain"])
+    assert list(result["count"]) == [0, 1, 2, 3] and list(result["odd"]) == [False, True, False, True]
+    assert result["double_gain"][0] == 8.0
+
+
+def test_strict_build_refuses_variables_without_units(tmp_path):
+    script = tmp_path / "BareFmu.py"
+    script.write_text(BARE_SCRIPT.format(name="BareFmu"))
+    with pytest.raises(ValueError, match=r"without unit: \['u'\], without description: \['u'\]"):
+        build.build_script(script, tmp_path / "strict", strict=True)
+    assert validate_fmu(str(build.build_script(script, tmp_path / "lenient"))) == []
+
+
+def test_unknown_name_lists_the_available_ones():
+    with pytest.raises(ValueError, match=r"FMU name: expected one of \[.*'CartPendulum'.*\], received 'Cartpendulum'"):
+        build.ensure_built("Cartpendulum")
+
+
+LAZY_SCRIPT = '''
+from pythonfmu import Fmi2Slave
+from fmus import fmi
+
+
+class {name}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        import controllers.errors  # imported while pythonfmu has its temporary copy first on sys.path
+        fmi.real(self, "y", "output", 0.0, "1", "output")
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def test_building_leaves_no_module_imported_from_deleted_files(tmp_path):
+    script = tmp_path / "UsesControllers.py"
+    script.write_text(LAZY_SCRIPT.format(name="UsesControllers"))
+    code = textwrap.dedent(f"""
+        import sys
+        from fmus.build import build_script
+        build_script({str(script)!r}, {str(tmp_path / 'out')!r})
+        assert "UsesControllers" not in sys.modules
+        import controllers
+        print(controllers.__file__)
+    """)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert Path(done.stdout.strip()) == build.ROOT / "controllers" / "__init__.py"
