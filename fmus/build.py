@@ -55,7 +55,7 @@ def available(root: Path = ROOT) -> list[str]:
     Args:
         root: project root.
     """
-    return sorted(p.stem for p in _sources(root).glob("*.py") if not p.name.startswith("_"))
+    return sorted(p.stem for p in _sources(root).glob("*.py"))
 
 
 def _travelling_files(root: Path) -> list[tuple[str, Path]]:

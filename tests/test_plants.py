@@ -35,7 +35,7 @@ FINE_ATOL = 1e-9
 COARSE_RTOL = 1e-5  # FMU vs reference for max_substep = 10 ms (measured: 0.06 of this)
 COARSE_ATOL = 1e-6
 ORDER_LOW, ORDER_HIGH = 3.7, 4.3  # observed convergence order of RK4 when halving the substep
-FORM_RTOL = 1e-12  # (42) against the mass-matrix form: the same arithmetic up to round-off
+ROUNDING = 1e-12  # relative: one quantity computed two ways, equal up to round-off
 POWER_RTOL = 1e-6  # power balance with a central-difference gradient of the energy
 POWER_DELTA = 1e-6  # central-difference step in state space
 ENERGY_RTOL = 1e-9  # frictionless energy drift over 10 s at 1 ms, relative to m g l
@@ -140,13 +140,15 @@ class Case:
     outputs: tuple
     stop: float = 2.0
 
+    def held(self, t):
+        """The input values held at time t (t within 1e-9 segments of a jump counts as after it)."""
+        return self.schedule[int(t / self.segment + 1e-9) % len(self.schedule)]
+
     def u(self, t):
-        values = self.schedule[int(t / self.segment + 1e-9) % len(self.schedule)]
-        return values[0] if len(values) == 1 else values
+        return self.held(t)[0] if len(self.inputs) == 1 else self.held(t)
 
     def input_dict(self, t):
-        values = self.schedule[int(t / self.segment + 1e-9) % len(self.schedule)]
-        return dict(zip(self.inputs, values))
+        return dict(zip(self.inputs, self.held(t)))
 
     def start_values(self, **extra):
         initial = {f"{name}0": value for name, value in zip(self.outputs, self.x0)}
@@ -250,7 +252,7 @@ def paper_42(state, force, p):
 def test_mass_matrix_form_is_42(state):
     p = cp.CartPendulumParams()
     for force in (-40.0, 0.0, 25.0):
-        assert cp.dynamics(0.0, state, force, p) == pytest.approx(paper_42(state, force, p), rel=FORM_RTOL)
+        assert cp.dynamics(0.0, state, force, p) == pytest.approx(paper_42(state, force, p), rel=ROUNDING)
 
 
 @pytest.mark.parametrize("state", random_cart_states(10, seed=4))
@@ -283,7 +285,7 @@ def test_hover_rotor_speeds_keep_it_in_place(open_fmu):
     p = qc.QuadcopterParams()
     squares = qc.inverse_mixing(p.m * p.g / p.b, 0.0, 0.0, 0.0)
     speeds = [math.sqrt(s) for s in squares]
-    assert speeds == pytest.approx([p.hover_speed] * 4, rel=1e-15)
+    assert speeds == pytest.approx([p.hover_speed] * 4, rel=ROUNDING)
     x0 = dict(x0=0.5, y0=-0.2, z0=1.0, psi0=0.7)
     fmu = open_fmu("Quadcopter")
     fmu.initialize(**x0)
@@ -296,7 +298,8 @@ def test_yaw_torque_gives_the_analytic_yaw_acceleration(open_fmu):
     p = qc.QuadcopterParams()
     U4 = 2.0e4  # rad^2/s^2: rotors 2 and 4 faster than 1 and 3
     speeds = [math.sqrt(s) for s in qc.inverse_mixing(p.m * p.g / p.b, 0.0, 0.0, U4)]
-    assert speeds[1] > speeds[0] and qc.mixing(*speeds) == pytest.approx((p.m * p.g / p.b, 0, 0, U4), abs=1e-9)
+    assert speeds[1] > speeds[0]
+    assert qc.mixing(*speeds) == pytest.approx((p.m * p.g / p.b, 0, 0, U4), abs=ROUNDING * p.m * p.g / p.b)
     yaw_acceleration = p.d * U4 / p.Iz  # (53), phi' = theta' = 0
     stop = 2.0
     fmu = open_fmu("Quadcopter")
@@ -319,18 +322,18 @@ def test_gyroscopic_and_yaw_terms_share_one_spin_convention():
     for i, spin in enumerate((+1, -1, +1, -1)):
         faster = tuple(w + 10.0 * (j == i) for j, w in enumerate(base))
         assert qc.dynamics(0.0, state, faster, p)[11] - qc.dynamics(0.0, state, base, p)[11] == pytest.approx(
-            -spin * p.d * (faster[i] ** 2 - base[i] ** 2) / p.Iz, rel=1e-9)
+            -spin * p.d * (faster[i] ** 2 - base[i] ** 2) / p.Iz, rel=ROUNDING)
     speeds = (HOVER + 30, HOVER - 20, HOVER + 30, HOVER - 20)  # U2 = U3 = 0, Omega_bar = 100 rad/s
     rates = np.array(state[9:])
     h = np.array([0.0, 0.0, p.Jr * (speeds[0] - speeds[1] + speeds[2] - speeds[3])])
     gyro = -np.cross(rates, h) / np.array([p.Ix, p.Iy, p.Iz])  # Ix = Iy = Iz: no other rate terms
-    assert np.array(qc.dynamics(0.0, state, speeds, p)[9:11]) == pytest.approx(gyro[:2], rel=1e-12)
+    assert np.array(qc.dynamics(0.0, state, speeds, p)[9:11]) == pytest.approx(gyro[:2], rel=ROUNDING)
 
 
 @given(st.lists(st.floats(0.0, 2000.0), min_size=4, max_size=4))
 def test_inverse_mixing_inverts_mixing(speeds):
     squares = [w * w for w in speeds]
-    assert qc.inverse_mixing(*qc.mixing(*speeds)) == pytest.approx(squares, abs=1e-9 * max(1.0, max(squares)))
+    assert qc.inverse_mixing(*qc.mixing(*speeds)) == pytest.approx(squares, abs=ROUNDING * max(1.0, max(squares)))
 
 
 # --- FMU behaviour: start values, reset, bad parameters, non-finite states ------------------------
@@ -389,7 +392,7 @@ def test_a_refused_instance_can_be_reset_and_used(open_fmu):
     fmu.fatal = False
     fmu.initialize(z0=2.0)
     fmu.fmu.doStep(0.0, 0.1)
-    assert fmu.get(["z"])[0] == pytest.approx(2.0 - 0.5 * 9.81 * 0.1**2, rel=1e-12)  # rotors off: free fall
+    assert fmu.get(["z"])[0] == pytest.approx(2.0 - 0.5 * 9.81 * 0.1**2, rel=ROUNDING)  # rotors off: free fall
 
 
 REFUSAL_STRESS = """
