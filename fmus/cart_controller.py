@@ -1,0 +1,64 @@
+"""What the cart-pendulum controller FMUs share: the plant's four outputs in, F and diagnostics out."""
+
+from __future__ import annotations
+
+from functools import partial
+
+from pythonfmu import DefaultExperiment, Fmi2Slave
+
+from controllers.cart_pendulum_params import cart_pendulum_law, parameters
+from fmus.controller_adapter import ControllerAdapter, Output
+from fmus.fmi import Var
+
+__all__ = ["STATES", "SLIDING_OUTPUTS", "LQR_OUTPUTS", "CartPendulumController"]
+
+STATES = (
+    Var("x", "m", "cart position"),
+    Var("v", "m/s", "cart velocity"),
+    Var("theta", "rad", "rod angle from the upright"),
+    Var("omega", "rad/s", "rod angular velocity"),
+)
+
+_FORCE: Output = (Var("F", "N", "force on the cart, held over the step (after F_max)"), lambda o: o.F)
+
+SLIDING_OUTPUTS: tuple[Output, ...] = (
+    _FORCE,
+    (Var("U", "N", "U = F + m l omega^2 sin(theta) of (42)"), lambda o: o.U),
+    (Var("y", "m", "transformed cart position y (43)"), lambda o: o.terms.y),
+    (Var("xi1", "m", "tracking error xi_1 = y - y* (45)"), lambda o: o.terms.xi),
+    (Var("varpi1", "m/s", "manifold varpi_1 (47)"), lambda o: o.terms.varpi),
+    (Var("ups1", "1", "attractor Upsilon_1 = tan(theta) - y*'' + varpi_1 (49)"), lambda o: o.terms.ups1),
+    (Var("ups2", "1/s", "attractor Upsilon_2 (50), the outermost sliding variable"), lambda o: o.ups2),
+    (Var("reaching", "1/s2", "Upsilon_2' the reaching law asks for (51)"), lambda o: o.reaching),
+    (Var("residual_gain", "s", "D: Upsilon_2' - reaching = D theta'' on the nominal model"), lambda o: o.residual_gain),
+    (Var("f_hat", "1/s2", "estimate of Fbar_2 (nominal, or RBF-corrected) (29)"), lambda o: o.f_hat),
+    (Var("g_hat", "1/(kg.m)", "estimate of Gbar_2 (nominal, or RBF-corrected) (29)"), lambda o: o.g_hat),
+)
+
+LQR_OUTPUTS: tuple[Output, ...] = (
+    _FORCE,
+    (Var("x_error", "m", "x - x*, the cart's tracking error"), lambda o: o.x_error),
+)
+
+
+class CartPendulumController(Fmi2Slave):
+    """Base of the cart-pendulum controller FMUs: a subclass names its law's ``kind`` and its ``outputs``.
+
+    Inputs x, v, theta, omega are sampled in do_step; F and the diagnostics are held over the step.
+    """
+
+    author = "nstsmc-cosim"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+    kind: str
+    outputs: tuple[Output, ...]
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._adapter = ControllerAdapter(self, partial(cart_pendulum_law, self.kind), parameters(self.kind),
+                                          STATES, self.outputs)
+
+    def exit_initialization_mode(self):
+        self._adapter.initialize()
+
+    def do_step(self, current_time, step_size):
+        return self._adapter.step(current_time, step_size)
