@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pythonfmu.builder import FmuBuilder
 
+from fmus.build import build_script
 from orchestrator import (
     Component,
     ConfigError,
@@ -38,7 +38,7 @@ SOURCES = Path(__file__).parent / "fmus"
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     dest = tmp_path_factory.mktemp("fmus")
     for name in ("Integrator", "Gain", "Probe"):
-        FmuBuilder.build_FMU(SOURCES / f"{name}.py", dest=dest)
+        build_script(SOURCES / f"{name}.py", dest)
     return dest
 
 
@@ -328,9 +328,6 @@ def test_toml_errors(tmp_path: Path, fmu_dir: Path) -> None:
 
 def test_builtin_open_loop_system_lets_the_rod_fall() -> None:
     assert "cart_pendulum_open_loop" in builtin_systems()
-    build = pytest.importorskip("fmus.build")
-    if "CartPendulum" not in build.available():
-        pytest.skip("the CartPendulum project FMU is not in fmus/sources")
     result = simulate(load_system("cart_pendulum_open_loop"))
     theta = result["plant.theta"]
     assert theta[0] == 0.3 and result.time[-1] == pytest.approx(2.0, abs=1e-12)
