@@ -24,8 +24,11 @@ A recorded variable is read from its component right after that component's doSt
 Failures: an FMU call that returns discard, error or fatal, or a NaN/inf Real value, ends
 the run with SimulationError, which carries every row recorded before (and the bad row if
 it falls on the output grid), the instance, the time and the FMUs' log messages. The next
-run resets every instance; one that returned fmi2Fatal is replaced by a fresh instance
-instead, because FMI 2.0 allows no further call to it.
+run resets every instance, whatever it returned: pythonfmu 0.7 reports every Python
+exception as fmi2Fatal, and the project's FMUs keep themselves resettable after it
+(``fmus.fmi.guard``, design.md); re-instantiating instead is no way out, because pythonfmu
+0.7 crashes on a second instantiation of a slave class that derives from Fmi2Slave
+indirectly, as our controllers do.
 
 Per step the engine makes, per component, at most one set call per FMI type for its inputs,
 the doStep, and one get call per FMI type for its connected and recorded variables, into
@@ -55,7 +58,6 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
-    fmi2Fatal,
     fmi2Real,
     fmi2Integer,
     fmi2Boolean,
@@ -141,20 +143,18 @@ class Result:
 class _Failure(Exception):
     """Internal: a run phase failed; run() turns it into SimulationError with the rows done."""
 
-    def __init__(self, instance: str | None, time: float, detail: str, rows: int, fatal: bool = False) -> None:
+    def __init__(self, instance: str | None, time: float, detail: str, rows: int) -> None:
         super().__init__(detail)
         self.instance = instance
         self.time = time
         self.detail = detail
         self.rows = rows
-        self.fatal = fatal
 
     @classmethod
     def of_call(cls, exc: FMICallException, instance: str | None, time: float, rows: int,
                 during: str = "") -> _Failure:
         """The failure of an FMI call that returned discard, error or fatal."""
-        detail = f"{exc.function} returned {_STATUS[exc.status]}{during}"
-        return cls(instance, time, detail, rows, fatal=exc.status == fmi2Fatal)
+        return cls(instance, time, f"{exc.function} returned {_STATUS[exc.status]}{during}", rows)
 
 
 def _pointer(array: np.ndarray, offset: int, ctype: type) -> Any:
@@ -194,15 +194,15 @@ class Simulator:
         self._fmus: dict[str, FMU2Slave] = {}
         self._callbacks = self._make_callbacks(self._log)
         self._used = False
-        self._live: list[FMU2Slave] = []  # the instances to free on close
+        instances: list[FMU2Slave] = []
         self._directories: list[str] = []
         self._unzipped: dict[Path, str] = {}
-        self._stale: set[str] = set()  # instances that returned fmi2Fatal, replaced before the next run
         # The finalizer holds the lists, not self, so a forgotten Simulator is still released.
-        self._finalizer = weakref.finalize(self, _release, self._live, self._directories, self._callbacks)
+        self._finalizer = weakref.finalize(self, _release, instances, self._directories, self._callbacks)
         try:
             for component in system.components:
                 self._fmus[component.name] = self._instantiate(component)
+                instances.append(self._fmus[component.name])
         except BaseException:
             self.close()
             raise
@@ -329,21 +329,7 @@ class Simulator:
                 result=self._empty_result(), instance=component.name,
                 time=self.system.settings.start_time, log=tuple(self._log),
             ) from None
-        self._live.append(fmu)
         return fmu
-
-    def _replace_stale(self) -> None:
-        """Replace the instances that returned fmi2Fatal by fresh ones.
-
-        FMI 2.0 allows no call at all after fmi2Fatal, not even fmi2FreeInstance; and
-        pythonfmu 0.7 releases its Python objects on that path already, so a reset or free
-        would release them twice and crash the process. The old instance is leaked.
-        """
-        for name in [c.name for c in self.system.components if c.name in self._stale]:
-            self._live.remove(self._fmus[name])
-            self._fmus[name] = self._instantiate(self.system.component(name))
-            self._stale.discard(name)
-        self._build_sequences()
 
     def _build_sequences(self) -> None:
         """Prepare, once, the tuples the step loops unpack: bound calls, handles, ctypes arrays."""
@@ -394,8 +380,6 @@ class Simulator:
         if not self._finalizer.alive:
             raise OrchestratorError("this Simulator is closed; create a new one")
         starts = self._start_values(overrides or {})
-        if self._stale:
-            self._replace_stale()
         settings = self.system.settings
         rows = settings.n_outputs
         self._log.clear()
@@ -411,8 +395,6 @@ class Simulator:
                 self._loop_gauss_seidel(targets)
             self._terminate(rows)
         except _Failure as failure:
-            if failure.fatal:
-                self._stale.add(failure.instance)
             result = self._result(time, records, failure.rows, complete=False)
             where = f"{failure.instance} at t = {failure.time!r}" if failure.instance else f"t = {failure.time!r}"
             log = self._log_text(failure.instance)

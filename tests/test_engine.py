@@ -166,7 +166,7 @@ def test_nan_output_names_variable_and_time(fmu_dir: Path, fail_time: float, bad
 
 def test_fatal_initialization_error_reports_t0_and_the_log_and_is_recovered(fmu_dir: Path) -> None:
     with Simulator(probe(fmu_dir)) as simulator:
-        for _ in range(4):  # a fatal instance is replaced, never reset or freed: no crash, no drift
+        for _ in range(4):  # reset after a guarded fmi2Fatal: no crash, no drift
             with pytest.raises(SimulationError, match=r"probe at t = 0\.0: fmi2ExitInitializationMode returned "
                                                       r"fatal during initialization.*mode 3 rejects") as info:
                 simulator.run({"probe.mode": 3})

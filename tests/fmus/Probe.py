@@ -1,12 +1,15 @@
 """Test FMU for failure paths and non-Real types.
 
 mode 0: y = u + j; mode 1: do_step fails (logs an error) once t >= fail_time;
-mode 2: y becomes NaN once t >= fail_time; mode 3: exit_initialization_mode raises
-(pythonfmu reports fmi2Fatal with the exception text in the log).
+mode 2: y becomes NaN once t >= fail_time; mode 3: exit_initialization_mode raises, under
+fmus.fmi.guard as in the project's FMUs (fmi2Fatal, an error message, the instance stays
+resettable).
 """
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
+
+from fmus.fmi import guard
 
 __all__ = ["Probe"]
 
@@ -42,8 +45,9 @@ class Probe(Fmi2Slave):
 
     def exit_initialization_mode(self):
         # pythonfmu ignores the return value here; only an exception makes the call fail.
-        if self.mode == 3:
-            raise ValueError(f"{self.label}: mode 3 rejects initialization")
+        with guard(self):
+            if self.mode == 3:
+                raise ValueError(f"{self.label}: mode 3 rejects initialization")
 
     def do_step(self, current_time, step_size):
         failing = current_time >= self.fail_time
