@@ -358,6 +358,8 @@ def test_cli_errors(tmp_path: Path, fmu_dir: Path, capsys: pytest.CaptureFixture
     assert main(["run", system, "--step-size", "3e-3"]) == 2
     assert "integer multiple of step_size" in capsys.readouterr().err
     assert main(["sweep.toml"]) == 2
+    assert main(["build", "CartPendulm"]) == 2
+    assert "unknown project FMU 'CartPendulm'; did you mean 'CartPendulum'" in capsys.readouterr().err
 
 
 def test_cli_failed_run_still_writes_the_partial_result(tmp_path: Path, fmu_dir: Path,
