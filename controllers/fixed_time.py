@@ -34,7 +34,7 @@ __all__ = [
 
 def sign(s: float) -> float:
     """sign(s) as a float, 0 at 0 (the convention of the paper's sign function)."""
-    return (s > 0.0) - (s < 0.0)
+    return 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
 
 
 def exponents(abs_s: float, mu: float, eta: float) -> tuple[float, float]:

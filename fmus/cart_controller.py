@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from functools import partial
 
-from pythonfmu import DefaultExperiment, Fmi2Slave
+from pythonfmu import Fmi2Slave
 
 from controllers.cart_pendulum_params import cart_pendulum_law, parameters
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.fmi import Var
 
-__all__ = ["STATES", "SLIDING_OUTPUTS", "LQR_OUTPUTS", "CartPendulumController"]
+__all__ = ["STATES", "SLIDING_OUTPUTS", "LQR_OUTPUTS", "cart_controller"]
 
 STATES = (
     Var("x", "m", "cart position"),
@@ -41,24 +41,6 @@ LQR_OUTPUTS: tuple[Output, ...] = (
 )
 
 
-class CartPendulumController(Fmi2Slave):
-    """Base of the cart-pendulum controller FMUs: a subclass names its law's ``kind`` and its ``outputs``.
-
-    Inputs x, v, theta, omega are sampled in do_step; F and the diagnostics are held over the step.
-    """
-
-    author = "nstsmc-cosim"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
-    kind: str
-    outputs: tuple[Output, ...]
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self._adapter = ControllerAdapter(self, partial(cart_pendulum_law, self.kind), parameters(self.kind),
-                                          STATES, self.outputs)
-
-    def exit_initialization_mode(self):
-        self._adapter.initialize()
-
-    def do_step(self, current_time, step_size):
-        return self._adapter.step(current_time, step_size)
+def cart_controller(slave: Fmi2Slave, kind: str, outputs: tuple[Output, ...]) -> ControllerAdapter:
+    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum_params`)."""
+    return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs)

@@ -5,6 +5,10 @@ outputs, same names, so connections read ``plant.x -> controller.x``), the outpu
 the law's step result, and the law's parameter table (name -> default, unit, description).
 Sampled-data timing (design.md): ``do_step(t_k, h)`` samples the inputs, computes, and the
 outputs hold the result from then on; before the first step every output is 0.
+
+Each FMU script declares ``class Name(Fmi2Slave):`` itself and delegates to an adapter:
+pythonfmu 0.7 locates the FMU class by that line, and a subclass of a shared Fmi2Slave base
+fails on its second instantiation in a process (tests/test_fmu_lifecycle.py).
 """
 
 from __future__ import annotations

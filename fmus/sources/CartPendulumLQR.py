@@ -1,13 +1,25 @@
 """Cart-pendulum controller FMU; law: :mod:`controllers.cart_pendulum`, parameters: :mod:`controllers.cart_pendulum_params`."""
 
-from fmus.cart_controller import LQR_OUTPUTS, CartPendulumController
+from pythonfmu import DefaultExperiment, Fmi2Slave
+
+from fmus.cart_controller import LQR_OUTPUTS, cart_controller
 
 __all__ = ["CartPendulumLQR"]
 
 
-class CartPendulumLQR(CartPendulumController):
-    """LQR on the linearisation of (42) about the upright."""
+class CartPendulumLQR(Fmi2Slave):
+    """LQR on the linearisation of (42) about the upright; x, v, theta, omega sampled in do_step, F held over the step."""
 
+    author = "nstsmc-cosim"
     description = "LQR on the linearisation of (42) about the upright"
-    kind = "lqr"
-    outputs = LQR_OUTPUTS
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._adapter = cart_controller(self, "lqr", LQR_OUTPUTS)
+
+    def exit_initialization_mode(self):
+        self._adapter.initialize()
+
+    def do_step(self, current_time, step_size):
+        return self._adapter.step(current_time, step_size)

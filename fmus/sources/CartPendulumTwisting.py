@@ -1,13 +1,25 @@
 """Cart-pendulum controller FMU; law: :mod:`controllers.cart_pendulum`, parameters: :mod:`controllers.cart_pendulum_params`."""
 
-from fmus.cart_controller import SLIDING_OUTPUTS, CartPendulumController
+from pythonfmu import DefaultExperiment, Fmi2Slave
+
+from fmus.cart_controller import SLIDING_OUTPUTS, cart_controller
 
 __all__ = ["CartPendulumTwisting"]
 
 
-class CartPendulumTwisting(CartPendulumController):
-    """Twisting second-order SMC on the regular form (44), representative of Riachy et al. [21]."""
+class CartPendulumTwisting(Fmi2Slave):
+    """Twisting second-order SMC on the regular form (44), representative of Riachy et al. [21]; x, v, theta, omega sampled in do_step, F held over the step."""
 
+    author = "nstsmc-cosim"
     description = "Twisting second-order SMC on the regular form (44), representative of Riachy et al. [21]"
-    kind = "twisting"
-    outputs = SLIDING_OUTPUTS
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._adapter = cart_controller(self, "twisting", SLIDING_OUTPUTS)
+
+    def exit_initialization_mode(self):
+        self._adapter.initialize()
+
+    def do_step(self, current_time, step_size):
+        return self._adapter.step(current_time, step_size)
