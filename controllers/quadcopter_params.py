@@ -1,0 +1,196 @@
+"""The quadcopter controllers' parameters: names, defaults, units, and the law they build.
+
+One table per controller kind (``nstsmc``, ``fosmc``); the FMU adapters register exactly
+these names as FMU parameters, so a name, its default and its unit are written once.
+
+Default gains and why. Measured through the FMUs (tests/test_quadcopter_closed_loop.py,
+1 ms step, paper's plant, the default helix: R = 1 m, 10 s per lap, climb 0.1 m/s, yaw to
+0.5 rad, 3 s smooth start); "disturbed" is K = 1 sin(2 pi t) on z'' [m/s^2] and on phi'',
+theta'', psi'' [rad/s^2], the matched channels, where Delta sits in (5) and (19):
+- z, psi (58)-(61): alpha = beta = 4, alpha_bar = beta_bar = 8, mu = 1.2, eta = 0.6,
+  rho = 0.05, eps = 1.5. The z and psi errors dominate when disturbed; halving these
+  gains doubled the error after 10 s (1.7 mm -> 3.6 mm).
+- x, y (62)-(66): manifold alpha1 = beta1 = 0.5, attractor alpha2 = beta2 = 2, reaching
+  alpha_bar = beta_bar = 5, the other exponents as above. Once Upsilon_1 = 0 the error obeys
+  xi'' + xi' + phi_1(xi) = 0 (14), whose damping is fixed at 1, so the manifold must stay
+  soft: near zero phi_1 has slope alpha1 + beta1 chi_bar = 3.5 (damping ratio 0.27). A grid
+  over alpha1 in [0.1, 1], alpha2 in [1, 4], alpha_bar in [5, 10] moved the disturbed
+  errors by less than 15 %, so the middle was kept.
+- a_max = 4 m/s^2: commanded tilt below atan(sqrt(2) 4 / 9.81) = 30 deg; the default helix
+  needs at most 1.25 m/s^2 (in its smooth start), inside the clamp's linear half.
+- Rotors: w_min = 0, w_max = 400 rad/s (thrust-to-weight 3.1; hover at 226 rad/s; the
+  flights below stay within 157-288 rad/s).
+- RBF: one input (the channel's rate) per actuated equation, 3 centres over +-1 (m/s or
+  rad/s), width 0.5 span units; gamma_f = 20, gamma_g = 1, sigma = 0.01. With 20 % more
+  mass and inertia the law without it keeps a 2.3 mm error (the reaching law balances a
+  constant g/6 thrust deficit), with it 4e-6 m, and g_hat_z settles at m_nom/m.
+- Result, position error after 10 s: 1e-9 m nominal, 1.7 mm disturbed, 4e-6 m with the
+  mismatch; hover step (1 m in z and 1 rad in psi over 2 s): 1e-9 m, 0.8 mm, 8e-6 m (-20 %).
+  Unmatched disturbances on x'', y'' (the plant's K_x, K_y) enter the chain below the
+  input and are only attenuated: K_x = K_y = 0.2 m/s^2 leaves 8.4 mm (in-process).
+- FOSMC: z, psi lambda = 8, k = 8, K = 3, boundary 0.05; x, y lambda = 1, k = 2, K = 0.5,
+  boundary 0.05; phi, theta lambda = 20, k = 30, K = 5, boundary 0.5; alpha = 0.7, memory
+  2000 samples (2 s at 1 ms). The inner attitude loops are about ten times faster than the
+  outer position loops, which a cascade needs since it ignores the commands' rates. From a
+  first set (z, psi 4/4/1, attitude 10/20/5) this cut the error after 10 s from 1.5 mm to
+  0.6 mm nominal and from 8 mm to 2.7 mm disturbed; with the mismatch it is 2.7 mm.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+from .cart_pendulum_params import Parameter
+from .errors import GainError, require
+from .fixed_time import FixedTimeGains, ReachingGains
+from .quadcopter import (AxisGains, CascadeHorizontal, FixedTimeChannel, FlightEstimators, FlightLaw,
+                         FlightReference, FractionalChannel, FractionalGains, NestedHorizontal, QuadcopterModel,
+                         RotorLimits, check_reference)
+from .rbf import RBFSettings
+
+__all__ = ["KINDS", "parameters", "quadcopter_law"]
+
+
+def _manifold(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
+    return {
+        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0"),
+        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0"),
+        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1"),
+        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1)"),
+        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1)"),
+        f"eps{suffix}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2)"),
+    }
+
+
+def _reaching(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
+    return {
+        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0"),
+        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0"),
+        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1"),
+        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)"),
+    }
+
+
+def _fractional(channel: str, unit: str, lam: float, k: float, K: float, boundary: float) -> dict[str, Parameter]:
+    what = f"FOSMC {channel} channel"
+    return {
+        f"lambda_{channel}": Parameter(lam, "1", f"{what}: surface s = e' + lambda D^(alpha-1) e, > 0"),
+        f"k_{channel}": Parameter(k, "1/s", f"{what}: proportional reaching gain, >= 0"),
+        f"K_{channel}": Parameter(K, f"{unit}/s2", f"{what}: switching gain of K sat(s/boundary), > 0"),
+        f"boundary_{channel}": Parameter(boundary, f"{unit}/s", f"{what}: boundary-layer half-width, > 0"),
+    }
+
+
+_COMMON = {
+    "m_nom": Parameter(0.650, "kg", "mass of the controller's nominal model"),
+    "Ix_nom": Parameter(7.5e-3, "kg.m2", "inertia about body x of the controller's model"),
+    "Iy_nom": Parameter(7.5e-3, "kg.m2", "inertia about body y of the controller's model"),
+    "Iz_nom": Parameter(7.5e-3, "kg.m2", "inertia about body z of the controller's model"),
+    "b_nom": Parameter(3.13e-5, "N.s2", "thrust coefficient of the controller's model"),
+    "l_nom": Parameter(0.23, "m", "arm length of the controller's model"),
+    "d_nom": Parameter(7.5e-7, "N.m.s2", "drag (yaw torque) coefficient of the controller's model"),
+    "Jr_nom": Parameter(6e-5, "kg.m2", "rotor inertia of the controller's model"),
+    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model"),
+    "ref_shape": Parameter(3, "1", "reference: 0 hover (step in z, psi), 1 circle, 2 figure-eight, 3 helix"),
+    "ref_height": Parameter(1.0, "m", "reference altitude (start of the helix)"),
+    "ref_radius": Parameter(1.0, "m", "radius of the circle, helix, figure-eight, >= 0"),
+    "ref_period": Parameter(10.0, "s", "time of one lap, > 0"),
+    "ref_climb": Parameter(0.1, "m/s", "climb rate of the helix"),
+    "ref_yaw": Parameter(0.5, "rad", "heading reached at the end of the ramp"),
+    "ref_ramp": Parameter(3.0, "s", "duration of the C4 start from rest at the origin, > 0"),
+    "w_min": Parameter(0.0, "rad/s", "lowest rotor speed, >= 0"),
+    "w_max": Parameter(400.0, "rad/s", "highest rotor speed, > w_min"),
+    "a_max": Parameter(4.0, "m/s2", "clamp of the demanded horizontal acceleration per axis, > 0"),
+}
+
+_RBF = {
+    "rbf_on": Parameter(True, "", "RBF estimators of the drift and gain of z'', phi'', theta'', psi'' (29)"),
+    "rbf_nodes": Parameter(3, "1", "RBF centres per estimator (input: the channel's rate)"),
+    "rbf_span_v": Parameter(1.0, "m/s", "centres of the z estimator span [-span, span] in vz"),
+    "rbf_span_rate": Parameter(1.0, "rad/s", "centres of the attitude estimators span [-span, span] in p, q, r"),
+    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)"),
+    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)"),
+    "rbf_gamma_g": Parameter(1.0, "1", "adaptation rate of W_G (39)"),
+    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage"),
+    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)"),
+    "rbf_g_low": Parameter(0.5, "1", "lower bound of the estimated over the nominal input gain, in (0, 1]"),
+    "rbf_g_high": Parameter(2.0, "1", "upper bound of the estimated over the nominal input gain, >= 1"),
+}
+
+_TABLES: dict[str, dict[str, Parameter]] = {
+    "nstsmc": {
+        **_COMMON,
+        **_manifold("_z", "z manifold (58)", 4.0, 4.0),
+        **_reaching("_z", "z reaching law (59)", 8.0, 8.0),
+        **_manifold("_psi", "psi manifold (58)", 4.0, 4.0),
+        **_reaching("_psi", "psi reaching law (59)", 8.0, 8.0),
+        **_manifold("_x1", "x manifold varpi (62)", 0.5, 0.5),
+        **_manifold("_x2", "x attractor Upsilon_2 (65)", 2.0, 2.0),
+        **_reaching("_x", "x reaching law (66)", 5.0, 5.0),
+        **_manifold("_y1", "y manifold varpi (62)", 0.5, 0.5),
+        **_manifold("_y2", "y attractor Upsilon_2 (65)", 2.0, 2.0),
+        **_reaching("_y", "y reaching law (66)", 5.0, 5.0),
+        **_RBF,
+    },
+    "fosmc": {
+        **_COMMON,
+        "fo_alpha": Parameter(0.7, "1", "fractional order alpha of s = e' + lambda D^(alpha-1) e, in (0, 1)"),
+        "fo_memory": Parameter(2000, "1", "Grunwald-Letnikov memory [samples], >= 1"),
+        **_fractional("z", "m", 8.0, 8.0, 3.0, 0.05),
+        **_fractional("psi", "rad", 8.0, 8.0, 3.0, 0.05),
+        **_fractional("x", "m", 1.0, 2.0, 0.5, 0.05),
+        **_fractional("y", "m", 1.0, 2.0, 0.5, 0.05),
+        **_fractional("phi", "rad", 20.0, 30.0, 5.0, 0.5),
+        **_fractional("theta", "rad", 20.0, 30.0, 5.0, 0.5),
+    },
+}
+
+KINDS = tuple(_TABLES)
+
+
+def parameters(kind: str) -> dict[str, Parameter]:
+    """The parameter table of one controller kind (``nstsmc`` or ``fosmc``)."""
+    if kind not in _TABLES:
+        raise GainError(f"unknown controller kind {kind!r}; expected one of {', '.join(KINDS)}")
+    return dict(_TABLES[kind])
+
+
+def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
+    """Build a flight law of ``kind`` from parameter values (defaults for those not given).
+
+    Raises:
+        GainError: an unknown kind or parameter name (with the closest valid names), or a
+            value outside its range (naming the parameter).
+    """
+    table = parameters(kind)
+    for name in values:
+        if name not in table:
+            close = difflib.get_close_matches(name, table, n=3)
+            hint = f"; did you mean {', '.join(close)}" if close else ""
+            raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
+    p = {name: values.get(name, par.default) for name, par in table.items()}
+    model = QuadcopterModel(*(p[f"{n}_nom"] for n in ("m", "Ix", "Iy", "Iz", "b", "l", "d", "Jr", "g")))
+    reference = FlightReference(*(p[f"ref_{n}"] for n in ("shape", "height", "radius", "period", "climb", "yaw",
+                                                          "ramp")))
+    check_reference(reference, model.g, p["a_max"])
+    rotors = RotorLimits(p["w_min"], p["w_max"])
+    if kind == "nstsmc":
+        level = lambda n: FixedTimeGains(*(p[f"{g}{n}"] for g in ("alpha", "beta", "mu", "eta", "rho", "eps")), name=n)
+        reach = lambda n: ReachingGains(*(p[f"{g}_bar{n}"] for g in ("alpha", "beta", "mu", "eta")), name=n)
+        horizontal = NestedHorizontal(model.g, AxisGains(level("_x1"), level("_x2"), reach("_x")),
+                                      AxisGains(level("_y1"), level("_y2"), reach("_y")), p["a_max"])
+        estimators = None
+        if p["rbf_on"]:
+            for name in ("rbf_span_v", "rbf_span_rate"):
+                require(name, p[name], p[name] > 0.0, "> 0")
+            rbf = lambda span: RBFSettings(spans=(span,), nodes=p["rbf_nodes"], width=p["rbf_width"],
+                                           gamma_f=p["rbf_gamma_f"], gamma_g=p["rbf_gamma_g"], sigma=p["rbf_sigma"],
+                                           w_max=p["rbf_w_max"], g_low=p["rbf_g_low"], g_high=p["rbf_g_high"])
+            rate = rbf(p["rbf_span_rate"])
+            estimators = FlightEstimators(rbf(p["rbf_span_v"]), rate, rate, rate)
+        return FlightLaw(model, reference, FixedTimeChannel(level("_z"), reach("_z")),
+                         FixedTimeChannel(level("_psi"), reach("_psi")), horizontal, rotors, estimators)
+    fo = lambda c: FractionalGains(p[f"lambda_{c}"], p[f"k_{c}"], p[f"K_{c}"], p[f"boundary_{c}"], p["fo_alpha"],
+                                   p["fo_memory"], name=c)
+    horizontal = CascadeHorizontal(model.g, fo("x"), fo("y"), fo("phi"), fo("theta"), p["a_max"])
+    return FlightLaw(model, reference, FractionalChannel(fo("z")), FractionalChannel(fo("psi")), horizontal, rotors)

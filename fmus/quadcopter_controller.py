@@ -1,0 +1,77 @@
+"""What the quadcopter controller FMUs share: the plant's 12 outputs in, rotor speeds and diagnostics out.
+
+Built on :class:`fmus.controller_adapter.ControllerAdapter` (sampled in do_step, parameters
+from the law's table); on top of it the rotor-limit diagnostics ``n_limited`` (this step)
+and ``limit_steps`` (steps so far with a limit active), which count from 0 at every reset.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Sequence
+
+from pythonfmu import Fmi2Slave
+
+from controllers.quadcopter_params import parameters, quadcopter_law
+from fmus.controller_adapter import ControllerAdapter, Output
+from fmus.fmi import Var, integer
+
+__all__ = ["STATES", "COMMON_OUTPUTS", "QuadcopterAdapter"]
+
+STATES = (
+    Var("x", "m", "position x"),
+    Var("y", "m", "position y"),
+    Var("z", "m", "altitude (z up)"),
+    Var("vx", "m/s", "velocity x"),
+    Var("vy", "m/s", "velocity y"),
+    Var("vz", "m/s", "velocity z"),
+    Var("phi", "rad", "roll angle"),
+    Var("theta", "rad", "pitch angle"),
+    Var("psi", "rad", "yaw angle"),
+    Var("p", "rad/s", "roll rate phi'"),
+    Var("q", "rad/s", "pitch rate theta'"),
+    Var("r", "rad/s", "yaw rate psi'"),
+)
+
+COMMON_OUTPUTS: tuple[Output, ...] = (
+    *((Var(f"w{i + 1}", "rad/s", f"speed of rotor {i + 1}, held over the step"), lambda o, i=i: o.w[i])
+      for i in range(4)),
+    (Var("U1", "rad2/s2", "U1 = sum w_i^2 of the speeds sent (after the limits)"), lambda o: o.U[0]),
+    (Var("U2", "rad2/s2", "U2 = w4^2 - w2^2 of the speeds sent (roll)"), lambda o: o.U[1]),
+    (Var("U3", "rad2/s2", "U3 = w1^2 - w3^2 of the speeds sent (pitch)"), lambda o: o.U[2]),
+    (Var("U4", "rad2/s2", "U4 = sum (-1)^i w_i^2 of the speeds sent (yaw)"), lambda o: o.U[3]),
+    (Var("x_ref", "m", "reference x at the sample"), lambda o: o.ref.x[0]),
+    (Var("y_ref", "m", "reference y at the sample"), lambda o: o.ref.y[0]),
+    (Var("z_ref", "m", "reference z at the sample"), lambda o: o.ref.z[0]),
+    (Var("psi_ref", "rad", "reference yaw at the sample"), lambda o: o.ref.psi[0]),
+)
+
+
+class QuadcopterAdapter:
+    """The adapter of the quadcopter controller ``kind`` (of :mod:`controllers.quadcopter_params`).
+
+    Args:
+        slave: the FMU object, in its ``__init__``.
+        kind: ``"nstsmc"`` or ``"fosmc"``.
+        outputs: the law's own diagnostics, registered after :data:`COMMON_OUTPUTS`.
+    """
+
+    def __init__(self, slave: Fmi2Slave, kind: str, outputs: Sequence[Output]) -> None:
+        self._slave = slave
+        self._adapter = ControllerAdapter(slave, partial(quadcopter_law, kind), parameters(kind), STATES,
+                                          (*COMMON_OUTPUTS, *outputs))
+        integer(slave, "n_limited", "output", 0, "rotors held at w_min or w_max in the last step (0: no limit active)")
+        integer(slave, "limit_steps", "output", 0, "steps so far in which a rotor limit was active")
+
+    def initialize(self) -> None:
+        """Build the law from the parameters (``exit_initialization_mode``)."""
+        self._adapter.initialize()
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Sample, compute and expose the rotor speeds (``do_step``), then count the limits."""
+        if not self._adapter.step(current_time, step_size):
+            return False
+        limited = self._adapter.last.n_limited
+        self._slave.n_limited = limited
+        self._slave.limit_steps += limited > 0
+        return True

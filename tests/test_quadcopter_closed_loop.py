@@ -1,0 +1,200 @@
+"""Quadcopter flights through the FMUs with the engine: built-in systems quadcopter_nstsmc, quadcopter_fosmc.
+
+Each run is shared by several assertions (module-scoped simulators, runs cached). Errors are
+measured against the pure reference at the recorded times: the controller's x_ref output
+belongs to the sample one step earlier (design.md: outputs of do_step(t_k) are read after it).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.fixed_time import reaching_law
+from controllers.quadcopter import FlightReference, FlightShape
+from controllers.quadcopter_params import parameters, quadcopter_law
+from fmus.plants.integrate import rk4
+from fmus.plants.quadcopter import QuadcopterParams, dynamics
+from orchestrator.engine import Simulator
+from orchestrator.errors import SimulationError
+from orchestrator.system import load_system
+
+STOP = 12.0  # [s]
+SETTLE = 10.0  # errors are judged after this time (issue: below 1 cm after 10 s)
+TRACK_TOL = 0.01  # [m] NSTSMC position error after SETTLE, every case (measured worst: see CASES)
+FOSMC_TOL = 0.01  # [m] FOSMC position error after SETTLE, nominal and disturbed (measured worst 2.7 mm)
+YAW_TOL = 0.01  # [rad] yaw error after SETTLE
+TILT_BOUND = 0.3  # [rad] |phi|, |theta| over every run (measured worst 0.17)
+AGREE_TOL = 1e-9  # FMU route vs in-process integration of the same pure functions (measured: 0)
+TRAJ_TOL = 0.05  # sampled trajectory: forward difference vs reaching law + left out, relative to 1 + |value|
+TRAJ_WINDOW = 20  # steps: skip samples this close to a zero of a manifold's argument (chi'' ~ |s|^(eps-2))
+H = 1e-3
+STATES = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
+
+DISTURBANCE = {f"plant.K_{c}": 1.0 for c in ("z", "phi", "theta", "psi")}  # the matched channels
+MISMATCH_UP = {"plant.m": 0.78, "plant.Ix": 9e-3, "plant.Iy": 9e-3, "plant.Iz": 9e-3}  # +20 %
+MISMATCH_DOWN = {"plant.m": 0.52, "plant.Ix": 6e-3, "plant.Iy": 6e-3, "plant.Iz": 6e-3}  # -20 %
+STEP = {"controller.ref_shape": int(FlightShape.HOVER), "controller.ref_height": 1.0, "controller.ref_yaw": 1.0,
+        "controller.ref_ramp": 2.0}
+CASES = {
+    "helix": {},
+    "helix disturbed": DISTURBANCE,
+    "helix mismatch": MISMATCH_UP,
+    "step": STEP,
+    "step disturbed": {**STEP, **DISTURBANCE},
+    "step mismatch": {**STEP, **MISMATCH_DOWN},
+}
+
+
+def flight_reference(overrides):
+    """The pure reference the controller builds from its parameters in ``overrides``."""
+    table = parameters("nstsmc")
+    p = {n: overrides.get(f"controller.ref_{n}", table[f"ref_{n}"].default)
+         for n in ("shape", "height", "radius", "period", "climb", "yaw", "ramp")}
+    return FlightReference(**p)
+
+
+def errors(result, overrides):
+    """Position error norm [m] and yaw error [rad] on the recorded grid."""
+    ref = flight_reference(overrides)
+    samples = [ref.sample(float(t)) for t in result.time]
+    e = np.column_stack([result[f"plant.{a}"] - [getattr(s, a)[0] for s in samples] for a in ("x", "y", "z", "psi")])
+    return np.sqrt((e[:, :3] ** 2).sum(axis=1)), np.abs(e[:, 3])
+
+
+@pytest.fixture(scope="module")
+def flights():
+    """kind -> run(case): the cached Result of that case (one Simulator per kind)."""
+    simulators, cache = {}, {}
+
+    def run(kind, case, overrides=None):
+        if (kind, case) not in cache:
+            if kind not in simulators:
+                simulators[kind] = Simulator(load_system(f"quadcopter_{kind}", {"stop_time": STOP}))
+            cache[kind, case] = simulators[kind].run(CASES[case] if overrides is None else overrides)
+        return cache[kind, case]
+
+    yield run
+    for simulator in simulators.values():
+        simulator.close()
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_nstsmc_tracks_below_a_centimetre_after_ten_seconds(flights, case):
+    result = flights("nstsmc", case)
+    pos, yaw = errors(result, CASES[case])
+    late = result.time >= SETTLE
+    print(f"NSTSMC {case}: position error after {SETTLE} s {pos[late].max():.2e} m (peak {pos.max():.2e}), "
+          f"yaw {yaw[late].max():.2e} rad")
+    assert pos[late].max() < TRACK_TOL
+    assert yaw[late].max() < YAW_TOL
+    # attitude bounded, rotor speeds inside their limits at every step
+    assert max(np.abs(result["plant.phi"]).max(), np.abs(result["plant.theta"]).max()) < TILT_BOUND
+    assert result["controller.limit_steps"][-1] == 0
+    w = np.column_stack([result[f"controller.w{i}"] for i in range(1, 5)])[1:]
+    assert w.min() > 0.0 and w.max() < parameters("nstsmc")["w_max"].default
+
+
+def test_rbf_removes_the_mismatch_offset(flights):
+    # The nominal law balances a constant thrust deficit with a standing error; the estimator removes it.
+    plain = flights("nstsmc", "helix mismatch, no rbf", {**MISMATCH_UP, "controller.rbf_on": False})
+    adaptive = flights("nstsmc", "helix mismatch")
+    late = plain.time >= SETTLE
+    e_plain, e_rbf = errors(plain, MISMATCH_UP)[0][late].max(), errors(adaptive, MISMATCH_UP)[0][late].max()
+    print(f"mismatch +20 %: error after {SETTLE} s without RBF {e_plain:.2e} m, with RBF {e_rbf:.2e} m")
+    assert e_rbf < 0.1 * e_plain
+    assert adaptive["controller.g_hat_z"][-1] == pytest.approx(0.65 / 0.78, rel=0.05)  # b/m: true over nominal
+
+
+def test_reference_outputs_are_the_previous_sample(flights):
+    result = flights("nstsmc", "helix")
+    ref = flight_reference({})
+    for j in (1, 250, 1000):
+        t = float(result.time[j]) - H  # the controller's output row j was computed at t_j - h
+        sample = ref.sample(t)
+        assert result["controller.x_ref"][j] == sample.x[0]
+        assert result["controller.z_ref"][j] == sample.z[0]
+        assert result["controller.psi_ref"][j] == sample.psi[0]
+
+
+def test_fmu_route_agrees_with_an_in_process_integration(flights):
+    result = flights("nstsmc", "helix")
+    law, plant = quadcopter_law("nstsmc"), QuadcopterParams()
+    rows = int(round(3.0 / 1e-2))  # the first 3 s; the recording interval is 10 steps
+    state, worst = (0.0,) * 12, 0.0
+    for k in range(rows * 10):
+        if k % 10 == 0:
+            recorded = np.array([result[f"plant.{v}"][k // 10] for v in STATES])
+            worst = max(worst, float(np.abs(recorded - state).max()))
+        out = law.step(k * H, state, H)
+        state = rk4(dynamics, k * H, state, H, out.w, plant, 1e-3)
+    assert worst <= AGREE_TOL
+
+
+def test_fosmc_tracks_and_restarts_its_memory_on_reset(flights):
+    for case in ("helix", "helix disturbed"):
+        result = flights("fosmc", case)
+        pos, yaw = errors(result, CASES[case])
+        late = result.time >= SETTLE
+        print(f"FOSMC {case}: position error after {SETTLE} s {pos[late].max():.2e} m (peak {pos.max():.2e})")
+        assert pos[late].max() < FOSMC_TOL and yaw[late].max() < YAW_TOL
+        assert result["controller.limit_steps"][-1] == 0
+    again = flights("fosmc", "helix again", {})  # the same simulator, reset after the disturbed run
+    first = flights("fosmc", "helix")
+    for name in ("plant.x", "plant.z", "controller.s_x", "controller.w1"):
+        assert np.array_equal(again[name], first[name])
+
+
+def test_sliding_variables_follow_the_derivation_along_a_cosimulated_trajectory():
+    # From an offset start (so that the sliding variables are far from zero), every step
+    # recorded, nominal plant, no RBF. With the inputs held over [t_k, t_k + h], the forward
+    # difference of Upsilon is its rate at t_k (reaching law + left out, as derived) up to
+    # O(h Upsilon''), hence TRAJ_TOL; Upsilon'' holds chi''' ~ |s|^(eps-3) near a zero of a
+    # manifold's argument, so samples within TRAJ_WINDOW steps of one are skipped.
+    start = {"controller.rbf_on": False, "plant.x0": 0.2, "plant.y0": -0.1, "plant.z0": 0.05, "plant.psi0": 0.1}
+    system = load_system("quadcopter_nstsmc", {"stop_time": 3.0, "output_interval": H})
+    with Simulator(system) as simulator:
+        result = simulator.run(start)
+    law, plant = quadcopter_law("nstsmc", rbf_on=False), QuadcopterParams()
+    reaching = (law.vertical.reaching, law.yaw.reaching, law.horizontal.x.reaching, law.horizontal.y.reaching)
+    states = np.column_stack([result[f"plant.{v}"] for v in STATES])
+    sliding = np.column_stack([result[f"controller.{v}"] for v in ("s_z", "s_psi", "ups2_x", "ups2_y")])
+    speeds = np.column_stack([result[f"controller.w{i}"] for i in range(1, 5)])
+    limited = result["controller.n_limited"]
+
+    def terms(k):  # row k + 1 holds what the controller computed from row k's state
+        t, s = float(result.time[k]), tuple(float(v) for v in states[k])
+        ref, dz, dpsi, hor = law.demands(t, s, H)
+        tx, ty = hor.terms
+        return ref, s, (dz.sliding, dpsi.sliding, tx.ups2, ty.ups2), (
+            (s[2] - ref.z[0],), (s[8] - ref.psi[0],), (tx.xi, tx.ups1), (ty.xi, ty.ups1)), hor
+
+    checked, worst = [0] * 4, [0.0] * 4
+    for k in range(0, len(result.time) - 2):
+        if limited[k + 1] or limited[k + 2]:
+            continue  # a rotor at its limit: the law's input was not applied
+        ref, s, pure, args, hor = terms(k)
+        assert np.array_equal(pure, sliding[k + 1])  # the FMU computes the same pure functions
+        if k % 5:
+            continue
+        args_next = terms(k + 1)[3]
+        rate = dynamics(float(result.time[k]), s, tuple(float(w) for w in speeds[k + 1]), plant)
+        scale = (rate[5] - ref.z[2]) / (rate[5] + plant.g)
+        left_out = (0.0, 0.0, hor.terms[0].residual_gain * rate[3] * scale, hor.terms[1].residual_gain * rate[4] * scale)
+        fd = (sliding[k + 2] - sliding[k + 1]) / H
+        for i in range(4):
+            if any(abs(a) < TRAJ_WINDOW * abs(b - a) for a, b in zip(args[i], args_next[i])):
+                continue
+            want = reaching_law(pure[i], reaching[i]) + left_out[i]
+            worst[i] = max(worst[i], abs(fd[i] - want) / (1.0 + abs(want)))
+            checked[i] += 1
+    print(f"trajectory check: samples {checked}, worst relative error {[f'{w:.1e}' for w in worst]}")
+    assert min(checked) > 300
+    assert max(worst) < TRAJ_TOL
+
+
+def test_a_bad_gain_is_named_at_initialization():
+    system = load_system("quadcopter_nstsmc", {"stop_time": 0.01})
+    with Simulator(system) as simulator:
+        with pytest.raises(SimulationError, match=r"alpha_bar_x must be > 0, received -2.0"):
+            simulator.run({"controller.alpha_bar_x": -2.0})
