@@ -13,7 +13,7 @@ import pytest
 from controllers.fixed_time import reaching_law
 from controllers.quadcopter import FlightReference, FlightShape
 from controllers.quadcopter_params import parameters, quadcopter_law
-from fmus.plants.integrate import rk4
+from fmus.inprocess import simulate_closed_loop
 from fmus.plants.quadcopter import QuadcopterParams, dynamics
 from orchestrator.engine import Simulator
 from orchestrator.errors import SimulationError
@@ -119,16 +119,14 @@ def test_reference_outputs_are_the_previous_sample(flights):
 
 def test_fmu_route_agrees_with_an_in_process_integration(flights):
     result = flights("nstsmc", "helix")
-    law, plant = quadcopter_law("nstsmc"), QuadcopterParams()
-    rows = int(round(3.0 / 1e-2))  # the first 3 s; the recording interval is 10 steps
-    state, worst = (0.0,) * 12, 0.0
-    for k in range(rows * 10):
-        if k % 10 == 0:
-            recorded = np.array([result[f"plant.{v}"][k // 10] for v in STATES])
-            worst = max(worst, float(np.abs(recorded - state).max()))
-        out = law.step(k * H, state, H)
-        state = rk4(dynamics, k * H, state, H, out.w, plant, 1e-3)
-    assert worst <= AGREE_TOL
+    every = 10  # the recording interval in steps
+    run = simulate_closed_loop(quadcopter_law("nstsmc").step, lambda o: o.w, dynamics, QuadcopterParams(), (0.0,) * 12,
+                               step_size=H, n_steps=3000, max_substep=1e-3)  # the first 3 s
+    rows = len(run.time[::every])
+    recorded = np.column_stack([result[f"plant.{v}"][:rows] for v in STATES])
+    assert np.abs(recorded - run.states[::every]).max() <= AGREE_TOL
+    for i in range(4):
+        assert np.abs(result[f"controller.w{i + 1}"][1:rows] - run.inputs[every - 1::every, i][:rows - 1]).max() <= AGREE_TOL
 
 
 def test_fosmc_tracks_and_restarts_its_memory_on_reset(flights):
