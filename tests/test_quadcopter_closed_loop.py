@@ -5,8 +5,6 @@ measured against the pure reference at the recorded times: the controller's x_re
 belongs to the sample one step earlier (design.md: outputs of do_step(t_k) are read after it).
 """
 
-import math
-
 import numpy as np
 import pytest
 
