@@ -15,6 +15,8 @@ import sys
 import time
 from collections.abc import Sequence
 
+from fmus import build
+
 from .engine import Result, Simulator
 from .errors import ConfigError, SimulationError, unknown_name
 from .system import builtin_systems, load_system
@@ -28,9 +30,9 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="orchestrate", description="Co-simulation of the project's FMUs.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    build = commands.add_parser("build", help="build project FMUs into fmus/dist/")
-    build.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
-    build.set_defaults(handler=_build)
+    build_command = commands.add_parser("build", help="build project FMUs into fmus/dist/")
+    build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
+    build_command.set_defaults(handler=_build)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
     run.add_argument("system", metavar="SYSTEM",
@@ -49,10 +51,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _build(args: argparse.Namespace) -> int:
-    try:
-        from fmus import build
-    except ImportError as exc:
-        raise ConfigError(f"building needs the fmus package (fmus.build): {exc}") from None
     names = build.available()
     for name in args.names:
         if name not in names:

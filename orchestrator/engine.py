@@ -39,8 +39,10 @@ value read is checked for NaN/inf at every step. Nothing here knows which FMU it
 from __future__ import annotations
 
 import ctypes
+import itertools
 import math
 import shutil
+import sys
 import weakref
 from collections import deque
 from collections.abc import Mapping, Sequence
@@ -51,7 +53,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from fmpy import calloc, extract, free
-from fmpy.fmi1 import FMICallException
+from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -157,16 +159,63 @@ class _Failure(Exception):
         return cls(instance, time, f"{exc.function} returned {_STATUS[exc.status]}{during}", rows)
 
 
+def _dispatch(environment: int | None, instance: bytes | None, status: int, category: bytes | None,
+              message: bytes | None) -> None:
+    log = _LOGS.get(environment)
+    if log is None:  # an instance this module did not create (e.g. with fmpy's default callbacks)
+        printLogMessage(environment, instance, status, category, message)
+        return
+    log.append(LogMessage(
+        instance.decode(errors="replace") if instance else "",
+        _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
+        category.decode(errors="replace") if category else "",
+        message.decode(errors="replace") if message else "",
+    ))
+
+
+# One logger for the whole process, never freed: fmpy's logger proxy keeps a single static
+# pointer to the last Python logger registered, whichever callbacks struct it came with, so a
+# logger per Simulator would be called for every FMU and crash once its Simulator is gone.
+# The callbacks' componentEnvironment (a token per Simulator) routes each message.
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+_LOGS: dict[int, deque[LogMessage]] = {}
+_TOKENS = itertools.count(1)
+
+
 def _pointer(array: np.ndarray, offset: int, ctype: type) -> Any:
     return ctypes.cast(array.ctypes.data + offset * array.itemsize, ctypes.POINTER(ctype))
 
 
-def _release(fmus: list[FMU2Slave], directories: list[str], _callbacks: fmi2CallbackFunctions) -> None:
+def _release(fmus: list[FMU2Slave], directories: list[str], paths: list[str], token: int,
+             _callbacks: fmi2CallbackFunctions) -> None:
     # _callbacks: the instances may log while being freed, so the callbacks must outlive them.
     for fmu in fmus:
         fmu.freeInstance()
+    _LOGS.pop(token, None)
+    for path in paths:
+        while path in sys.path:
+            sys.path.remove(path)
     for directory in directories:
         shutil.rmtree(directory, ignore_errors=True)
+
+
+def _demote_inserted_paths(before: list[str], added: list[str]) -> None:
+    """Move the entries an instantiation put in front of sys.path to its end, once each.
+
+    pythonfmu inserts the FMU's resources folder at the front of sys.path. Our FMUs carry
+    copies of the project's packages there, so a package the host imports later (``fmus``,
+    ``controllers``) would come from a temporary folder; at the end of sys.path the FMU's own
+    late imports still resolve, and the host's packages keep precedence.
+    """
+    inserted = len(sys.path) - len(before)
+    if inserted <= 0 or sys.path[inserted:] != before:
+        return  # not the pythonfmu pattern: leave sys.path alone
+    front = sys.path[:inserted]
+    del sys.path[:inserted]
+    for path in front:
+        if path not in sys.path:
+            sys.path.append(path)
+            added.append(path)
 
 
 class Simulator:
@@ -192,13 +241,17 @@ class Simulator:
         self._plan(recorded)
         self._log: deque[LogMessage] = deque(maxlen=_LOG_LIMIT)
         self._fmus: dict[str, FMU2Slave] = {}
-        self._callbacks = self._make_callbacks(self._log)
+        token = next(_TOKENS)
+        _LOGS[token] = self._log
+        self._callbacks = self._make_callbacks(token)
         self._used = False
         instances: list[FMU2Slave] = []
         self._directories: list[str] = []
+        self._paths: list[str] = []  # sys.path entries the instantiations added
         self._unzipped: dict[Path, str] = {}
         # The finalizer holds the lists, not self, so a forgotten Simulator is still released.
-        self._finalizer = weakref.finalize(self, _release, instances, self._directories, self._callbacks)
+        self._finalizer = weakref.finalize(self, _release, instances, self._directories, self._paths,
+                                           token, self._callbacks)
         try:
             for component in system.components:
                 self._fmus[component.name] = self._instantiate(component)
@@ -291,20 +344,12 @@ class Simulator:
         self._recorded = [(f"{instance}.{v.name}", _KINDS[v.type][0], v.type == "Boolean") for instance, v in recorded]
 
     @staticmethod
-    def _make_callbacks(log: deque[LogMessage]) -> fmi2CallbackFunctions:
-        def logger(_env: Any, instance: bytes | None, status: int, category: bytes | None,
-                   message: bytes | None) -> None:
-            log.append(LogMessage(
-                instance.decode(errors="replace") if instance else "",
-                _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
-                category.decode(errors="replace") if category else "",
-                message.decode(errors="replace") if message else "",
-            ))
-
+    def _make_callbacks(token: int) -> fmi2CallbackFunctions:
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.logger = _LOGGER
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        callbacks.componentEnvironment = token  # passed back as the logger's first argument
         # The proxy formats the printf-style arguments that ctypes cannot pass to Python.
         addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
@@ -320,8 +365,10 @@ class Simulator:
             modelIdentifier=model.description.coSimulation.modelIdentifier,
             instanceName=component.name,
         )
+        before = list(sys.path)
         try:
             fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            _demote_inserted_paths(before, self._paths)
         except Exception as exc:
             fmu.freeLibrary()
             raise SimulationError(

@@ -43,6 +43,10 @@ from xml.etree import ElementTree
 
 from fmpy.model_description import ModelDescription, ScalarVariable, ValidationError, read_model_description
 
+# Imported here, not when first needed: an FMU instantiated earlier may have put its own copy
+# of the project's packages on sys.path (pythonfmu does), and that copy has no sources.
+from fmus import build
+
 from .errors import ConfigError, unknown_name
 
 __all__ = [
@@ -60,6 +64,7 @@ __all__ = [
     "resolve_fmu",
     "builtin_systems",
     "load_system",
+    "system_from_table",
 ]
 
 StartValue = float | int | bool | str
@@ -466,11 +471,7 @@ def resolve_fmu(reference: str, base_dir: Path) -> Path:
     if "/" in reference or "\\" in reference or reference.endswith(".fmu"):
         path = Path(reference).expanduser()
         return path if path.is_absolute() else base_dir / path
-    try:
-        from fmus import build
-    except ImportError as exc:
-        raise ConfigError(f"project FMU {reference!r} needs the fmus package (fmus.build): {exc}") from None
-    names = list(build.available())
+    names = build.available()
     if reference not in names:
         raise unknown_name("project FMU", reference, names, "(a bare fmu name; give a path to use a file)")
     return Path(build.ensure_built(reference))
@@ -543,6 +544,26 @@ def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[st
         connections.append(Connection(_string(entry["from"], f"{where} from"), _string(entry["to"], f"{where} to")))
 
     return System(tuple(components), tuple(connections), master, name)
+
+
+def system_from_table(data: Mapping[str, Any], base_dir: Path, name: str = "system",
+                      settings: Mapping[str, Any] | None = None) -> System:
+    """Build a system from a parsed table with the keys of a system file, checked against its FMUs.
+
+    For systems embedded in other files (a sweep file's ``[system]`` table).
+
+    Args:
+        data: the table: ``simulation``, ``components``, ``connections``.
+        base_dir: directory that relative FMU paths are relative to.
+        name: a label for messages and reports.
+        settings: master settings that complete or override the table's ``simulation``.
+
+    Raises:
+        ConfigError: anything wrong in the table, the names, or the FMUs.
+    """
+    system = _parse(dict(_table(data, "system")), Path(base_dir), name, settings)
+    check_system(system)
+    return system
 
 
 def load_system(source: str | os.PathLike[str], settings: Mapping[str, Any] | None = None) -> System:

@@ -7,7 +7,9 @@ Jacobi adds one step of delay, x_{k+1} = x_k - h k x_{k-1}.
 
 from __future__ import annotations
 
+import gc
 import math
+import sys
 import zipfile
 from pathlib import Path
 
@@ -125,6 +127,17 @@ def test_record_default_narrow_and_extend(fmu_dir: Path) -> None:
     assert extended["integ.x0"][-1] == 3.0
 
 
+def test_fmu_resources_do_not_shadow_the_hosts_packages(fmu_dir: Path) -> None:
+    before = list(sys.path)
+    with Simulator(loop(fmu_dir)) as simulator:
+        # pythonfmu put each FMU's resources folder first; the engine moved it behind the host's.
+        assert sys.path[: len(before)] == before
+        assert all(entry.endswith("resources") for entry in sys.path[len(before):])
+        assert len(sys.path) == len(before) + 2  # one per extracted FMU file
+        simulator.run()
+    assert sys.path == before
+
+
 def test_typed_start_values_and_records(fmu_dir: Path) -> None:
     with Simulator(probe(fmu_dir, enabled=False, label="p1"), record=["probe.*", "probe.mode", "probe.j"]) as sim:
         off = sim.run({"probe.u": 0.25, "probe.j": 2})
@@ -149,6 +162,18 @@ def test_step_error_carries_partial_result_instance_time_and_log(fmu_dir: Path) 
         assert any("failing at t=0.026" in m.message and m.status == "error" for m in error.log)
         recovered = simulator.run({"probe.mode": 0})  # reset recovers the instance
     assert recovered.complete and recovered["probe.count"][-1] == 100
+
+
+def test_log_reaches_its_simulator_after_another_one_closed(fmu_dir: Path) -> None:
+    # fmpy's logger proxy keeps one static logger per process: a Simulator's messages must not
+    # go to (or crash in) the logger of another Simulator that is gone.
+    with Simulator(probe(fmu_dir, mode=1, fail_time=0.0055, label="first")) as first:
+        with Simulator(probe(fmu_dir, label="second")) as second:
+            second.run()
+        gc.collect()
+        with pytest.raises(SimulationError, match=r"FMU log: first: failing at t=0\.006") as info:
+            first.run()
+    assert [m.message for m in info.value.log] == ["first: failing at t=0.006"]
 
 
 @pytest.mark.parametrize(("fail_time", "bad_time", "rows"), [
