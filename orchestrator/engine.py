@@ -26,9 +26,8 @@ the run with SimulationError, which carries every row recorded before (and the b
 it falls on the output grid), the instance, the time and the FMUs' log messages. The next
 run resets every instance, whatever it returned: pythonfmu 0.7 reports every Python
 exception as fmi2Fatal, and the project's FMUs keep themselves resettable after it
-(``fmus.fmi.guard``, design.md); re-instantiating instead is no way out, because pythonfmu
-0.7 crashes on a second instantiation of a slave class that derives from Fmi2Slave
-indirectly, as our controllers do.
+(``fmus.fmi.guard``, design.md). Re-instantiating instead would be no safer: pythonfmu 0.7
+crashes on a second instantiation of a slave class that derives from Fmi2Slave indirectly.
 
 Per step the engine makes, per component, at most one set call per FMI type for its inputs,
 the doStep, and one get call per FMI type for its connected and recorded variables, into
