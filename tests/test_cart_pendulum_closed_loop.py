@@ -1,0 +1,161 @@
+"""CI co-simulation tests: the cart-pendulum controller FMUs close the loop with CartPendulum.fmu.
+
+Each module-scoped fixture runs a co-simulation once; several tests read it. Recorded rows:
+with Gauss-Seidel (controller, plant) the controller's outputs in row k+1 were computed from
+the plant's state in row k and held over [t_k, t_(k+1)] (orchestrator.engine docstring).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.cart_pendulum_params import cart_pendulum_law, parameters
+from controllers.fixed_time import FixedTimeGains, phi
+from fmus.inprocess import simulate_closed_loop
+from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from orchestrator.engine import Simulator
+from orchestrator.errors import SimulationError
+from orchestrator.system import load_system
+
+SETTLE_BAND = 1e-3  # |x| [m] and |theta| [rad] band of the issue's settling requirement
+SETTLE_TIME = 10.0  # [s], from (x0, theta0) = (0.5 m, 0.3 rad)
+SETTLE_TIME_FAR = 12.0  # [s], from the far initial states (measured: 7.5-7.9 s)
+DISTURBED_BAND = 1e-2  # ultimate bound of |x|, |theta| under a 2 N, 1 Hz matched disturbance (measured 5.7e-3, 7.8e-3)
+PEAK_FORCE = 100.0  # [N], default run (measured 55 N)
+NSTSMC_TV = 300.0  # [N], total variation of F over the default 12 s run (measured 95 N): no chattering
+TWISTING_TV_RATIO = 20.0  # twisting's total variation over NSTSMC's, at least (measured 160)
+ROUTES_RTOL = 1e-12  # FMU route vs in-process route: the same arithmetic, only round-off may differ
+DERIVATION_STEP = 1e-4  # [s], communication step of the derivation run
+DERIVATION_TOL = 2e-2  # forward difference over one step vs the analytic rate: O(h) error, normalised
+RBF_GAIN = 0.05  # RBF must cut the IAE of theta under 20 % mass mismatch by at least 5 % (measured 10 %)
+
+FAR_STATES = [(-3.0, -0.8), (0.0, 1.0), (5.0, 0.0), (2.0, 0.5)]
+HEAVY = {"plant.M": 3.0, "plant.m": 0.276}  # plant 20 % heavier than the controller's model
+LIGHT = {"plant.M": 2.0, "plant.m": 0.184}  # plant 20 % lighter
+STATE_NAMES = ("x", "v", "theta", "omega")
+
+
+def states(result):
+    return np.column_stack([result[f"plant.{n}"] for n in STATE_NAMES])
+
+
+def settling_time(result, band=SETTLE_BAND):
+    """First recorded time after which |x| and |theta| stay inside the band (inf if they never do)."""
+    outside = (np.abs(result["plant.x"]) >= band) | (np.abs(result["plant.theta"]) >= band)
+    if not outside.any():
+        return float(result.time[0])
+    last = int(np.nonzero(outside)[0][-1])
+    return float(result.time[last + 1]) if last + 1 < len(result.time) else math.inf
+
+
+def total_variation(result):
+    return float(np.abs(np.diff(result["controller.F"][1:])).sum())
+
+
+def iae(result, name):
+    return float(np.trapezoid(np.abs(result[name]), result.time))
+
+
+@pytest.fixture(scope="module")
+def nstsmc(built):
+    system = load_system("cart_pendulum_nstsmc").with_settings(stop_time=12.0)
+    with Simulator(system) as simulator:
+        yield simulator
+
+
+@pytest.fixture(scope="module")
+def default_run(nstsmc):
+    return nstsmc.run()
+
+
+def test_default_gains_settle_within_10s(default_run):
+    r = default_run
+    assert r["plant.x"][0] == 0.5 and r["plant.theta"][0] == 0.3  # the built-in system's start
+    assert settling_time(r) <= SETTLE_TIME
+    assert np.abs(r["controller.F"]).max() <= PEAK_FORCE
+    assert np.isfinite(states(r)).all()
+
+
+def test_no_chattering_and_twisting_chatters_more(default_run, built):
+    nstsmc_tv = total_variation(default_run)
+    assert nstsmc_tv <= NSTSMC_TV
+    system = load_system("cart_pendulum_twisting").with_settings(stop_time=12.0)
+    with Simulator(system) as simulator:
+        twisting = simulator.run()
+    assert settling_time(twisting) <= SETTLE_TIME  # it stabilises too: the comparison is fair
+    assert total_variation(twisting) >= TWISTING_TV_RATIO * nstsmc_tv
+
+
+@pytest.mark.parametrize("x0, theta0", FAR_STATES)
+def test_converges_from_far_initial_states(nstsmc, x0, theta0):
+    r = nstsmc.run({"plant.x0": x0, "plant.theta0": theta0})
+    assert settling_time(r) <= SETTLE_TIME_FAR
+
+
+@pytest.mark.parametrize("mismatch", [HEAVY, LIGHT], ids=["heavier", "lighter"])
+def test_converges_with_20_percent_mass_mismatch(nstsmc, mismatch):
+    assert settling_time(nstsmc.run(mismatch)) <= SETTLE_TIME
+
+
+def test_matched_disturbance_is_attenuated_to_a_band(nstsmc):
+    # A continuous law cannot reject a persistent disturbance exactly: the reaching law holds
+    # Upsilon_2 where beta_bar |Upsilon_2|^eta_bar balances it. The state stays in a band.
+    r = nstsmc.run({"plant.disturbance_amplitude": 2.0, "plant.disturbance_frequency": 1.0})
+    tail = r.time >= SETTLE_TIME
+    assert np.abs(r["plant.x"][tail]).max() <= DISTURBED_BAND
+    assert np.abs(r["plant.theta"][tail]).max() <= DISTURBED_BAND
+
+
+def test_rbf_estimator_reduces_error_under_mismatch(nstsmc):
+    on = nstsmc.run(HEAVY)
+    off = nstsmc.run(HEAVY | {"controller.rbf_on": False})
+    assert iae(on, "plant.theta") <= (1 - RBF_GAIN) * iae(off, "plant.theta")
+
+
+@pytest.mark.parametrize("kind", ["nstsmc", "twisting", "smc", "lqr"])
+def test_fmu_route_matches_in_process_route(built, kind):
+    system = load_system(f"cart_pendulum_{kind}").with_settings(stop_time=3.0, output_interval=1e-3)
+    with Simulator(system) as simulator:
+        r = simulator.run()
+    law = cart_pendulum_law(kind)
+    run = simulate_closed_loop(law.step, lambda o: o.F, dynamics, CartPendulumParams(), (0.5, 0.0, 0.3, 0.0),
+                               step_size=1e-3, n_steps=3000, max_substep=1e-3)
+    scale = ROUTES_RTOL * (1.0 + np.abs(run.states))
+    assert (np.abs(states(r) - run.states) <= scale).all()
+    np.testing.assert_allclose(r["controller.F"][1:], run.inputs, rtol=ROUTES_RTOL, atol=ROUTES_RTOL)
+
+
+def test_derivation_along_the_cosimulation(built):
+    """Upsilon_2' - reaching law = D theta'' (the term (52) drops), and the lower levels obey (50), (47)."""
+    h = DERIVATION_STEP
+    system = load_system("cart_pendulum_nstsmc").with_settings(stop_time=1.0, step_size=h, output_interval=h)
+    with Simulator(system) as simulator:
+        r = simulator.run({"controller.rbf_on": False})
+    x = states(r)[:-2]  # state at t_k
+    sampled = {n: r[f"controller.{n}"][1:] for n in ("F", "ups2", "ups1", "xi1", "varpi1", "reaching", "residual_gain")}
+    force = sampled["F"][:-1]
+    theta_dd = np.array([dynamics(0.0, s, f, CartPendulumParams())[3] for s, f in zip(x, force)])
+
+    def check(name, expected):
+        rate = np.diff(sampled[name]) / h
+        error = np.abs(rate - expected) / (1.0 + np.abs(expected))
+        assert error.max() <= DERIVATION_TOL, f"{name}: worst normalised error {error.max():.3g}"
+
+    residual = sampled["residual_gain"][:-1] * theta_dd
+    check("ups2", sampled["reaching"][:-1] + residual)
+    # The test has teeth: the dropped term is far larger than the tolerance.
+    assert np.abs(residual).max() >= 100 * DERIVATION_TOL
+
+    table = parameters("nstsmc")
+    level = lambda n: FixedTimeGains(*(table[f"{g}{n}"].default for g in ("alpha", "beta", "mu", "eta", "rho", "eps")))
+    phi2 = np.array([phi(u, level("2")).value for u in sampled["ups1"][:-1]])
+    check("ups1", sampled["ups2"][:-1] - phi2)  # (50): Upsilon_1' = Upsilon_2 - phi_2(Upsilon_1)
+    phi1 = np.array([phi(e, level("1")).value for e in sampled["xi1"][:-1]])
+    check("xi1", sampled["varpi1"][:-1] - phi1)  # (47): xi_1' = varpi_1 - phi_1(xi_1)
+
+
+def test_bad_gain_is_refused_with_its_name(nstsmc):
+    with pytest.raises(SimulationError, match=r"mu1 must be > 1, received 0\.9"):
+        nstsmc.run({"controller.mu1": 0.9})
+    assert settling_time(nstsmc.run()) <= SETTLE_TIME  # the simulator recovers for the next run
