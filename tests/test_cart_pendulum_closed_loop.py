@@ -27,7 +27,7 @@ NSTSMC_TV = 300.0  # [N], total variation of F over the default 12 s run (measur
 TWISTING_TV_RATIO = 20.0  # twisting's total variation over NSTSMC's, at least (measured 160)
 ROUTES_RTOL = 1e-12  # FMU route vs in-process route: the same arithmetic, only round-off may differ
 DERIVATION_STEP = 1e-4  # [s], communication step of the derivation run
-DERIVATION_TOL = 2e-2  # forward difference over one step vs the analytic rate: O(h) error, normalised
+DERIVATION_TOL = 2e-3  # forward difference over one step vs the analytic rate: O(h) error, normalised (measured 1.5e-4..6.6e-4)
 RBF_GAIN = 0.05  # RBF must cut the IAE of theta under 20 % mass mismatch by at least 5 % (measured 10 %)
 
 FAR_STATES = [(-3.0, -0.8), (0.0, 1.0), (5.0, 0.0), (2.0, 0.5)]
