@@ -27,24 +27,15 @@ Default gains and why:
 
 from __future__ import annotations
 
-import difflib
-from typing import Mapping, NamedTuple
 
 from .cart_pendulum import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
-from .errors import GainError
+from .parameters import Parameter, resolve, table_of
 from .fixed_time import FixedTimeGains, ReachingGains
 from .rbf import RBFSettings
 from .reference import Reference
 
-__all__ = ["Parameter", "KINDS", "parameters", "cart_pendulum_law"]
+__all__ = ["KINDS", "parameters", "cart_pendulum_law"]
 
-
-class Parameter(NamedTuple):
-    """One controller parameter as the FMU exposes it."""
-
-    default: float | int | bool
-    unit: str
-    description: str
 
 
 def _fixed_time_level(level: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
@@ -125,9 +116,7 @@ KINDS = tuple(_TABLES)
 
 def parameters(kind: str) -> dict[str, Parameter]:
     """The parameter table of one controller kind (``nstsmc``, ``smc``, ``twisting``, ``lqr``)."""
-    if kind not in _TABLES:
-        raise GainError(f"unknown controller kind {kind!r}; expected one of {', '.join(KINDS)}")
-    return dict(_TABLES[kind])
+    return table_of(_TABLES, kind)
 
 
 def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
@@ -137,13 +126,7 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
         GainError: an unknown kind or parameter name (with the closest valid names), or a
             value outside its range (naming the parameter).
     """
-    table = parameters(kind)
-    for name in values:
-        if name not in table:
-            close = difflib.get_close_matches(name, table, n=3)
-            hint = f"; did you mean {', '.join(close)}" if close else ""
-            raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
-    p = {name: values.get(name, par.default) for name, par in table.items()}
+    p = resolve(_TABLES, kind, values)
     model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
     reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
     f_max = p["F_max"]

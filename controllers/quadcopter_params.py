@@ -38,10 +38,9 @@ theta'', psi'' [rad/s^2], the matched channels, where Delta sits in (5) and (19)
 
 from __future__ import annotations
 
-import difflib
 
-from .cart_pendulum_params import Parameter
-from .errors import GainError, require
+from .errors import require
+from .parameters import Parameter, resolve, table_of
 from .fixed_time import FixedTimeGains, ReachingGains
 from .quadcopter import (AxisGains, CascadeHorizontal, FixedTimeChannel, FlightEstimators, FlightLaw,
                          FlightReference, FractionalChannel, FractionalGains, NestedHorizontal, QuadcopterModel,
@@ -150,9 +149,7 @@ KINDS = tuple(_TABLES)
 
 def parameters(kind: str) -> dict[str, Parameter]:
     """The parameter table of one controller kind (``nstsmc`` or ``fosmc``)."""
-    if kind not in _TABLES:
-        raise GainError(f"unknown controller kind {kind!r}; expected one of {', '.join(KINDS)}")
-    return dict(_TABLES[kind])
+    return table_of(_TABLES, kind)
 
 
 def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
@@ -162,13 +159,7 @@ def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
         GainError: an unknown kind or parameter name (with the closest valid names), or a
             value outside its range (naming the parameter).
     """
-    table = parameters(kind)
-    for name in values:
-        if name not in table:
-            close = difflib.get_close_matches(name, table, n=3)
-            hint = f"; did you mean {', '.join(close)}" if close else ""
-            raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
-    p = {name: values.get(name, par.default) for name, par in table.items()}
+    p = resolve(_TABLES, kind, values)
     model = QuadcopterModel(*(p[f"{n}_nom"] for n in ("m", "Ix", "Iy", "Iz", "b", "l", "d", "Jr", "g")))
     reference = FlightReference(*(p[f"ref_{n}"] for n in ("shape", "height", "radius", "period", "climb", "yaw",
                                                           "ramp")))
