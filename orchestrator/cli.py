@@ -2,10 +2,15 @@
 
     orchestrate build [NAME ...]          build the named project FMUs, or all of them
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
+    orchestrate FILE.toml [options]       run a sweep file (see README, "Sweep files")
+    orchestrate report DIR [--signal S]   plots and report.html of a finished sweep
+    orchestrate export DIR --mat          MATLAB .mat files of a sweep's runs and summary
 
 Exit status: 0 on success; 1 when a run fails (SimulationError: the partial result is still
-written to ``--out``); 2 for an invalid system, name, value or usage (ConfigError).
-A first argument that is not a command is reserved for sweep files (``orchestrate sweep.toml``).
+written to ``--out``) or, for a sweep, when some runs failed (each is recorded with its
+reason); 2 for an invalid system, sweep file, name, value or usage (ConfigError), with
+nothing run and nothing written; 130 for a sweep interrupted by Ctrl-C (the finished runs
+are kept: run it again to finish it). A first argument that is not a command is a sweep file.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from fmus import build
 
@@ -23,11 +29,13 @@ from .system import builtin_systems, load_system
 
 __all__ = ["COMMANDS", "main"]
 
-COMMANDS = ("build", "run")
+COMMANDS = ("build", "run", "report", "export")
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="orchestrate", description="Co-simulation of the project's FMUs.")
+    parser = argparse.ArgumentParser(prog="orchestrate", description="Co-simulation of the project's FMUs.",
+                                     epilog="orchestrate FILE.toml [--out DIR] [--fresh] [--workers N] runs a sweep "
+                                            "file (orchestrate FILE.toml --help for details).")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     build_command = commands.add_parser("build", help="build project FMUs into fmus/dist/")
@@ -47,6 +55,29 @@ def _parser() -> argparse.ArgumentParser:
                      help="record INSTANCE.VAR, INSTANCE.* or * (repeatable; default: every output)")
     run.add_argument("--out", metavar="FILE.csv", help="write the recorded signals as CSV")
     run.set_defaults(handler=_run)
+
+    report = commands.add_parser("report", help="write the plots and report.html of a finished sweep")
+    report.add_argument("folder", metavar="DIR", help="the sweep's results folder, e.g. results/<name>")
+    report.add_argument("--signal", action="append", metavar="NAME",
+                        help="signal of a time-history plot (repeatable; default: the metric signals)")
+    report.set_defaults(handler=_report)
+
+    export = commands.add_parser("export", help="export a sweep's runs and summary")
+    export.add_argument("folder", metavar="DIR", help="the sweep's results folder, e.g. results/<name>")
+    export.add_argument("--mat", action="store_true", required=True,
+                        help="MATLAB .mat files (scipy.io.savemat) into DIR/mat/")
+    export.set_defaults(handler=_export)
+    return parser
+
+
+def _sweep_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="orchestrate FILE.toml", description="Run a sweep file.")
+    parser.add_argument("sweep", metavar="FILE.toml", help="the sweep file")
+    parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
+    parser.add_argument("--fresh", action="store_true",
+                        help="delete the folder's earlier results and start over (default: resume)")
+    parser.add_argument("--workers", type=int, metavar="N",
+                        help="worker processes (default: the file's [executor] workers, else every core)")
     return parser
 
 
@@ -101,14 +132,53 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    print(write_report(Path(args.folder), args.signal))
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .export import export_mat
+
+    written = export_mat(Path(args.folder))
+    print(f"{len(written)} .mat files in {Path(args.folder) / 'mat'}")
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .runner import run_sweep
+    from .sweep import load_sweep, prepare
+
+    if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
+        raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
+                          f"expected a command or a .toml file")
+    plan = prepare(load_sweep(args.sweep), None if args.out is None else Path(args.out))
+    try:
+        outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
+    except KeyboardInterrupt:
+        print(f"orchestrate: interrupted; the finished runs are kept in {plan.out}: run the same command again "
+              f"to finish the sweep", file=sys.stderr)
+        return 130
+    print(f"{plan.spec.name}: {outcome.total} runs, {outcome.ok} ok, {outcome.failed} failed "
+          f"({outcome.ran} run now in {outcome.seconds:.1f} s); results in {outcome.out}")
+    if outcome.failed:
+        failed = outcome.summary.loc[outcome.summary["status"] == "failed", "run"].tolist()
+        shown = ", ".join(map(str, failed[:20])) + (", ..." if len(failed) > 20 else "")
+        print(f"orchestrate: failed runs: {shown} (reasons in the 'error' column of summary.csv)", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``orchestrate``; returns the exit status."""
     args = list(sys.argv[1:] if argv is None else argv)
     if args and not args[0].startswith("-") and args[0] not in COMMANDS:
-        print(f"orchestrate: {args[0]!r} is not a command (expected one of {', '.join(COMMANDS)}); "
-              "sweep files are not supported yet", file=sys.stderr)
-        return 2
-    namespace = _parser().parse_args(args)
+        namespace = _sweep_parser().parse_args(args)
+        namespace.handler = _sweep
+    else:
+        namespace = _parser().parse_args(args)
     try:
         return namespace.handler(namespace)
     except ConfigError as exc:

@@ -1,0 +1,129 @@
+"""Scores of one run's recorded signals: tracking metrics of an error, effort metrics of an input.
+
+All metrics are computed on the recorded output grid (``output_interval``); integrals use the
+trapezoidal rule, times are measured from the first recorded time t0. With e = y - target:
+
+- ``settling_time``: the first grid time t_i - t0 from which |e| <= band at every later
+  sample; 0 if |e| never leaves the band, NaN if the last sample is outside it.
+- ``overshoot``: the largest excursion past the target, on the side opposite to the initial
+  error: max(0, max(-sign(e_0) e)); when e_0 = 0 every departure counts: max |e|.
+- ``iae`` = int |e| dt, ``ise`` = int e^2 dt, ``itae`` = int (t - t0) |e| dt.
+- ``final_error``: e at the last sample (signed).
+
+For an effort signal u: ``energy`` = int u^2 dt, ``peak`` = max |u|, ``total_variation`` =
+sum |u_(k+1) - u_k| (chattering; record at the step size to see all of it).
+
+A target may be another recorded signal (a reference output), compared sample by sample as
+recorded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy import trapezoid
+
+from .errors import ConfigError
+
+__all__ = ["TRACKING", "EFFORT", "MetricSpec", "tracking_metrics", "effort_metrics", "metric_columns", "score"]
+
+TRACKING = ("settling_time", "overshoot", "iae", "ise", "itae", "final_error")
+EFFORT = ("energy", "peak", "total_variation")
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """Which metrics to compute for one recorded signal.
+
+    Attributes:
+        signal: the signal, ``instance.variable``.
+        target: the value the signal should reach (tracking metrics): a number, or the
+            ``instance.variable`` of a recorded reference signal.
+        band: half-width of the settling band around ``target``, > 0; giving it asks for the
+            tracking metrics.
+        effort: True asks for the effort metrics.
+    """
+
+    signal: str
+    target: float | str = 0.0
+    band: float | None = None
+    effort: bool = False
+
+    def __post_init__(self) -> None:
+        if self.band is not None and not self.band > 0:
+            raise ConfigError(f"band: expected a number > 0, received {self.band!r}")
+        if self.band is None and not self.effort:
+            raise ConfigError("expected band = <half-width> (tracking metrics) and/or effort = true (effort "
+                              "metrics), received neither")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The metric names this spec produces."""
+        return (TRACKING if self.band is not None else ()) + (EFFORT if self.effort else ())
+
+
+def tracking_metrics(time: np.ndarray, signal: np.ndarray, target: float | np.ndarray,
+                     band: float) -> dict[str, float]:
+    """Tracking metrics of ``signal`` against ``target`` (see the module docstring).
+
+    Args:
+        time: the recorded times (strictly increasing).
+        signal: the recorded values, aligned with ``time``.
+        target: the reference: a value, or values aligned with ``time``.
+        band: half-width of the settling band, > 0.
+    """
+    t = np.asarray(time, dtype=np.float64)
+    e = np.asarray(signal, dtype=np.float64) - target
+    if not len(e):
+        return dict.fromkeys(TRACKING, float("nan"))
+    magnitude = np.abs(e)
+    outside = np.flatnonzero(magnitude > band)
+    if not len(outside):
+        settling = 0.0
+    elif outside[-1] == len(e) - 1:
+        settling = float("nan")
+    else:
+        settling = float(t[outside[-1] + 1] - t[0])
+    side = np.sign(e[0])
+    overshoot = float(np.max(magnitude) if side == 0 else max(0.0, float(np.max(-side * e))))
+    return {
+        "settling_time": settling,
+        "overshoot": overshoot,
+        "iae": float(trapezoid(magnitude, t)),
+        "ise": float(trapezoid(e * e, t)),
+        "itae": float(trapezoid((t - t[0]) * magnitude, t)),
+        "final_error": float(e[-1]),
+    }
+
+
+def effort_metrics(time: np.ndarray, signal: np.ndarray) -> dict[str, float]:
+    """Effort metrics of an input ``signal`` (see the module docstring)."""
+    u = np.asarray(signal, dtype=np.float64)
+    if not len(u):
+        return dict.fromkeys(EFFORT, float("nan"))
+    return {
+        "energy": float(trapezoid(u * u, np.asarray(time, dtype=np.float64))),
+        "peak": float(np.max(np.abs(u))),
+        "total_variation": float(np.sum(np.abs(np.diff(u)))),
+    }
+
+
+def metric_columns(specs: Sequence[MetricSpec]) -> list[str]:
+    """The summary column names ``<instance.variable>.<metric>``, in spec order."""
+    return [f"{spec.signal}.{name}" for spec in specs for name in spec.names]
+
+
+def score(time: np.ndarray, signals: Mapping[str, np.ndarray], specs: Sequence[MetricSpec]) -> dict[str, float]:
+    """Every metric of ``specs`` for one run, by column name."""
+    columns: dict[str, float] = {}
+    for spec in specs:
+        values: dict[str, float] = {}
+        if spec.band is not None:
+            target = signals[spec.target] if isinstance(spec.target, str) else spec.target
+            values |= tracking_metrics(time, signals[spec.signal], target, spec.band)
+        if spec.effort:
+            values |= effort_metrics(time, signals[spec.signal])
+        columns |= {f"{spec.signal}.{name}": value for name, value in values.items()}
+    return columns

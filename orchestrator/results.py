@@ -1,0 +1,339 @@
+"""The results folder of a sweep: per-run files, summary, manifest, lock and resume.
+
+Layout of ``results/<name>/``::
+
+    manifest.json            the sweep as run: file text, expanded table, systems, FMU sha256,
+                             versions, seed, sessions with start/end times, counts, status
+    summary.parquet          one row per run (written when every run is finished)
+    summary.csv              the same table as CSV
+    runs/run-000012.parquet  time series of run 12: ``time`` and every recorded signal
+    runs/run-000012.json     run 12's record: status, error, wall time, metrics
+    .lock                    held (flock) by the sweep writing into the folder
+
+Every file is written under a temporary name, flushed to disk and renamed, so a kill leaves
+either the old file or the new one, never half of one. A run's record is written after its
+time series and is what marks the run finished: a re-run of the sweep (same fingerprint)
+keeps every run with a valid record and runs only the others, so each run is present
+exactly once. Folders are only ever created below the results folder, under names made
+here from run ids.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import fcntl
+import json
+import math
+import os
+import platform
+import shutil
+import threading
+from collections.abc import Callable, Mapping
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import ConfigError
+from .metrics import metric_columns, score
+from .sweep import SweepPlan
+from .worker import Outcome
+
+__all__ = [
+    "MANIFEST",
+    "SUMMARY",
+    "RUNS",
+    "atomic_write",
+    "run_stem",
+    "check_folder",
+    "ResultsFolder",
+    "read_summary",
+    "read_manifest",
+    "read_run",
+]
+
+MANIFEST = "manifest.json"
+SUMMARY = "summary.parquet"
+RUNS = "runs"
+_LOCK = ".lock"
+_OURS = (MANIFEST, SUMMARY, "summary.csv", RUNS, "plots", "report.html", "mat")  # what --fresh may delete
+_TEMP = ".tmp-"
+_PACKAGES = ("nstsmc-cosim", "numpy", "scipy", "fmpy", "pythonfmu", "pandas", "pyarrow", "dask", "distributed")
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Write ``path`` through ``write(temporary_path)``, flush it to disk, then rename it into place."""
+    tmp = path.with_name(f".{path.name}{_TEMP}{os.getpid()}-{threading.get_ident()}")
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _write_json(path: Path, data: Any) -> None:
+    atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1), encoding="utf-8"))
+
+
+def run_stem(run: int) -> str:
+    """File name stem of a run's files, e.g. ``run-000012``."""
+    return f"run-{run:06d}"
+
+
+def read_manifest(folder: Path) -> dict[str, Any]:
+    """The manifest of a results folder.
+
+    Raises:
+        ConfigError: no readable manifest.json: not a sweep's results folder.
+    """
+    try:
+        return json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{folder}: no readable {MANIFEST} ({exc}); expected a sweep's results folder") from None
+
+
+def read_summary(folder: Path) -> pd.DataFrame:
+    """The summary table of a finished sweep.
+
+    Raises:
+        ConfigError: the sweep has not finished (no summary yet).
+    """
+    path = Path(folder) / SUMMARY
+    if not path.is_file():
+        raise ConfigError(f"{folder}: no {SUMMARY} yet; expected a finished sweep (run it, or run it again to "
+                          f"finish it)")
+    return pd.read_parquet(path)
+
+
+def read_run(folder: Path, run: int) -> pd.DataFrame:
+    """The time series of one run: ``time`` and every recorded signal."""
+    return pd.read_parquet(Path(folder) / RUNS / f"{run_stem(run)}.parquet")
+
+
+def check_folder(plan: SweepPlan, fresh: bool) -> None:
+    """Refuse a results folder that holds another sweep, unless ``fresh``; writes nothing."""
+    if fresh or not (plan.out / MANIFEST).exists():
+        return
+    if read_manifest(plan.out).get("fingerprint") != plan.fingerprint:
+        raise ConfigError(f"results folder {plan.out} holds a different sweep (the file, its FMUs or its expansion "
+                          f"changed); expected the same sweep to resume: give --fresh to start over, or --out DIR")
+
+
+def _versions() -> dict[str, str]:
+    versions = {"python": platform.python_version(), "platform": platform.platform()}
+    for package in _PACKAGES:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            versions[package] = metadata.version(package)
+    return versions
+
+
+class ResultsFolder:
+    """The results folder of one sweep session, locked while it is open.
+
+    Use as a context manager: entering locks the folder (refusing if another sweep holds
+    it), applies ``fresh``, loads the finished runs and writes the manifest.
+
+    Args:
+        plan: the prepared sweep.
+        fresh: delete earlier results of this folder and start over.
+        executor: how this session runs (recorded in the manifest).
+    """
+
+    def __init__(self, plan: SweepPlan, fresh: bool, executor: Mapping[str, Any]) -> None:
+        self.plan = plan
+        self.out = plan.out
+        self._fresh = fresh
+        self._executor = dict(executor)
+        self._lock: int | None = None
+        self._manifest: dict[str, Any] = {}
+        self.records: dict[int, dict[str, Any]] = {}
+        self._columns = metric_columns(plan.spec.metrics)
+
+    # -- session ---------------------------------------------------------------------------
+
+    def __enter__(self) -> ResultsFolder:
+        check_folder(self.plan, self._fresh)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self._acquire()
+        try:
+            check_folder(self.plan, self._fresh)  # again, now that no other sweep can change it
+            if self._fresh:
+                for name in _OURS:
+                    path = self.out / name
+                    if path.is_dir():
+                        shutil.rmtree(path)
+                    else:
+                        path.unlink(missing_ok=True)
+            (self.out / RUNS).mkdir(exist_ok=True)
+            for folder in (self.out, self.out / RUNS):
+                for stale in folder.glob(f".*{_TEMP}*"):  # left by a killed session; ours alone under the lock
+                    stale.unlink()
+            self.records = self._finished()
+            if len(self.records) < len(self.plan.runs):
+                for name in (SUMMARY, "summary.csv"):
+                    (self.out / name).unlink(missing_ok=True)
+            self._start_manifest()
+        except BaseException:
+            self._release()
+            raise
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, *_: object) -> None:
+        try:
+            self._end_manifest(interrupted=exc_type is not None)
+        finally:
+            self._release()
+
+    def _acquire(self) -> None:
+        fd = os.open(self.out / _LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 64).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise ConfigError(f"results folder {self.out} is in use by another sweep (process {holder}); expected "
+                              f"one sweep per folder: wait for it to finish, or give --out DIR") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._lock = fd
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            os.close(self._lock)  # releases the flock
+            self._lock = None
+
+    def _finished(self) -> dict[int, dict[str, Any]]:
+        records = {}
+        for run in self.plan.runs:
+            stem = self.out / RUNS / run_stem(run.id)
+            try:
+                record = json.loads(stem.with_suffix(".json").read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                continue
+            if (record.get("fingerprint") == self.plan.fingerprint and record.get("run") == run.id
+                    and stem.with_suffix(".parquet").is_file()):
+                records[run.id] = record
+        return records
+
+    @property
+    def pending(self) -> list[int]:
+        """Ids of the runs without a record, in id order."""
+        return [run.id for run in self.plan.runs if run.id not in self.records]
+
+    def counts(self) -> dict[str, int]:
+        """Finished runs by status, and the missing ones."""
+        failed = sum(r["status"] == "failed" for r in self.records.values())
+        return {"ok": len(self.records) - failed, "failed": failed, "missing": len(self.plan.runs) - len(self.records)}
+
+    def _start_manifest(self) -> None:
+        plan, spec = self.plan, self.plan.spec
+        earlier = read_manifest(self.out) if (self.out / MANIFEST).exists() else {}
+        self._manifest = {
+            "format": 1,
+            "name": spec.name,
+            "description": spec.description,
+            "fingerprint": plan.fingerprint,
+            "sweep_file": str(spec.path),
+            "sweep_text": spec.text,
+            "mode": spec.sweep.mode,
+            "samples": spec.sweep.samples,
+            "seed": spec.sweep.seed,
+            "axes": list(plan.axes),
+            "fixed_parameters": dict(spec.parameters),
+            "record": list(plan.record),
+            "metrics": [{"signal": m.signal, "target": m.target, "band": m.band, "effort": m.effort}
+                        for m in spec.metrics],
+            "metric_columns": self._columns,
+            "table": [{"run": r.id, "system": r.system, **r.values} for r in plan.runs],
+            "systems": {label: {
+                "components": [{"name": c.name, "fmu": str(c.fmu), "sha256": plan.fmus[c.fmu], "start": dict(c.start)}
+                               for c in system.components],
+                "connections": [[c.source, c.target] for c in system.connections],
+                "settings": {"start_time": system.settings.start_time, "stop_time": system.settings.stop_time,
+                             "step_size": system.settings.step_size,
+                             "output_interval": system.settings.output_interval or system.settings.step_size,
+                             "coupling": system.settings.coupling, "order": list(system.order)},
+            } for label, system in plan.systems.items()},
+            "fmus": {str(path): sha for path, sha in plan.fmus.items()},
+            "versions": _versions(),
+            "started": earlier.get("started", _now()),
+            "finished": None,
+            "sessions": [*earlier.get("sessions", []), {"started": _now(), "finished": None,
+                                                         "executor": self._executor}],
+            "status": "running",
+            "counts": self.counts(),
+        }
+        _write_json(self.out / MANIFEST, self._manifest)
+
+    def _end_manifest(self, interrupted: bool) -> None:
+        counts = self.counts()
+        complete = counts["missing"] == 0
+        now = _now()
+        self._manifest["sessions"][-1]["finished"] = now
+        self._manifest.update(counts=counts, status="complete" if complete else "interrupted" if interrupted
+                              else "incomplete", finished=now if complete else None)
+        _write_json(self.out / MANIFEST, self._manifest)
+
+    # -- runs --------------------------------------------------------------------------------
+
+    def add(self, outcome: Outcome) -> dict[str, Any]:
+        """Write one run's time series and then its record (which marks it finished)."""
+        run = self.plan.runs[outcome.run]
+        metrics = score(outcome.time, outcome.signals, self.plan.spec.metrics) if outcome.ok \
+            else dict.fromkeys(self._columns, math.nan)
+        record = {
+            "run": run.id,
+            "fingerprint": self.plan.fingerprint,
+            "system": run.system,
+            "values": dict(run.values),
+            "status": "ok" if outcome.ok else "failed",
+            "error": outcome.error,
+            "wall_time": outcome.wall_time,
+            "rows": int(len(outcome.time)),
+            "metrics": metrics,
+        }
+        stem = self.out / RUNS / run_stem(run.id)
+        columns = {"time": np.asarray(outcome.time, dtype=np.float64), **outcome.signals}
+        described = {k: v for k, v in record.items() if k != "metrics"}
+        table = pa.table(columns).replace_schema_metadata({"orchestrator": json.dumps(described)})
+        atomic_write(stem.with_suffix(".parquet"), lambda tmp: pq.write_table(table, tmp))
+        _write_json(stem.with_suffix(".json"), record)
+        self.records[run.id] = record
+        return record
+
+    def summary(self) -> pd.DataFrame:
+        """The summary table of the finished runs: run, swept values, status, error, wall time, metrics."""
+        rows = [{"run": r["run"], **r["values"], "status": r["status"], "error": r["error"],
+                 "wall_time": r["wall_time"], **{c: r["metrics"].get(c, math.nan) for c in self._columns}}
+                for _, r in sorted(self.records.items())]
+        columns = ["run", *self.plan.axes, "status", "error", "wall_time", *self._columns]
+        frame = pd.DataFrame(rows, columns=columns)
+        return frame.astype({"run": "int64", "wall_time": "float64", **dict.fromkeys(self._columns, "float64")})
+
+    def write_summary(self) -> pd.DataFrame:
+        """Write summary.parquet and summary.csv (every run must be finished)."""
+        frame = self.summary()
+        atomic_write(self.out / SUMMARY, lambda tmp: frame.to_parquet(tmp, index=False))
+        atomic_write(self.out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
+        return frame

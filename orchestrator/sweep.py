@@ -1,0 +1,534 @@
+"""Sweep files: typed loading (:func:`load_sweep`) and the checked plan of runs (:func:`prepare`).
+
+Loading turns the TOML file into frozen dataclasses and refuses unknown keys (listing the
+valid ones), wrong types and inconsistent values; it reads no FMU. Preparing resolves the
+systems, checks every ``instance.variable`` of the file and every swept value against the
+FMUs' model descriptions (suggesting the closest names), refuses FMU archives whose paths
+escape their extraction folder, expands the runs and checks the results folder, all without
+writing anything. The file is data only: nothing in it is ever evaluated.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import stat
+import tomllib
+import types
+import typing
+import zipfile
+from collections.abc import Mapping
+from dataclasses import MISSING, dataclass, field, fields
+from pathlib import Path, PurePosixPath
+from types import MappingProxyType
+from typing import Any
+
+from .errors import ConfigError, unknown_name
+from .expand import Axis, SweepSettings, Value, expand
+from .metrics import MetricSpec
+from .system import (
+    TRANSFER_TYPES,
+    MasterSettings,
+    Model,
+    StartValue,
+    System,
+    builtin_systems,
+    check_start,
+    check_system,
+    load_system,
+    system_from_table,
+)
+from .worker import WorkerInit
+
+__all__ = [
+    "SYSTEM_AXIS",
+    "EXECUTORS",
+    "ExecutorSettings",
+    "SweepSpec",
+    "Run",
+    "SweepPlan",
+    "load_sweep",
+    "parse_sweep",
+    "prepare",
+    "check_archive",
+    "sha256_file",
+]
+
+SYSTEM_AXIS = "system"
+"""The axis key that sweeps over systems (built-in names or system files) instead of a variable."""
+EXECUTORS = ("local", "dask")
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+_SETTING_KEYS = tuple(f.name for f in fields(MasterSettings) if f.init)
+_TYPE_NAMES = {str: "a string", int: "an integer", float: "a finite number", bool: "true or false"}
+_EXPECTED = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer", "Boolean": "true or false"}
+
+
+@dataclass(frozen=True)
+class ExecutorSettings:
+    """The ``[executor]`` table.
+
+    Attributes:
+        kind: ``local`` (worker processes on this machine) or ``dask`` (dask.distributed).
+        workers: number of worker processes; None means all cores (local, or the local Dask
+            cluster started without ``address``).
+        address: scheduler address of an existing Dask cluster (``kind = "dask"`` only);
+            None starts a local cluster on the loopback interface.
+        timeout: time limit of one run in seconds (wall clock); None means no limit.
+    """
+
+    kind: str = "local"
+    workers: int | None = None
+    address: str | None = None
+    timeout: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in EXECUTORS:
+            raise unknown_name("executor kind", str(self.kind), EXECUTORS)
+        if self.workers is not None and self.workers < 1:
+            raise ConfigError(f"workers: expected an integer >= 1, received {self.workers!r}")
+        if self.address is not None and self.kind != "dask":
+            raise ConfigError(f"address applies to kind = \"dask\" only, received kind = {self.kind!r}")
+        if self.timeout is not None and not self.timeout > 0:
+            raise ConfigError(f"timeout: expected a number of seconds > 0, received {self.timeout!r}")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep file as typed values; nothing in it is checked against FMUs yet.
+
+    Attributes:
+        path: the file.
+        text: the file's text, as run (kept in the manifest).
+        name: the sweep's name; results go to ``results/<name>/``.
+        description: free text for the report.
+        system: a built-in system name, a system file path, or a ``[system]`` table; None
+            when a ``system`` axis gives the systems.
+        simulation: master settings that override the systems' ``[simulation]`` tables.
+        parameters: fixed start values, ``instance.variable`` -> value.
+        record: signals written to the time series (``instance.variable``, ``instance.*``, ``*``).
+        sweep: the ``[sweep]`` table.
+        metrics: the ``[metrics]`` table.
+        executor: the ``[executor]`` table.
+    """
+
+    path: Path
+    text: str
+    name: str
+    description: str = ""
+    system: str | Mapping[str, Any] | None = None
+    simulation: Mapping[str, Any] = field(default_factory=dict)
+    parameters: Mapping[str, Value] = field(default_factory=dict)
+    record: tuple[str, ...] = ("*",)
+    sweep: SweepSettings = field(default_factory=SweepSettings)
+    metrics: tuple[MetricSpec, ...] = ()
+    executor: ExecutorSettings = field(default_factory=ExecutorSettings)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep.
+
+    Attributes:
+        id: position in the expanded table, from 0.
+        system: label of the run's system (as written in the file).
+        values: the swept values, axis key -> value as written or expanded.
+        overrides: every start value set on top of the system's own, converted to the
+            variables' FMI types: the fixed parameters, then the swept ones.
+    """
+
+    id: int
+    system: str
+    values: Mapping[str, Value]
+    overrides: Mapping[str, StartValue]
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A sweep checked against its FMUs and expanded: everything needed to run it.
+
+    Attributes:
+        spec: the loaded file.
+        out: the results folder.
+        systems: the systems by label.
+        runs: every run, in id order.
+        fmus: sha256 of every FMU file used.
+        record: what each run records (``spec.record`` plus the metric signals).
+        fingerprint: sha256 of everything that determines the results; a results folder
+            resumes only a sweep with the same fingerprint.
+    """
+
+    spec: SweepSpec
+    out: Path
+    systems: Mapping[str, System]
+    runs: tuple[Run, ...]
+    fmus: Mapping[Path, str]
+    record: tuple[str, ...]
+    fingerprint: str
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """The swept keys, in file order."""
+        return tuple(a.key for a in self.spec.sweep.axes)
+
+    def worker_init(self) -> WorkerInit:
+        """What a worker process needs to run this plan's runs on this machine."""
+        return WorkerInit({label: _recipe(system, self.fmus) for label, system in self.systems.items()},
+                          {sha: str(path.resolve()) for path, sha in self.fmus.items()}, self.record)
+
+
+# -- typed loading ---------------------------------------------------------------------------
+
+def _check_keys(table: Mapping[str, Any], valid: tuple[str, ...], where: str) -> None:
+    """Refuse unknown keys; ``where`` reads after the key, e.g. ``"in [sweep]"``."""
+    for key in table:
+        if key not in valid:
+            error = unknown_name("key", str(key), valid, where)
+            raise ConfigError(f"{error} (valid keys: {', '.join(valid)})")
+
+
+def _table(value: object, where: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a table, received {value!r} ({type(value).__name__})")
+    return value
+
+
+def _typed(value: object, hint: Any, what: str) -> Any:
+    """Check ``value`` against a field type: str, int, float, bool, tuple[str, ...], or a union of them."""
+    options = [a for a in typing.get_args(hint) if a is not type(None)] if isinstance(hint, types.UnionType) else [hint]
+    for option in options:
+        if typing.get_origin(option) is tuple:
+            if isinstance(value, list) and all(isinstance(v, str) for v in value):
+                return tuple(value)
+        elif option is float:
+            if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+                return float(value)
+        elif isinstance(value, option) and not (option is int and isinstance(value, bool)):
+            return value
+    expected = " or ".join("a list of strings" if typing.get_origin(o) is tuple else _TYPE_NAMES[o] for o in options)
+    raise ConfigError(f"{what}: expected {expected}, received {value!r} ({type(value).__name__})")
+
+
+def _build(cls: type, table: Mapping[str, Any], where: str, **given: Any) -> Any:
+    """Build the dataclass ``cls`` from a TOML table: known keys, typed values, required ones present."""
+    names = tuple(f.name for f in fields(cls) if f.init and f.name not in given)
+    _check_keys(table, names, f"in {where}")
+    hints = typing.get_type_hints(cls)
+    kwargs = dict(given)
+    for f in fields(cls):
+        if f.name in table:
+            kwargs[f.name] = _typed(table[f.name], hints[f.name], f"{where} {f.name}")
+        elif f.init and f.name not in given and f.default is MISSING and f.default_factory is MISSING:
+            raise ConfigError(f"{where}: {f.name} is missing")
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _qualified(key: str, where: str) -> None:
+    instance, dot, variable = key.partition(".")
+    if not (dot and instance and variable):
+        raise ConfigError(f"{where}: expected a key 'instance.variable' (e.g. \"plant.x0\"), received {key!r}")
+
+
+def _axes(table: Mapping[str, Any]) -> tuple[Axis, ...]:
+    axes = []
+    for key, entry in table.items():
+        where = f"[sweep.axes] {key!r}"
+        if key != SYSTEM_AXIS:
+            _qualified(key, where)
+        kinds = ("values", "linspace", "geomspace", "uniform", "loguniform")
+        entry = _table(entry, f"{where} (expected e.g. {{ values = [1.0, 2.0] }})")
+        _check_keys(entry, kinds, f"in {where}")
+        if len(entry) != 1:
+            raise ConfigError(f"{where}: expected exactly one of {', '.join(kinds)}, received {len(entry)}")
+        (kind, spec), = entry.items()
+        if not isinstance(spec, list):
+            raise ConfigError(f"{where} {kind}: expected a list, received {spec!r} ({type(spec).__name__})")
+        if key == SYSTEM_AXIS and (kind != "values" or not all(isinstance(v, str) for v in spec)):
+            raise ConfigError(f"{where}: expected values = [system names or .toml paths], received {kind} = {spec!r}")
+        try:
+            axes.append(Axis(key, kind, tuple(spec)))
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+    return tuple(axes)
+
+
+def _scalars(table: Mapping[str, Any], where: str) -> dict[str, Value]:
+    for key, value in table.items():
+        _qualified(key, where)
+        if not isinstance(value, bool | int | float | str) or (isinstance(value, float) and not math.isfinite(value)):
+            raise ConfigError(f"{where} {key!r}: expected a finite number, a boolean or a string, "
+                              f"received {value!r} ({type(value).__name__})")
+    return dict(table)
+
+
+def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpec:
+    """Build a :class:`SweepSpec` from a parsed sweep file (no FMU is read).
+
+    Args:
+        data: the parsed TOML.
+        path: the file (its stem is the default name; relative paths are relative to its folder).
+        text: the file's text, kept in the manifest.
+
+    Raises:
+        ConfigError: an unknown key, a wrong type or an inconsistent value, with its place.
+    """
+    valid = ("name", "description", "system", "simulation", "parameters", "record", "sweep", "metrics", "executor")
+    _check_keys(data, valid, "at the top level")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ConfigError(f"name: expected 1 to 100 letters, digits, '.', '_' or '-', starting with a letter or "
+                          f"digit (it names the folder results/<name>/, which must stay inside results/), "
+                          f"received {name!r}")
+    description = _typed(data.get("description", ""), str, "description")
+    system = data.get("system")
+    if system is not None and not isinstance(system, str | dict):
+        raise ConfigError(f"system: expected a built-in system name, a .toml path or a [system] table, "
+                          f"received {system!r} ({type(system).__name__})")
+    simulation = _table(data.get("simulation", {}), "[simulation]")
+    _check_keys(simulation, _SETTING_KEYS, "in [simulation]")
+    parameters = _scalars(_table(data.get("parameters", {}), "[parameters]"), "[parameters]")
+    record = _typed(data.get("record", ["*"]), tuple[str, ...], "record")
+
+    sweep_table = dict(_table(data.get("sweep", {}), "[sweep]"))
+    axes = _axes(_table(sweep_table.pop("axes", {}), "[sweep.axes]"))
+    sweep = _build(SweepSettings, sweep_table, "[sweep]", axes=axes)
+    keys = [a.key for a in axes]
+    if system is None and SYSTEM_AXIS not in keys:
+        raise ConfigError("system is missing: expected system = \"<built-in name or .toml path>\" at the top level, "
+                          "a [system] table, or a 'system' axis in [sweep.axes]")
+    if system is not None and SYSTEM_AXIS in keys:
+        raise ConfigError("system is given both at the top level and as an axis in [sweep.axes]; expected one of them")
+    for key in parameters:
+        if key in keys:
+            raise ConfigError(f"[parameters] {key!r} is also an axis in [sweep.axes]; expected it in one place only")
+
+    metrics = []
+    for signal, entry in _table(data.get("metrics", {}), "[metrics]").items():
+        where = f"[metrics] {signal!r}"
+        _qualified(signal, where)
+        metric = _build(MetricSpec, _table(entry, where), where, signal=signal)
+        if isinstance(metric.target, str):
+            _qualified(metric.target, f"{where} target")
+        metrics.append(metric)
+    executor = _build(ExecutorSettings, _table(data.get("executor", {}), "[executor]"), "[executor]")
+    return SweepSpec(Path(path), text, name, description, system, MappingProxyType(dict(simulation)),
+                     MappingProxyType(parameters), record, sweep, tuple(metrics), executor)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and type-check a sweep file (see :func:`parse_sweep`); every error names the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read the sweep file {path}: {exc.strerror}; expected a readable file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); expected a TOML file") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}; fix the syntax there") from None
+    try:
+        return parse_sweep(data, path, text)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+# -- checks against the FMUs -----------------------------------------------------------------
+
+def sha256_file(path: Path) -> str:
+    """The sha256 of a file's bytes, hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def check_archive(path: Path) -> None:
+    """Refuse an FMU archive with a member that would land outside its extraction folder.
+
+    Raises:
+        ConfigError: an absolute path, a drive, a backslash, a ``..`` component or a symbolic link.
+    """
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            name = info.filename
+            parts = PurePosixPath(name).parts
+            link = stat.S_ISLNK(info.external_attr >> 16)
+            if link or "\\" in name or ":" in name or name.startswith("/") or ".." in parts:
+                raise ConfigError(f"FMU {path}: archive member {name!r} would be extracted outside the FMU's "
+                                  f"folder; expected relative paths without '..' (refusing the archive)")
+
+
+def _load(label: str | Mapping[str, Any], base: Path, settings: Mapping[str, Any] | None) -> System:
+    if not isinstance(label, str):
+        return system_from_table(label, base, "system", settings)
+    if label.endswith(".toml") or "/" in label:
+        if not label.endswith(".toml"):
+            raise ConfigError(f"expected a built-in system ({', '.join(builtin_systems())}) or a .toml system "
+                              f"file, received {label!r}")
+        return load_system(base / label, settings)
+    return load_system(label, settings)
+
+
+def _system(label: str | Mapping[str, Any], spec: SweepSpec) -> System:
+    base = spec.path.parent
+    try:
+        return _load(label, base, dict(spec.simulation))
+    except ConfigError as exc:
+        error = exc
+    try:
+        own = _load(label, base, None)
+    except ConfigError:
+        raise error from None
+    # The system is fine on its own: the sweep's [simulation] table is to blame, so say so.
+    try:
+        own.with_settings(**spec.simulation)
+    except ConfigError as exc:
+        raise ConfigError(f"[simulation] (applied to the system's settings): {exc}") from None
+    raise error
+
+
+def _variable(models: Mapping[str, Model], key: str, where: str) -> tuple[str, Model, str]:
+    instance, _, name = key.partition(".")
+    if instance not in models:
+        raise unknown_name("instance", instance, models, f"in {where}")
+    models[instance].variable(instance, name, f"in {where}")
+    return instance, models[instance], name
+
+
+def _converter(models: Mapping[str, Model], key: str, where: str) -> typing.Callable[[Value], StartValue]:
+    instance, model, name = _variable(models, key, where)
+    variable = model.variables[name]
+
+    def convert(value: Value) -> StartValue:
+        # Strings are not parsed here as they are from the command line: a string in a
+        # sweep file is a String value, never a number in disguise.
+        if isinstance(value, str) and variable.type != "String":
+            raise ConfigError(f"{where}: {key} is {variable.type}; expected {_EXPECTED[variable.type]}, "
+                              f"received the string {value!r}")
+        try:
+            return check_start(model, instance, name, value, where)[1]
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+
+    return convert
+
+
+def _check_record(models: Mapping[str, Model], entry: str, where: str) -> None:
+    # The engine checks again when it builds a Simulator; this names the problem before any run.
+    if entry == "*":
+        return
+    instance, dot, name = entry.partition(".")
+    if not dot or not name:
+        raise ConfigError(f"{where}: expected 'instance.variable', 'instance.*' or '*', received {entry!r}")
+    if instance not in models:
+        raise unknown_name("instance", instance, models, f"in {where}")
+    if name != "*":
+        variable = models[instance].variable(instance, name, f"in {where}")
+        if variable.type not in TRANSFER_TYPES:
+            raise ConfigError(f"{where}: cannot record {entry} of type {variable.type}; "
+                              f"expected one of {', '.join(TRANSFER_TYPES)}")
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"results folder {out} is a file; expected a folder (remove the file or give --out DIR)")
+    if out.is_dir() and any(out.iterdir()) and not (out / "manifest.json").is_file():
+        raise ConfigError(f"results folder {out} is not empty and holds no manifest.json, so it is not a sweep's "
+                          f"results folder; expected an empty or new folder (give --out DIR)")
+
+
+def _fingerprint(plan: dict[str, Any]) -> str:
+    text = json.dumps(plan, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _recipe(system: System, fmus: Mapping[Path, str]) -> dict[str, Any]:
+    return {
+        "components": [[c.name, fmus[c.fmu], dict(c.start)] for c in system.components],
+        "connections": [[c.source, c.target] for c in system.connections],
+        "settings": {key: getattr(system.settings, key) for key in _SETTING_KEYS},
+    }
+
+
+def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None) -> SweepPlan:
+    """Check a loaded sweep against its FMUs and expand it; write nothing.
+
+    Args:
+        spec: the loaded sweep file.
+        out: the results folder; None means ``<cwd>/results/<name>``.
+        cwd: the folder that the default results folder is relative to (default: the
+            current directory).
+
+    Raises:
+        ConfigError: an unknown system, instance or variable (with the closest names), a value
+            of the wrong type, an unsafe FMU archive, or a results folder that cannot be used.
+    """
+    try:
+        return _prepare(spec, out, Path.cwd() if cwd is None else cwd)
+    except ConfigError as exc:
+        raise ConfigError(f"{spec.path}: {exc}") from None
+
+
+def _prepare(spec: SweepSpec, out: Path | None, cwd: Path) -> SweepPlan:
+    if out is None:
+        root = (cwd / "results").resolve()
+        out = root / spec.name
+        if out.resolve().parent != root:  # the name pattern already ensures it; a second lock on the door
+            raise ConfigError(f"name {spec.name!r} leads outside {root}; expected a plain folder name")
+    _check_out(out)
+    axis_of = {a.key: a for a in spec.sweep.axes}
+    labels: list[str | Mapping[str, Any]] = list(dict.fromkeys(axis_of[SYSTEM_AXIS].spec)) \
+        if SYSTEM_AXIS in axis_of else [spec.system]
+    systems: dict[str, System] = {}
+    converters: dict[str, dict[str, typing.Callable[[Value], StartValue]]] = {}
+    references = [m.target for m in spec.metrics if isinstance(m.target, str)]
+    record = tuple(dict.fromkeys((*spec.record, *(m.signal for m in spec.metrics), *references)))
+    for label in labels:
+        key = label if isinstance(label, str) else "system"
+        where = f"system {key!r}: " if isinstance(label, str) else "[system]: "
+        try:
+            system = _system(label, spec)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}{exc}") from None
+        models = check_system(system)
+        for component in system.components:
+            check_archive(models[component.name].path)
+        of = f" (system {key!r})" if len(labels) > 1 else ""
+        converters[key] = {
+            name: _converter(models, name, f"{table} {name!r}{of}")
+            for table, names in (("[parameters]", spec.parameters), ("[sweep.axes]", axis_of))
+            for name in names if name != SYSTEM_AXIS}
+        for entry in spec.record:
+            _check_record(models, entry, f"record{of}")
+        for metric in spec.metrics:
+            place = f"[metrics] {metric.signal!r}{of}"
+            for signal in [metric.signal, *([metric.target] if isinstance(metric.target, str) else [])]:
+                _, model, name = _variable(models, signal, place)
+                if model.variables[name].type != "Real":
+                    raise ConfigError(f"{place}: {signal} is {model.variables[name].type}; expected a Real variable")
+        systems[key] = system
+
+    runs = []
+    for index, point in enumerate(expand(spec.sweep)):
+        label = point.get(SYSTEM_AXIS, next(iter(systems)))
+        convert = converters[label]
+        overrides = {name: convert[name](value) for name, value in spec.parameters.items()}
+        overrides |= {name: convert[name](value) for name, value in point.items() if name != SYSTEM_AXIS}
+        runs.append(Run(index, label, MappingProxyType(point), MappingProxyType(overrides)))
+
+    paths = dict.fromkeys(c.fmu for system in systems.values() for c in system.components)
+    fmus = {path: sha256_file(path) for path in paths}
+    fingerprint = _fingerprint({
+        "systems": {label: _recipe(system, fmus) for label, system in systems.items()},
+        "runs": [[r.system, dict(r.overrides)] for r in runs],
+        "record": list(record),
+        "metrics": [[m.signal, m.target, m.band, m.effort] for m in spec.metrics],
+    })
+    return SweepPlan(spec, out, MappingProxyType(systems), tuple(runs), MappingProxyType(fmus), record, fingerprint)
