@@ -31,8 +31,12 @@ crashes on a second instantiation of a slave class that derives from Fmi2Slave i
 
 Per step the engine makes, per component, at most one set call per FMI type for its inputs,
 the doStep, and one get call per FMI type for its connected and recorded variables, into
-preallocated buffers through ctypes arrays of value references prepared once. Every Real
-value read is checked for NaN/inf at every step. Nothing here knows which FMU it runs.
+preallocated buffers through ctypes arrays of value references prepared once. It calls the
+FMI functions themselves (ctypes, statuses checked here), not fmpy's Python wrappers around
+them. Connected variables and recorded Reals are read at every step, and every Real value
+read is checked for NaN/inf at every step; a recorded Integer or Boolean that is not
+connected is read only on the steps that end on the output grid, the only values of it that
+are recorded (it cannot be NaN, so nothing else needs it). Nothing here knows which FMU it runs.
 """
 
 from __future__ import annotations
@@ -64,6 +68,7 @@ from fmpy.fmi2 import (
     fmi2Boolean,
     fmi2True,
     fmi2ValueReference,
+    fmi2Warning,
 )
 from fmpy.logging import addLoggerProxy
 from fmpy.model_description import ScalarVariable
@@ -152,10 +157,10 @@ class _Failure(Exception):
         self.rows = rows
 
     @classmethod
-    def of_call(cls, exc: FMICallException, instance: str | None, time: float, rows: int,
+    def of_call(cls, function: str, status: int, instance: str | None, time: float, rows: int,
                 during: str = "") -> _Failure:
-        """The failure of an FMI call that returned discard, error or fatal."""
-        return cls(instance, time, f"{exc.function} returned {_STATUS[exc.status]}{during}", rows)
+        """The failure of the FMI call ``function`` that returned ``status`` (discard, error or fatal)."""
+        return cls(instance, time, f"{function} returned {_STATUS[status]}{during}", rows)
 
 
 def _dispatch(environment: int | None, instance: bytes | None, status: int, category: bytes | None,
@@ -306,17 +311,24 @@ class Simulator:
                 seen.add((instance, variable.name))
                 reads[instance][_KINDS[variable.type][0]].append(variable)
 
+        connected = {(instance, variable.name) for instance, variable in sources}
+
         self._values: dict[str, np.ndarray] = {}
         self._names: dict[str, list[str]] = {}
         position: dict[tuple[str, str], int] = {}
-        self._read_plan: dict[str, list[tuple[str, list[int], int, int]]] = {c.name: [] for c in system.components}
+        # (kind, value references, offset, count, count read at every step): the connected
+        # variables come first, so the ones read at every step are a prefix.
+        self._read_plan: dict[str, list[tuple[str, list[int], int, int, int]]] = {
+            c.name: [] for c in system.components}
         for kind in _KIND_ORDER:
             names: list[str] = []
             for component in system.components:
                 variables = reads[component.name][kind]
+                every = len(variables) if kind == "Real" else \
+                    sum((component.name, v.name) in connected for v in variables)
                 if variables:
                     self._read_plan[component.name].append(
-                        (kind, [v.valueReference for v in variables], len(names), len(variables)))
+                        (kind, [v.valueReference for v in variables], len(names), len(variables), every))
                 for variable in variables:
                     position[(component.name, variable.name)] = len(names)
                     names.append(f"{component.name}.{variable.name}")
@@ -378,32 +390,48 @@ class Simulator:
         return fmu
 
     def _build_sequences(self) -> None:
-        """Prepare, once, the tuples the step loops unpack: bound calls, handles, ctypes arrays."""
-        writes, reads = {}, {}
+        """Prepare, once, the tuples the step loops unpack: C functions, handles, ctypes arrays.
+
+        Two versions of the reads: ``step`` for the steps inside an output interval, ``grid``
+        (everything) for the steps that end on the output grid and for t0.
+        """
+        # fmpy's FMU2Slave methods add a Python call, an argument tuple and a dict lookup per
+        # call around the C function they wrap (fmpy.fmi1._FMU._call): the loops call the C
+        # functions (fmu.dll, argument types set by fmpy) and check the statuses themselves.
+        writes, reads = {}, {"step": {}, "grid": {}}
         for name, fmu in self._fmus.items():
             ops = []
             for kind, vrs, idx in self._write_plan[name]:
-                values, ctype = self._values[kind], _KINDS[kind][1]
+                values, ctype, function = self._values[kind], _KINDS[kind][1], f"fmi2Set{kind}"
                 vr = (fmi2ValueReference * len(vrs))(*vrs)
                 if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-                    ops.append((None, None, None, getattr(fmu, f"fmi2Set{kind}"), vr, len(vrs),
-                                _pointer(values, int(idx[0]), ctype)))
+                    ops.append((None, None, None, getattr(fmu.dll, function), vr, len(vrs),
+                                _pointer(values, int(idx[0]), ctype), function))
                 else:
                     buffer = np.zeros(len(vrs), dtype=values.dtype)
-                    ops.append((values, idx, buffer, getattr(fmu, f"fmi2Set{kind}"), vr, len(vrs),
-                                _pointer(buffer, 0, ctype)))
+                    ops.append((values, idx, buffer, getattr(fmu.dll, function), vr, len(vrs),
+                                _pointer(buffer, 0, ctype), function))
             writes[name] = tuple(ops)
-            reads[name] = tuple(
-                (getattr(fmu, f"fmi2Get{kind}"), (fmi2ValueReference * n)(*vrs), n,
-                 _pointer(self._values[kind], offset, _KINDS[kind][1]))
-                for kind, vrs, offset, n in self._read_plan[name])
+            for when in ("step", "grid"):
+                ops = []
+                for kind, vrs, offset, n, every in self._read_plan[name]:
+                    count = every if when == "step" else n
+                    if count:
+                        function = f"fmi2Get{kind}"
+                        ops.append((getattr(fmu.dll, function), (fmi2ValueReference * count)(*vrs[:count]), count,
+                                    _pointer(self._values[kind], offset, _KINDS[kind][1]), function))
+                reads[when][name] = tuple(ops)
         order = self.system.order
-        self._gauss_seidel = tuple(
-            (name, self._fmus[name].fmi2DoStep, self._fmus[name].component, writes[name], reads[name])
-            for name in order)
+        self._gauss_seidel = {
+            when: tuple((name, self._fmus[name].dll.fmi2DoStep, self._fmus[name].component, writes[name],
+                         reads[when][name]) for name in order)
+            for when in ("step", "grid")}
         self._jacobi_writes = tuple((name, self._fmus[name].component, writes[name]) for name in order if writes[name])
-        self._jacobi_steps = tuple((name, self._fmus[name].fmi2DoStep, self._fmus[name].component) for name in order)
-        self._read_all = tuple((name, self._fmus[name].component, reads[name]) for name in order if reads[name])
+        self._jacobi_steps = tuple((name, self._fmus[name].dll.fmi2DoStep, self._fmus[name].component)
+                                   for name in order)
+        self._read_all = {
+            when: tuple((name, self._fmus[name].component, reads[when][name]) for name in order if reads[when][name])
+            for when in ("step", "grid")}
         # sum() over a memoryview is the cheapest finite check per step (a few 0.1 us): NaN
         # and inf propagate into the sum; a finite overflow is sorted out by _check_finite.
         self._real_view = memoryview(self._values["Real"])
@@ -484,11 +512,13 @@ class Simulator:
                 for setter, vrs, values in starts[instance]:
                     getattr(fmu, setter)(vrs, values)
                 fmu.exitInitializationMode()
-            for instance, component, reads in self._read_all:
-                for getter, vr, n, pointer in reads:
-                    getter(component, vr, n, pointer)
+            for instance, component, reads in self._read_all["grid"]:
+                for getter, vr, n, pointer, function in reads:
+                    status = getter(component, vr, n, pointer)
+                    if status > fmi2Warning:
+                        raise _Failure.of_call(function, status, instance, t0, 0, " during initialization")
         except FMICallException as exc:
-            raise _Failure.of_call(exc, instance, t0, 0, " during initialization") from None
+            raise _Failure.of_call(exc.function, exc.status, instance, t0, 0, " during initialization") from None
         finally:
             self._used = True
         self._check_finite(0, targets)
@@ -497,56 +527,64 @@ class Simulator:
 
     def _loop_gauss_seidel(self, targets: tuple) -> None:
         settings = self.system.settings
-        t0, h, every = settings.start_time, settings.step_size, settings.output_every
-        sequence, view, take, isfinite = self._gauss_seidel, self._real_view, np.take, math.isfinite
-        instance, k, row = None, 0, 1
-        try:
-            for row in range(1, settings.n_outputs):
-                first = (row - 1) * every
-                for k in range(first, first + every):
-                    t = t0 + k * h
-                    for instance, do_step, component, writes, reads in sequence:
-                        for values, idx, buffer, setter, vr, n, pointer in writes:
-                            if idx is not None:
-                                take(values, idx, out=buffer)
-                            setter(component, vr, n, pointer)
-                        do_step(component, t, h, fmi2True)
-                        for getter, vr, n, pointer in reads:
-                            getter(component, vr, n, pointer)
-                    if not isfinite(sum(view)):
-                        self._check_finite(k + 1, targets)
-                for values, idx, out in targets:
-                    take(values, idx, out=out[row])
-        except FMICallException as exc:
-            raise _Failure.of_call(exc, instance, t0 + k * h, row) from None
+        t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
+        inside, grid = self._gauss_seidel["step"], self._gauss_seidel["grid"]
+        view, take, isfinite = self._real_view, np.take, math.isfinite
+        for row in range(1, settings.n_outputs):
+            first = (row - 1) * every
+            last = first + every - 1
+            for k in range(first, last + 1):
+                t = t0 + k * h
+                for instance, do_step, component, writes, reads in grid if k == last else inside:
+                    for values, idx, buffer, setter, vr, n, pointer, function in writes:
+                        if idx is not None:
+                            take(values, idx, out=buffer)
+                        status = setter(component, vr, n, pointer)
+                        if status > fmi2Warning:
+                            raise of_call(function, status, instance, t, row)
+                    status = do_step(component, t, h, fmi2True)
+                    if status > fmi2Warning:
+                        raise of_call("fmi2DoStep", status, instance, t, row)
+                    for getter, vr, n, pointer, function in reads:
+                        status = getter(component, vr, n, pointer)
+                        if status > fmi2Warning:
+                            raise of_call(function, status, instance, t, row)
+                if not isfinite(sum(view)):
+                    self._check_finite(k + 1, targets)
+            for values, idx, out in targets:
+                take(values, idx, out=out[row])
 
     def _loop_jacobi(self, targets: tuple) -> None:
         settings = self.system.settings
-        t0, h, every = settings.start_time, settings.step_size, settings.output_every
+        t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
+        set_all, step_all = self._jacobi_writes, self._jacobi_steps
+        inside, grid = self._read_all["step"], self._read_all["grid"]
         take, isfinite, view = np.take, math.isfinite, self._real_view
-        set_all, step_all, get_all = self._jacobi_writes, self._jacobi_steps, self._read_all
-        instance, k, row = None, 0, 1
-        try:
-            for row in range(1, settings.n_outputs):
-                first = (row - 1) * every
-                for k in range(first, first + every):
-                    t = t0 + k * h
-                    for instance, component, writes in set_all:
-                        for values, idx, buffer, setter, vr, n, pointer in writes:
-                            if idx is not None:
-                                take(values, idx, out=buffer)
-                            setter(component, vr, n, pointer)
-                    for instance, do_step, component in step_all:
-                        do_step(component, t, h, fmi2True)
-                    for instance, component, reads in get_all:
-                        for getter, vr, n, pointer in reads:
-                            getter(component, vr, n, pointer)
-                    if not isfinite(sum(view)):
-                        self._check_finite(k + 1, targets)
-                for values, idx, out in targets:
-                    take(values, idx, out=out[row])
-        except FMICallException as exc:
-            raise _Failure.of_call(exc, instance, t0 + k * h, row) from None
+        for row in range(1, settings.n_outputs):
+            first = (row - 1) * every
+            last = first + every - 1
+            for k in range(first, last + 1):
+                t = t0 + k * h
+                for instance, component, writes in set_all:
+                    for values, idx, buffer, setter, vr, n, pointer, function in writes:
+                        if idx is not None:
+                            take(values, idx, out=buffer)
+                        status = setter(component, vr, n, pointer)
+                        if status > fmi2Warning:
+                            raise of_call(function, status, instance, t, row)
+                for instance, do_step, component in step_all:
+                    status = do_step(component, t, h, fmi2True)
+                    if status > fmi2Warning:
+                        raise of_call("fmi2DoStep", status, instance, t, row)
+                for instance, component, reads in grid if k == last else inside:
+                    for getter, vr, n, pointer, function in reads:
+                        status = getter(component, vr, n, pointer)
+                        if status > fmi2Warning:
+                            raise of_call(function, status, instance, t, row)
+                if not isfinite(sum(view)):
+                    self._check_finite(k + 1, targets)
+            for values, idx, out in targets:
+                take(values, idx, out=out[row])
 
     def _check_finite(self, k: int, targets: tuple) -> None:
         """Raise _Failure naming the non-finite Real values after step k (the sum may only overflow)."""
@@ -571,7 +609,7 @@ class Simulator:
             for instance, fmu in self._fmus.items():
                 fmu.terminate()
         except FMICallException as exc:
-            raise _Failure.of_call(exc, instance, self.system.settings.end_time, rows) from None
+            raise _Failure.of_call(exc.function, exc.status, instance, self.system.settings.end_time, rows) from None
 
     def _result(self, time: np.ndarray, records: dict[str, np.ndarray], rows: int, complete: bool) -> Result:
         columns = {kind: 0 for kind in _KIND_ORDER}
