@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from .errors import unknown_name
@@ -156,8 +157,8 @@ def _heat_map(folder: Path, metric: str, frame: pd.DataFrame, rows: str, columns
     figure, panels = _grid(len(groups), size=(5.0, 4.2))
     for (name, part), ax in zip(groups, panels):
         table = part.pivot_table(index=rows, columns=columns, values=metric, aggfunc="mean", dropna=False)
-        image = ax.imshow(np.ma.masked_invalid(table.to_numpy(dtype=np.float64)), origin="lower", aspect="auto")
-        image.cmap.set_bad("lightgrey")
+        image = ax.imshow(np.ma.masked_invalid(table.to_numpy(dtype=np.float64)), origin="lower", aspect="auto",
+                          cmap=colormaps["viridis"].with_extremes(bad="lightgrey"))
         ax.set_xticks(range(len(table.columns)), [f"{v:.3g}" for v in table.columns], rotation=45, fontsize=7)
         ax.set_yticks(range(len(table.index)), [f"{v:.3g}" for v in table.index], fontsize=7)
         ax.set_xlabel(columns)

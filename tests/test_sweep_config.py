@@ -341,3 +341,15 @@ def test_generated_grid_files_expand_to_the_product(scratch: Path, axes: list) -
     path = scratch / "grid.toml"
     path.write_text(doc(axes=lines), encoding="utf-8")
     assert load_sweep(path).sweep.n_runs == math.prod(n for _, n in axes)
+
+
+EXAMPLES = Path(__file__).parent.parent / "sweeps"
+
+
+@pytest.mark.parametrize(("example", "runs"), [
+    ("cart_pendulum_paper", 4), ("quadcopter_paper", 4), ("cart_pendulum_gains", 16),
+    ("cart_pendulum_disturbance", 10), ("cart_pendulum_mass_mismatch", 16), ("cart_pendulum_initial_conditions", 20)])
+def test_the_example_sweeps_are_valid(example: str, runs: int, tmp_path: Path) -> None:
+    plan = prepare(load_sweep(EXAMPLES / f"{example}.toml"), tmp_path / "out")
+    assert (plan.spec.name, len(plan.runs)) == (example, runs)
+    assert not (tmp_path / "out").exists()

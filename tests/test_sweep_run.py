@@ -305,3 +305,17 @@ def test_progress_bar_on_a_terminal(work: Path) -> None:
     shown = terminal.getvalue()
     assert "run 1 failed: f at t = 0.05: fmi2DoStep returned discard" in shown
     assert re.search(r"faulty: 100%.*\| 3/3 \[.*run/s, failed=1, remaining=0\]", shown), shown
+
+
+def test_report_of_a_grid_draws_envelopes_and_heat_maps(work: Path) -> None:
+    text = faulty([0], stop=0.2, name="grid").replace('mode = "zip"', 'mode = "grid"').replace(
+        '"f.mode" = { values = [0] }\n"f.rate" = { values = [1.0] }',
+        '"f.rate" = { linspace = [1.0, 4.0, 4] }\n"f.x0" = { values = [1.0, 2.0, 3.0] }')
+    (work / "grid.toml").write_text(text + "[executor]\nworkers = 2\n")
+    orchestrate("grid.toml", "--out", "grid", cwd=work)
+    orchestrate("report", "grid", cwd=work)
+    plots = sorted(p.name for p in (work / "grid" / "plots").glob("*.png"))
+    assert plots == ["heatmap_f.x.iae.png", "heatmap_f.x.settling_time.png", "metrics_vs_f.rate.png",
+                     "metrics_vs_f.x0.png", "time_f.x.png"]
+    table = summary(work / "grid")
+    assert len(table) == 12 and list(table["f.x0"][:3]) == [1.0, 2.0, 3.0]  # the last axis varies fastest
