@@ -384,3 +384,35 @@ def plot_sweeps(sweeps: Sequence[SettlingSweep], path: str | Path) -> Path:
     out = Path(path)
     fig.savefig(out, dpi=120)
     return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m controllers.settling OUT.png``: the fixed-time study of the cart-pendulum's default gains.
+
+    Draws the manifold (47) and the reaching law (51) of the default NSTSMC
+    (controllers/cart_pendulum_params.py) against their bounds, and prints the bounds and the
+    worst simulated time as a Markdown table.
+    """
+    import argparse
+
+    from .cart_pendulum_params import parameters
+
+    parser = argparse.ArgumentParser(prog="python -m controllers.settling", description=main.__doc__.split("\n")[0])
+    parser.add_argument("out", type=Path, help="PNG to write")
+    parser.add_argument("--band", type=float, default=DEFAULT_BAND, help="band |s| <= band (default %(default)g)")
+    args = parser.parse_args(argv)
+    p = {name: par.default for name, par in parameters("nstsmc").items()}
+    manifold = FixedTimeGains(*(p[f"{g}1"] for g in ("alpha", "beta", "mu", "eta", "rho", "eps")), name="1")
+    reaching = ReachingGains(p["alpha_bar"], p["beta_bar"], p["mu_bar"], p["eta_bar"])
+    sweeps = [settling_sweep(manifold, args.band), settling_sweep(reaching, args.band)]
+    plot_sweeps(sweeps, args.out)
+    print("| law | " + " | ".join(sweeps[0].bounds) + " | worst simulated, s0 = 1e6 |")
+    print("|---" * (len(sweeps[0].bounds) + 2) + "|")
+    for sw in sweeps:
+        cells = [f"{sw.bounds.get(label, float('nan')):.4g}" for label in sweeps[0].bounds]
+        print(f"| {sw.name} | " + " | ".join(cells) + f" | {sw.t_sim[-1]:.4g} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
