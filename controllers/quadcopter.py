@@ -58,7 +58,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import NamedTuple, Protocol
 
 from .errors import ControllerError, require
@@ -287,6 +287,18 @@ class FlightReference:
         return FlightSample(_product(e, sine_x.derivatives(t)), _product(e, sine_y.derivatives(t)), z, psi)
 
 
+@lru_cache(maxsize=64)
+def _accelerations(reference: FlightReference, points: int) -> tuple[float, float]:
+    """min z*'' and max(|x*''|, |y*''|) sampled over the ramp and one lap.
+
+    Cached: 801 samples take about 40 ms, which every law built from the same reference
+    (every run of a sweep, every reset of an FMU) would pay again.
+    """
+    span = reference.ramp + reference.period
+    samples = [reference.sample(span * i / (points - 1)) for i in range(points)]
+    return min(s.z[2] for s in samples), max(max(abs(s.x[2]), abs(s.y[2])) for s in samples)
+
+
 def check_reference(reference: FlightReference, g: float, a_max: float, points: int = 801) -> None:
     """Check that the laws can follow ``reference`` exactly (sampled over the ramp and one lap).
 
@@ -294,12 +306,10 @@ def check_reference(reference: FlightReference, g: float, a_max: float, points: 
         GainError: g + z*'' drops below g/2 (the x, y laws divide by it), or |x*''|, |y*''|
             exceed a_max/2, the linear zone of the clamp (the clamp would bend the path).
     """
-    span = reference.ramp + reference.period
-    samples = [reference.sample(span * i / (points - 1)) for i in range(points)]
-    lowest = min(g + s.z[2] for s in samples)
+    lowest_z, largest = _accelerations(reference, points)
+    lowest = g + lowest_z
     require("ref_ramp", reference.ramp, lowest >= 0.5 * g,
             f"long enough that g + z*'' >= g/2 (lowest g + z*'' = {lowest:.3g} m/s^2)")
-    largest = max(max(abs(s.x[2]), abs(s.y[2])) for s in samples)
     require("a_max", a_max, largest <= 0.5 * a_max,
             f">= 2 max|x*''|, |y*''| = {2.0 * largest:.3g} m/s^2 (the reference's acceleration "
             f"must stay in the clamp's linear zone)")
