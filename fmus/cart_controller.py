@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 from functools import partial
-
-from pythonfmu import Fmi2Slave
+from typing import Any
 
 from controllers.cart_pendulum_params import cart_pendulum_law, parameters
 from fmus.controller_adapter import ControllerAdapter, Output
-from fmus.fmi import Var
+from fmus.slave import Kit, Var
 
 __all__ = ["STATES", "SLIDING_OUTPUTS", "LQR_OUTPUTS", "cart_controller"]
 
@@ -41,6 +40,13 @@ LQR_OUTPUTS: tuple[Output, ...] = (
 )
 
 
-def cart_controller(slave: Fmi2Slave, kind: str, outputs: tuple[Output, ...]) -> ControllerAdapter:
-    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum_params`)."""
-    return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs)
+def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit | None = None) -> ControllerAdapter:
+    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum_params`).
+
+    Args:
+        slave: the FMU object, in its ``__init__``.
+        kind: the controller kind, e.g. ``"nstsmc"``.
+        outputs: :data:`SLIDING_OUTPUTS` or :data:`LQR_OUTPUTS`.
+        kit: the FMI version's variable registration; None means FMI 2.0.
+    """
+    return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit)

@@ -6,20 +6,19 @@ the law's step result, and the law's parameter table (name -> default, unit, des
 Sampled-data timing (design.md): ``do_step(t_k, h)`` samples the inputs, computes, and the
 outputs hold the result from then on; before the first step every output is 0.
 
-Each FMU script declares ``class Name(Fmi2Slave):`` itself and delegates to an adapter:
-pythonfmu 0.7 locates the FMU class by that line, and a subclass of a shared Fmi2Slave base
-fails on its second instantiation in a process (tests/test_fmu_lifecycle.py).
+Each FMU script declares ``class Name(Fmi2Slave):`` (FMI 3.0: ``Fmi3Slave``) itself and
+delegates to an adapter: pythonfmu 0.7 locates the FMU class by that line, and a subclass of a
+shared Fmi2Slave base fails on its second instantiation in a process
+(tests/test_fmu_lifecycle.py). The adapter works on either FMI version (:class:`fmus.slave.Kit`)
+and keeps the FMU state whole, the law's memories included (:func:`fmus.slave.keep_state`).
 """
 
 from __future__ import annotations
 
 from typing import Any, Callable, Mapping, Sequence
 
-from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
-
 from controllers.errors import ControllerError
-from fmus.fmi import Var, boolean, guard, integer, real
+from fmus.slave import Kit, Status, Var, guard, keep_state, resolve_kit
 
 __all__ = ["Output", "ControllerAdapter"]
 
@@ -36,10 +35,12 @@ class ControllerAdapter:
         table: the law's parameters: name -> object with ``default``, ``unit``, ``description``.
         inputs: the sampled inputs, in the order the law's state tuple uses.
         outputs: the outputs and how to read each off a step result.
+        kit: the FMI version's variable registration; None means FMI 2.0.
     """
 
-    def __init__(self, slave: Fmi2Slave, build: Callable[..., Any], table: Mapping[str, Any],
-                 inputs: Sequence[Var], outputs: Sequence[Output]) -> None:
+    def __init__(self, slave: Any, build: Callable[..., Any], table: Mapping[str, Any],
+                 inputs: Sequence[Var], outputs: Sequence[Output], kit: Kit | None = None) -> None:
+        kit = resolve_kit(kit)
         self._slave = slave
         self._build = build
         self._table = table
@@ -47,16 +48,18 @@ class ControllerAdapter:
         self._law: Any = None
         self._out: Any = None
         for v in inputs:
-            real(slave, v.name, "input", 0.0, v.unit, f"sampled plant output: {v.description}")
+            kit.real(slave, v.name, "input", 0.0, v.unit, f"sampled plant output: {v.description}")
         for v, read in outputs:
-            real(slave, v.name, "output", 0.0, v.unit, v.description, getter=lambda read=read: self._read(read))
+            kit.real(slave, v.name, "output", 0.0, v.unit, v.description, getter=lambda read=read: self._read(read))
         for name, par in table.items():
             if isinstance(par.default, bool):
-                boolean(slave, name, "parameter", par.default, par.description)
+                kit.boolean(slave, name, "parameter", par.default, par.description)
             elif isinstance(par.default, int):
-                integer(slave, name, "parameter", par.default, f"{par.description} [{par.unit}]")
+                kit.integer(slave, name, "parameter", par.default, f"{par.description} [{par.unit}]")
             else:
-                real(slave, name, "parameter", par.default, par.unit, par.description)
+                kit.real(slave, name, "parameter", par.default, par.unit, par.description)
+        # The law carries the RBF weights and the fractional memories: part of the FMU state.
+        keep_state(slave, self, ("_law", "_out"))
 
     def _read(self, read: Callable[[Any], float]) -> float:
         return 0.0 if self._out is None else read(self._out)
@@ -80,7 +83,7 @@ class ControllerAdapter:
             try:
                 out = self._law.step(current_time, state, step_size)
             except ControllerError as err:  # outside the law's domain: discard, the instance stays usable
-                slave.log(f"{slave.instance_name}: t = {current_time!r} s: {err}", Fmi2Status.error)
+                slave.log(f"{slave.instance_name}: t = {current_time!r} s: {err}", Status.error)
                 return False
         self._out = out
         return True

@@ -2,8 +2,7 @@
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
-from fmus.fmi import PlantAdapter, Var
-from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.cart_plant import cart_plant
 
 __all__ = ["CartPendulum"]
 
@@ -17,27 +16,7 @@ class CartPendulum(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._plant = PlantAdapter(
-            self, dynamics, CartPendulumParams,
-            inputs=[Var("F", "N", "horizontal force on the cart")],
-            states=[
-                Var("x", "m", "cart position"),
-                Var("v", "m/s", "cart velocity"),
-                Var("theta", "rad", "rod angle from the upright, positive towards +x"),
-                Var("omega", "rad/s", "rod angular velocity"),
-            ],
-            params=[
-                Var("M", "kg", "cart mass, > 0"),
-                Var("m", "kg", "rod mass, > 0"),
-                Var("l", "m", "rod half-length (pivot to centre of mass), > 0"),
-                Var("g", "m/s2", "gravitational acceleration, >= 0"),
-                Var("friction_cart", "N.s/m", "viscous friction coefficient of the cart, >= 0"),
-                Var("friction_pivot", "N.m.s/rad", "viscous friction coefficient at the pivot, >= 0"),
-                Var("disturbance_amplitude", "N", "amplitude A of the force disturbance A sin(2 pi f t)"),
-                Var("disturbance_frequency", "Hz", "frequency f of the force disturbance, >= 0"),
-            ],
-            max_substep=1e-3,
-        )
+        self._plant = cart_plant(self)
 
     def exit_initialization_mode(self):
         self._plant.initialize()

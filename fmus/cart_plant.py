@@ -1,0 +1,41 @@
+"""The cart-pendulum plant FMU's interface (paper (42)), for its FMI 2.0 and FMI 3.0 builds."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.slave import Kit, PlantAdapter, Var
+
+__all__ = ["cart_plant"]
+
+
+def cart_plant(slave: Any, kit: Kit | None = None) -> PlantAdapter:
+    """The adapter of the cart-pendulum plant: F in; x, v, theta, omega out; (42)'s parameters.
+
+    Args:
+        slave: the FMU object, in its ``__init__``.
+        kit: the FMI version's variable registration; None means FMI 2.0.
+    """
+    return PlantAdapter(
+        slave, dynamics, CartPendulumParams,
+        inputs=[Var("F", "N", "horizontal force on the cart")],
+        states=[
+            Var("x", "m", "cart position"),
+            Var("v", "m/s", "cart velocity"),
+            Var("theta", "rad", "rod angle from the upright, positive towards +x"),
+            Var("omega", "rad/s", "rod angular velocity"),
+        ],
+        params=[
+            Var("M", "kg", "cart mass, > 0"),
+            Var("m", "kg", "rod mass, > 0"),
+            Var("l", "m", "rod half-length (pivot to centre of mass), > 0"),
+            Var("g", "m/s2", "gravitational acceleration, >= 0"),
+            Var("friction_cart", "N.s/m", "viscous friction coefficient of the cart, >= 0"),
+            Var("friction_pivot", "N.m.s/rad", "viscous friction coefficient at the pivot, >= 0"),
+            Var("disturbance_amplitude", "N", "amplitude A of the force disturbance A sin(2 pi f t)"),
+            Var("disturbance_frequency", "Hz", "frequency f of the force disturbance, >= 0"),
+        ],
+        max_substep=1e-3,
+        kit=kit,
+    )

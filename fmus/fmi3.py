@@ -1,0 +1,35 @@
+"""FMI 3.0 (pythonfmu3) variable registration with units: the :class:`fmus.slave.Kit` :data:`FMI3`.
+
+pythonfmu3 0.3 handles Python's results as pythonfmu 0.7 does (its C++ layer is the same
+code, read there): an exception makes the call return fmi3Fatal and releases the slave's
+objects once too often (:func:`fmus.slave.guard` covers it), a falsy ``do_step`` result is
+fmi3Discard, and ``slave.log`` messages reach the host's logMessage callback with logging on.
+FMI 3.0 names the types Float64, Int32 and Boolean; the adapters keep saying real, integer,
+boolean. Units are written as ``unit`` attributes; :mod:`fmus.build` adds the
+UnitDefinitions. FMI 3.0 also requires one independent variable: :func:`independent_time`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Initial, Fmi3Variability, Float64, Int32
+
+from fmus.slave import Kit
+
+__all__ = ["FMI3", "independent_time"]
+
+FMI3 = Kit(Float64, Int32, Boolean, Fmi3Causality, Fmi3Variability, Fmi3Initial)
+"""The FMI 3.0 variable registration (pythonfmu3)."""
+
+
+def independent_time(slave: Any) -> None:
+    """Register the independent variable ``time`` [s], kept in ``slave.time``.
+
+    The FMU class sets it in ``setup_experiment`` (the start time) and after each successful
+    ``do_step`` (the step's end).
+    """
+    slave.time = 0.0
+    slave.register_variable(Float64("time", unit="s", causality=Fmi3Causality.independent,
+                                    variability=Fmi3Variability.continuous,
+                                    description="independent variable: time of the last communication point"))

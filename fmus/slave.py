@@ -1,0 +1,313 @@
+"""What every FMU adapter shares whatever its FMI version: variables, error paths, state, the plant.
+
+pythonfmu (FMI 2.0, :mod:`fmus.fmi`) and pythonfmu3 (FMI 3.0, :mod:`fmus.fmi3`) differ only in
+their variable classes; their slaves log, fail and keep state the same way, so everything here
+works on either. The version-specific part comes in as a :class:`Kit` (``fmus.fmi.FMI2`` or
+``fmus.fmi3.FMI3``). Nothing here imports pythonfmu or pythonfmu3: an FMU carries only one
+of them.
+
+Error paths (what pythonfmu 0.7 and pythonfmu3 0.3 do with exceptions: ``fmus/fmi.py``):
+:func:`guard` logs an exception as an error message and makes the fmiFatal it causes safe to
+free or reset; :func:`check_finite` turns a non-finite state into a discarded step.
+
+State (fmi2GetFMUstate / fmi2SetFMUstate, fmi3GetFMUState / fmi3SetFMUState): both packages
+call the slave's ``_get_fmu_state()`` and ``_set_fmu_state(state)`` and keep the returned
+object as the FMU state. Their defaults save only the variables' values; :func:`keep_state`
+replaces them with deep copies of everything the instance holds, so a rolled-back instance
+reruns bit for bit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import ctypes
+import dataclasses
+import math
+from enum import IntEnum
+from typing import Any, Callable, Iterator, NamedTuple, Sequence
+
+from fmus.plants.integrate import Dynamics, rk4
+from fmus.plants.validation import FINITE, POSITIVE, check
+
+__all__ = ["Var", "Kit", "Status", "resolve_kit", "guard", "check_finite", "keep_state", "PlantAdapter"]
+
+
+class Var(NamedTuple):
+    """Name, unit and description of one FMU variable."""
+
+    name: str
+    unit: str
+    description: str
+
+
+_CAUSALITIES = ("parameter", "calculatedParameter", "input", "output")
+
+
+class Kit:
+    """The variable registration of one FMI version, from its package's variable classes and enums.
+
+    Values live in attributes of the slave named as the variables (outputs may compute theirs
+    with a getter instead). Parameters are fixed, inputs and outputs continuous (Reals) or
+    discrete (Integers, Booleans), calculated parameters calculated.
+
+    Args:
+        real_type: the Real (FMI 3.0: Float64) class; called with ``unit=`` too.
+        integer_type: the Integer (Int32) class.
+        boolean_type: the Boolean class.
+        causality: the package's causality enum.
+        variability: the package's variability enum.
+        initial: the package's initial enum.
+    """
+
+    def __init__(self, real_type: type, integer_type: type, boolean_type: type, causality: Any,
+                 variability: Any, initial: Any) -> None:
+        self._types = {"real": real_type, "integer": integer_type, "boolean": boolean_type}
+        self._causality = causality
+        self._variability = variability
+        self._initial = initial
+
+    def _register(self, slave: Any, kind: str, name: str, causality: str, start: Any, description: str,
+                  getter: Callable[[], Any] | None, **extra: Any) -> None:
+        if causality not in _CAUSALITIES:
+            raise ValueError(f"causality of {name}: expected one of {', '.join(_CAUSALITIES)}, "
+                             f"received {causality!r}")
+        if getter is None:
+            setattr(slave, name, start)
+        elif causality not in ("output", "calculatedParameter"):
+            raise ValueError(f"getter of {name}: expected causality output or calculatedParameter, "
+                             f"received {causality!r}")
+        if causality in ("parameter", "calculatedParameter"):
+            variability = self._variability.fixed
+        else:
+            variability = self._variability.continuous if kind == "real" else self._variability.discrete
+        initial = self._initial.calculated if causality == "calculatedParameter" else None
+        slave.register_variable(self._types[kind](name, causality=self._causality[causality], variability=variability,
+                                                  initial=initial, description=description, getter=getter, **extra))
+
+    def real(self, slave: Any, name: str, causality: str, start: float, unit: str, description: str,
+             *, getter: Callable[[], float] | None = None) -> None:
+        """Register the Real variable ``name`` with a unit; its value lives in ``slave.<name>``.
+
+        Args:
+            slave: the FMU object, in its ``__init__``.
+            name: variable name, also the attribute that holds the value.
+            causality: ``"parameter"`` (fixed), ``"calculatedParameter"``, ``"input"`` or ``"output"``.
+            start: initial value of the attribute (the XML start value of parameters and inputs).
+            unit: unit symbol, e.g. ``"m/s"``; ``"1"`` for dimensionless.
+            description: one line for the model description.
+            getter: for outputs and calculated parameters: compute the value instead of keeping
+                an attribute.
+        """
+        self._register(slave, "real", name, causality, float(start), description, getter, unit=unit)
+
+    def integer(self, slave: Any, name: str, causality: str, start: int, description: str) -> None:
+        """Register the Integer variable ``name`` (no unit); value in ``slave.<name>``.
+
+        Args:
+            slave: the FMU object, in its ``__init__``.
+            name: variable name, also the attribute that holds the value.
+            causality: as for :meth:`real`; inputs and outputs are discrete.
+            start: initial value.
+            description: one line for the model description.
+        """
+        if isinstance(start, bool) or not isinstance(start, int):
+            raise TypeError(f"start of {name}: expected an int, received {start!r}")
+        self._register(slave, "integer", name, causality, start, description, None)
+
+    def boolean(self, slave: Any, name: str, causality: str, start: bool, description: str) -> None:
+        """Register the Boolean variable ``name`` (no unit); value in ``slave.<name>``.
+
+        Args:
+            slave: the FMU object, in its ``__init__``.
+            name: variable name, also the attribute that holds the value.
+            causality: as for :meth:`real`; inputs and outputs are discrete.
+            start: initial value.
+            description: one line for the model description.
+        """
+        if not isinstance(start, bool):
+            raise TypeError(f"start of {name}: expected a bool, received {start!r}")
+        self._register(slave, "boolean", name, causality, start, description, None)
+
+
+class Status(IntEnum):
+    """Log statuses, numbered as fmi2Status and fmi3Status: both packages' ``slave.log`` take them."""
+
+    ok = 0
+    warning = 1
+    discard = 2
+    error = 3
+    fatal = 4
+
+
+def resolve_kit(kit: Kit | None) -> Kit:
+    """``kit``, or the FMI 2.0 kit :data:`fmus.fmi.FMI2` if None."""
+    if kit is not None:
+        return kit
+    from fmus.fmi import FMI2  # late: FMI 3.0 FMUs carry no pythonfmu
+
+    return FMI2
+
+
+@contextlib.contextmanager
+def guard(slave: Any) -> Iterator[None]:
+    """Report an exception raised inside the block and make the fmiFatal it causes safe.
+
+    Wrap the body of every callback that may raise, above all ``exit_initialization_mode``
+    where the parameter dataclass is built: the log then names the parameter, its value and
+    the valid range, and the host may free or reset the instance (``fmus/fmi.py``).
+    """
+    try:
+        yield
+    except Exception as err:
+        # ValueErrors are the user's (a parameter, a gain) and say so; anything else is a bug.
+        reason = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
+        slave.log(f"{slave.instance_name}: {reason}", Status.error)
+        _outlive_double_release(slave)
+        raise
+
+
+def _outlive_double_release(slave: Any) -> None:
+    """Take the reference that pythonfmu releases once too often after an exception.
+
+    The objects are those its C++ layer holds: the slave, the class it instantiated and the
+    log queue. The references are never returned: after the free or reset the counts are
+    right; if the host never frees the instance, these objects leak.
+    """
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
+def check_finite(slave: Any, time: float, names: Sequence[str], values: Sequence[float]) -> bool:
+    """Whether every value is finite; if not, log an error with the time and every value.
+
+    Use it in ``do_step`` before committing the new state: ``return False`` when it fails
+    makes the step end with fmiDiscard, and the old state stays.
+
+    Args:
+        slave: the FMU object.
+        time: the time the values belong to [s].
+        names: the values' names, for the message.
+        values: the values to check.
+    """
+    # One sum is cheaper than a test per value; it is non-finite iff a value is (or iff
+    # values near 1e308 overflow, which is no valid state either).
+    if math.isfinite(sum(values)):
+        return True
+    listing = ", ".join(f"{n} = {v!r}" for n, v in zip(names, values))
+    slave.log(f"{slave.instance_name}: non-finite state at t = {time!r} s: {listing}", Status.error)
+    return False
+
+
+def keep_state(slave: Any, owner: object, attributes: Sequence[str]) -> None:
+    """Make the FMU state of ``slave`` the values of its variables plus ``owner``'s ``attributes``.
+
+    Installs ``_get_fmu_state`` and ``_set_fmu_state`` on the instance (the FMU class must
+    derive from the package's slave class directly, so adapters cannot add methods to it).
+    Both directions deep-copy: the saved state never aliases the running instance, so it
+    can be restored any number of times. Variables registered later count too.
+
+    Args:
+        slave: the FMU object.
+        owner: the adapter that holds the instance's internal state.
+        attributes: the names of ``owner``'s attributes that make up that state.
+    """
+    def get_state() -> tuple[dict[str, Any], dict[str, Any]]:
+        # Variables backed by an attribute have a setter; outputs computed by a getter have none.
+        values = {v.name: getattr(slave, v.name) for v in slave.vars.values() if v.setter is not None}
+        return copy.deepcopy((values, {a: getattr(owner, a) for a in attributes}))
+
+    def set_state(state: tuple[dict[str, Any], dict[str, Any]]) -> None:
+        values, internal = copy.deepcopy(state)
+        for name, value in values.items():
+            setattr(slave, name, value)
+        for name, value in internal.items():
+            setattr(owner, name, value)
+
+    slave._get_fmu_state = get_state
+    slave._set_fmu_state = set_state
+
+
+class PlantAdapter:
+    """The whole behaviour of a plant FMU around a pure function f(t, state, u, params).
+
+    It registers, in this order: the inputs (start 0), the states as outputs, the fields of
+    the parameter dataclass (start: the dataclass defaults), the initial state ``<state>0``
+    (start 0) and ``max_substep``. ``initialize`` builds the parameters and the initial state
+    (under :func:`guard`); ``step`` integrates with :func:`fmus.plants.integrate.rk4`,
+    the inputs held, and refuses a non-finite result (:func:`check_finite`). The outputs
+    always equal the state at the last communication point (before ``initialize``: the
+    initial-state parameters). The FMU state is kept whole (:func:`keep_state`).
+
+    Args:
+        slave: the FMU object, in its ``__init__``.
+        dynamics: the plant's pure function; ``u`` is the input's value if there is one
+            input, else the tuple of inputs in declared order.
+        params_type: the frozen parameter dataclass; it validates itself.
+        inputs: the inputs.
+        states: the state variables, in the order ``dynamics`` uses.
+        params: one entry per field of ``params_type``, any order.
+        max_substep: default of the ``max_substep`` parameter [s].
+        kit: the FMI version's variable registration; None means FMI 2.0.
+    """
+
+    def __init__(self, slave: Any, dynamics: Dynamics, params_type: type, *, inputs: Sequence[Var],
+                 states: Sequence[Var], params: Sequence[Var], max_substep: float, kit: Kit | None = None):
+        defaults = {f.name: f.default for f in dataclasses.fields(params_type)}
+        if {p.name for p in params} != defaults.keys():
+            raise ValueError(f"params of {type(slave).__name__}: expected the fields {sorted(defaults)} of "
+                             f"{params_type.__name__}, received {sorted(p.name for p in params)}")
+        real = resolve_kit(kit).real
+        self._slave = slave
+        self._dynamics = dynamics
+        self._params_type = params_type
+        self._inputs = tuple(v.name for v in inputs)
+        self._states = tuple(v.name for v in states)
+        self._initial = tuple(f"{name}0" for name in self._states)
+        self._state: tuple[float, ...] | None = None
+        self._params: Any = None
+        for v in inputs:
+            real(slave, v.name, "input", 0.0, v.unit, v.description)
+        for i, v in enumerate(states):
+            real(slave, v.name, "output", 0.0, v.unit, v.description, getter=lambda i=i: self._output(i))
+        for v in params:
+            real(slave, v.name, "parameter", defaults[v.name], v.unit, v.description)
+        for name, v in zip(self._initial, states):
+            real(slave, name, "parameter", 0.0, v.unit, f"initial value of {v.name}: {v.description}")
+        real(slave, "max_substep", "parameter", max_substep, "s", "longest RK4 substep within a communication step")
+        keep_state(slave, self, ("_state", "_params"))
+
+    def _output(self, i: int) -> float:
+        if self._state is None:
+            return getattr(self._slave, self._initial[i])
+        return self._state[i]
+
+    def initialize(self) -> None:
+        """Build and validate the parameters and the initial state (``exit_initialization_mode``)."""
+        slave = self._slave
+        with guard(slave):
+            self._params = self._params_type(**{f.name: getattr(slave, f.name)
+                                                for f in dataclasses.fields(self._params_type)})
+            for name in self._initial:
+                check(name, getattr(slave, name), FINITE)
+            check("max_substep", slave.max_substep, POSITIVE)
+        self._state = tuple(getattr(slave, name) for name in self._initial)
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Advance one communication step with the inputs held (``do_step``); False if refused."""
+        slave = self._slave
+        with guard(slave):
+            values = tuple(getattr(slave, name) for name in self._inputs)
+            u = values[0] if len(values) == 1 else values
+            try:
+                new = rk4(self._dynamics, current_time, self._state, step_size, u, self._params, slave.max_substep)
+            except (ArithmeticError, ValueError) as err:
+                # e.g. math.sin(inf) in an intermediate stage: the state is lost, not the instance
+                inputs = ", ".join(f"{n} = {v!r}" for n, v in zip(self._inputs, values))
+                slave.log(f"{slave.instance_name}: step from t = {current_time!r} s failed ({err}) with {inputs}",
+                          Status.error)
+                return False
+            if not check_finite(slave, current_time + step_size, self._states, new):
+                return False
+            self._state = new
+            return True

@@ -1,0 +1,136 @@
+"""Several instances in one process, reset and re-run, and FMU state roll-back (issue 6).
+
+The roll-back drives the closed loop CartPendulumNSTSMC + CartPendulum through fmpy's FMI
+calls (fmi2GetFMUstate / fmi2SetFMUstate, and FMI 3.0's fmi3GetFMUState / fmi3SetFMUState):
+save both instances at t1, run to t2, restore, rerun to t2. The rerun must be bit-identical,
+twice in a row (a restored state must not be consumed by the run that follows it), and the
+controller's RBF estimate f_hat, which lives in the law's weights, is compared too.
+"""
+
+import dataclasses
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+from fmus.build import available, ensure_built
+from orchestrator.engine import Simulator
+from orchestrator.system import Component, Connection, System, load_system
+
+STEP = 1e-3  # [s]
+SAVE_AT = 300  # steps: t1 = 0.3 s
+RUN_TO = 600  # steps: t2 = 0.6 s
+STATES = ("x", "v", "theta", "omega")
+PLANT_START = {"x0": 0.5, "theta0": 0.3}
+
+
+class Loop:
+    """Gauss-Seidel (controller, plant) through fmpy's high-level calls of one FMI version."""
+
+    def __init__(self, fmi_version, tmp_path):
+        self.fmi3 = fmi_version == "3.0"
+        self.fmus = {}
+        for role, name in (("controller", "CartPendulumNSTSMC"), ("plant", "CartPendulum")):
+            path = ensure_built(name, fmi_version=fmi_version)
+            md = read_model_description(str(path))
+            cls = FMU3Slave if self.fmi3 else FMU2Slave
+            fmu = cls(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=str(tmp_path / role)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=role)
+            before = list(sys.path)
+            fmu.instantiate()
+            # pythonfmu puts the FMU's copy of our packages first on sys.path; keep the project's first.
+            sys.path[:] = before + [p for p in sys.path if p not in before]
+            self.fmus[role] = (fmu, {v.name: v.valueReference for v in md.modelVariables})
+        for role, (fmu, vrs) in self.fmus.items():
+            if self.fmi3:
+                fmu.enterInitializationMode(startTime=0.0)
+            else:
+                fmu.setupExperiment(startTime=0.0)
+                fmu.enterInitializationMode()
+            if role == "plant":
+                self._set(fmu, [vrs[n] for n in PLANT_START], list(PLANT_START.values()))
+            fmu.exitInitializationMode()
+
+    def _get(self, fmu, vrs):
+        return (fmu.getFloat64 if self.fmi3 else fmu.getReal)(vrs)
+
+    def _set(self, fmu, vrs, values):
+        (fmu.setFloat64 if self.fmi3 else fmu.setReal)(vrs, values)
+
+    def run(self, first, last):
+        """Steps first..last-1; rows of x, v, theta, omega, F, f_hat after each step."""
+        (ctrl, cv), (plant, pv) = self.fmus["controller"], self.fmus["plant"]
+        rows = []
+        for k in range(first, last):
+            self._set(ctrl, [cv[n] for n in STATES], self._get(plant, [pv[n] for n in STATES]))
+            ctrl.doStep(k * STEP, STEP)
+            self._set(plant, [pv["F"]], self._get(ctrl, [cv["F"]]))
+            plant.doStep(k * STEP, STEP)
+            rows.append(self._get(plant, [pv[n] for n in STATES]) + self._get(ctrl, [cv["F"], cv["f_hat"]]))
+        return np.array(rows)
+
+    def save(self):
+        return {role: (fmu.getFMUState if self.fmi3 else fmu.getFMUstate)() for role, (fmu, _) in self.fmus.items()}
+
+    def restore(self, states):
+        for role, (fmu, _) in self.fmus.items():
+            (fmu.setFMUState if self.fmi3 else fmu.setFMUstate)(states[role])
+
+    def free(self, states):
+        for role, (fmu, _) in self.fmus.items():
+            (fmu.freeFMUState if self.fmi3 else fmu.freeFMUstate)(states[role])
+            fmu.terminate()
+            fmu.freeInstance()
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_roll_back_reruns_bit_identical(fmi_version, tmp_path):
+    loop = Loop(fmi_version, tmp_path)
+    loop.run(0, SAVE_AT)
+    saved = loop.save()
+    first = loop.run(SAVE_AT, RUN_TO)
+    loop.restore(saved)
+    second = loop.run(SAVE_AT, RUN_TO)
+    loop.restore(saved)
+    third = loop.run(SAVE_AT, RUN_TO)
+    loop.free(saved)
+    assert np.abs(first[:, 5]).max() > 0  # the RBF weights moved: their state was part of the roll-back
+    np.testing.assert_array_equal(second, first)
+    np.testing.assert_array_equal(third, first)
+
+
+@pytest.mark.parametrize("name", available())
+def test_project_fmus_declare_get_and_set_state(built, name):
+    with zipfile.ZipFile(built(name)) as archive:
+        cosim = ET.fromstring(archive.read("modelDescription.xml")).find("CoSimulation")
+    assert cosim.get("canGetAndSetFMUstate") == "true"
+    assert cosim.get("canSerializeFMUstate") == "false"  # our states hold numpy arrays: not serialised
+
+
+def test_two_loops_in_one_simulator_match_one_loop_each_and_rerun_identically(built):
+    """Two controller and two plant instances in one process, each pair as if alone; reset and re-run."""
+    single = load_system("cart_pendulum_nstsmc").with_settings(stop_time=1.0)
+    starts = {"a": {"x0": 0.5, "theta0": 0.3}, "b": {"x0": -1.0, "theta0": -0.2}}
+    components, connections = [], []
+    for tag, start in starts.items():
+        components += [Component(f"plant_{tag}", built("CartPendulum"), start),
+                       Component(f"controller_{tag}", built("CartPendulumNSTSMC"))]
+        connections += [Connection(f"plant_{tag}.{n}", f"controller_{tag}.{n}") for n in STATES]
+        connections.append(Connection(f"controller_{tag}.F", f"plant_{tag}.F"))
+    order = ("controller_a", "plant_a", "controller_b", "plant_b")
+    double = System(tuple(components), tuple(connections), dataclasses.replace(single.settings, order=order), "two loops")
+    with Simulator(double) as simulator:
+        together = simulator.run()
+        again = simulator.run()
+    for tag, start in starts.items():
+        with Simulator(single) as simulator:
+            alone = simulator.run({f"plant.{k}": v for k, v in start.items()})
+        for name in (*STATES, "F"):
+            owner = "controller" if name == "F" else "plant"
+            np.testing.assert_array_equal(together[f"{owner}_{tag}.{name}"], alone[f"{owner}.{name}"])
+            np.testing.assert_array_equal(again[f"{owner}_{tag}.{name}"], alone[f"{owner}.{name}"])
