@@ -19,7 +19,7 @@ import shutil
 import statistics
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from operator import attrgetter
@@ -35,10 +35,11 @@ from controllers.quadcopter_params import quadcopter_law
 from fmus.inprocess import ClosedLoopRun, simulate_closed_loop
 from fmus.plants import cart_pendulum, quadcopter
 from fmus.plants.integrate import Dynamics
+from orchestrator.sweep import SweepPlan, parse_sweep, prepare
 from orchestrator.system import StartValue, System, load_system
 
-__all__ = ["Timing", "Pure", "Instance", "LOOPS", "PURE", "options", "interleaved", "print_table", "ratio",
-           "fit_exponent", "closed_loop", "with_start", "in_process"]
+__all__ = ["Timing", "Pure", "Instance", "LOOPS", "PURE", "options", "interleaved", "rounds", "print_table", "ratio",
+           "fit_exponent", "closed_loop", "with_start", "in_process", "sweep_plan"]
 
 LOOPS = ("cart_pendulum_nstsmc", "quadcopter_nstsmc")
 """The closed loops the issue measures (built-in systems, 1 ms step)."""
@@ -131,19 +132,23 @@ def interleaved(variants: Mapping[str, Callable[[], object]], repeats: int, warm
         clock: the process's CPU time by default: for a single-threaded run it is what the run
             costs, and other jobs on the machine disturb it far less than wall-clock time.
     """
-    names = list(variants)
     if warmup:
-        for name in names:
-            variants[name]()
-    samples: dict[str, list[float]] = {name: [] for name in names}
+        for run in variants.values():
+            run()
+    samples: dict[str, list[float]] = {name: [] for name in variants}
+    for name in rounds(list(variants), repeats):
+        gc.collect()  # garbage of the previous variant must not be collected on this one's time
+        start = clock()
+        variants[name]()
+        samples[name].append(clock() - start)
+    return {name: Timing(tuple(values)) for name, values in samples.items()}
+
+
+def rounds(names: Sequence[str], repeats: int) -> Iterator[str]:
+    """``names`` ``repeats`` times, rotated by one each round, so no variant always runs first."""
     for round_ in range(repeats):
         shift = round_ % len(names)
-        for name in names[shift:] + names[:shift]:
-            gc.collect()  # garbage of the previous variant must not be collected on this one's time
-            start = clock()
-            variants[name]()
-            samples[name].append(clock() - start)
-    return {name: Timing(tuple(values)) for name, values in samples.items()}
+        yield from [*names[shift:], *names[:shift]]
 
 
 def ratio(numerator: float, denominator: float) -> str:
@@ -195,6 +200,27 @@ def in_process(system: System) -> Callable[[], ClosedLoopRun]:
         pure.law(**controller.start).step, pure.to_input, pure.dynamics, params, x0,
         step_size=settings.step_size, n_steps=settings.n_steps, start_time=settings.start_time,
         max_substep=float(start.get("max_substep", _PLANT_DEFAULT_SUBSTEP)))
+
+
+def sweep_plan(folder: Path, loop: str, runs: int, stop_time: float, kind: str = "local") -> SweepPlan:
+    """A prepared sweep of ``runs`` runs of a built-in closed loop (theta0 or the like swept).
+
+    The runs differ in the plant's initial angle ``theta0`` (cart-pendulum) or height ``z0``
+    (quadcopter), on a grid, so every run does the same amount of work; everything is
+    recorded, as by default. Results go to ``folder/<kind>-<runs>``.
+
+    Args:
+        folder: where the sweep file is notionally and the results go.
+        loop: a built-in closed loop.
+        runs: number of runs.
+        stop_time: stop time of every run [s].
+        kind: the executor, ``local`` or ``dask``.
+    """
+    axis = "plant.theta0" if loop.startswith("cart") else "plant.z0"
+    spec = parse_sweep({"name": f"bench-{kind}-{runs}", "system": loop, "simulation": {"stop_time": stop_time},
+                        "sweep": {"mode": "grid", "axes": {axis: {"linspace": [0.05, 0.3, runs]}}},
+                        "executor": {"kind": kind}}, folder / f"bench-{kind}-{runs}.toml")
+    return prepare(spec, folder / f"{kind}-{runs}")
 
 
 class Instance:

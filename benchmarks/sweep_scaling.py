@@ -1,0 +1,81 @@
+"""Sweep scaling: 1 vs 2 local workers, a Dask LocalCluster vs the local pool, and the time to first result.
+
+One sweep of equal cart-pendulum NSTSMC runs (the initial angle swept), run by
+:func:`orchestrator.runner.run_sweep` through its public API, each variant into a fresh
+results folder, the variants interleaved over the rounds. Wall-clock time (several
+processes run at once): the session's run time as ``run_sweep`` reports it (worker start-up
+included), and the time from the call to the first finished run (start-up: worker
+processes or the Dask cluster, the first FMU instantiation, the first run). Targets of
+issue 9 on 2 cores: 2 workers >= 1.8x one worker; Dask >= 0.9x the local pool.
+
+    python benchmarks/sweep_scaling.py [--quick] [--repeats N]
+"""
+
+from __future__ import annotations
+
+import io
+import statistics
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from common import options, print_table, ratio, rounds, sweep_plan
+import orchestrator.executors  # noqa: F401  run_sweep imports it (and Dask) on first use: not on a variant's time
+from orchestrator.runner import run_sweep
+
+__all__ = ["main"]
+
+_LOOP = "cart_pendulum_nstsmc"
+
+
+class _FirstResult(io.StringIO):
+    """A progress stream that notes when the first line (the first finished run) arrives."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.first: float | None = None
+
+    def write(self, text: str) -> int:
+        if self.first is None and text.strip():
+            self.first = time.perf_counter()
+        return super().write(text)
+
+
+def _session(folder: Path, kind: str, workers: int, runs: int, stop: float) -> tuple[float, float]:
+    """One fresh sweep session: (run_sweep's seconds, seconds from the call to the first result)."""
+    plan = sweep_plan(folder, _LOOP, runs, stop, kind)
+    stream = _FirstResult()
+    start = time.perf_counter()
+    outcome = run_sweep(plan, fresh=True, workers=workers, stream=stream)
+    if outcome.ok != runs:
+        raise RuntimeError(f"{kind} x {workers}: {outcome.failed} of {runs} runs failed:\n{stream.getvalue()}")
+    return outcome.seconds, stream.first - start
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Run the variants interleaved; print the table and the ratios."""
+    args = options(__doc__.splitlines()[0], argv, repeats=3)
+    runs, stop = (4, 0.2) if args.quick else (24, 10.0)
+    variants = {"local, 1 worker": ("local", 1), "local, 2 workers": ("local", 2), "dask, 2 workers": ("dask", 2)}
+    seconds: dict[str, list[float]] = {name: [] for name in variants}
+    first: dict[str, list[float]] = {name: [] for name in variants}
+    with tempfile.TemporaryDirectory(prefix="sweep-scaling-") as tmp:
+        for name in rounds(list(variants), args.repeats):
+            total, to_first = _session(Path(tmp), *variants[name], runs, stop)
+            seconds[name].append(total)
+            first[name].append(to_first)
+    best = {name: min(values) for name, values in seconds.items()}
+    one = best["local, 1 worker"]
+    print_table(f"{_LOOP}: {runs} runs of {stop:g} s, best of {args.repeats} rounds (wall clock)",
+                ("executor", "best [s]", "median [s]", "runs/s", "vs 1 worker", "first result [s]"),
+                [(name, best[name], statistics.median(seconds[name]), runs / best[name], ratio(one, best[name]),
+                  min(first[name])) for name in variants])
+    print("\nratio of sweep times (speed-up):")
+    print(f"  2 local workers vs 1: {ratio(one, best['local, 2 workers'])} (target >= 1.8x on 2 cores)")
+    print(f"  dask vs local, 2 workers each: {ratio(best['local, 2 workers'], best['dask, 2 workers'])} "
+          f"(target >= 0.9x)")
+
+
+if __name__ == "__main__":
+    main()
