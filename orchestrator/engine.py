@@ -1,4 +1,4 @@
-"""Fixed-step co-simulation master over FMI 2.0 Co-Simulation FMUs (fmpy's FMU2Slave API).
+"""Fixed-step co-simulation master over FMI 2.0 and 3.0 Co-Simulation FMUs (fmpy's FMU2Slave, FMU3Slave).
 
 Time grid: t_k = t0 + k*h for k = 0..N (computed from k, never accumulated). Outputs are
 recorded every n = output_interval/h steps, t0 included, so the recorded times are exactly
@@ -37,6 +37,11 @@ them. Connected variables and recorded Reals are read at every step, and every R
 read is checked for NaN/inf at every step; a recorded Integer or Boolean that is not
 connected is read only on the steps that end on the output grid, the only values of it that
 are recorded (it cannot be NaN, so nothing else needs it). Nothing here knows which FMU it runs.
+
+FMI 3.0 FMUs run the same way (Float64 is Real, Int32 Integer: ``orchestrator.system``):
+enterInitializationMode takes the experiment's times, and thin wrappers give fmi3Get/Set*
+and fmi3DoStep the FMI 2.0 signatures the loops call (FMI 2.0 FMUs go without them). Their
+log messages come through a logMessage callback per instance.
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from fmpy import calloc, extract, free
@@ -70,6 +75,7 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
     fmi2Warning,
 )
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3True
 from fmpy.logging import addLoggerProxy
 from fmpy.model_description import ScalarVariable
 
@@ -89,6 +95,8 @@ _KINDS = {
     "Boolean": ("Boolean", fmi2Boolean, np.int32),
 }
 _KIND_ORDER = ("Real", "Integer", "Boolean")
+_FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+_Slave = FMU2Slave | FMU3Slave
 
 
 class LogMessage(NamedTuple):
@@ -190,7 +198,45 @@ def _pointer(array: np.ndarray, offset: int, ctype: type) -> Any:
     return ctypes.cast(array.ctypes.data + offset * array.itemsize, ctypes.POINTER(ctype))
 
 
-def _release(fmus: list[FMU2Slave], directories: list[str], paths: list[str], token: int,
+def _fmi3_logger(log: deque[LogMessage], instance: str) -> Callable[[Any, int, bytes | None, bytes | None], None]:
+    """The logMessage callback of one FMI 3.0 instance (FMI 3.0 passes no instance name)."""
+    def log_message(_environment: Any, status: int, category: bytes | None, message: bytes | None) -> None:
+        log.append(LogMessage(
+            instance,
+            _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
+            category.decode(errors="replace") if category else "",
+            message.decode(errors="replace") if message else "",
+        ))
+    return log_message
+
+
+def _fmi3_access(fmu: FMU3Slave, direction: str, kind: str) -> Callable[[Any, Any, int, Any], int]:
+    """fmi3Get/Set<type> with the FMI 2.0 signature (instance, value references, n, values)."""
+    function = getattr(fmu.dll, f"fmi3{direction}{_FMI3_TYPE[kind]}")
+    if kind != "Boolean":
+        return lambda instance, vr, n, values: function(instance, vr, n, values, n)
+
+    def boolean(instance: Any, vr: Any, n: int, values: Any) -> int:
+        flags = (fmi3Boolean * n)()  # an fmi3Boolean is a C bool, the engine's buffers hold ints
+        if direction == "Set":
+            flags[:] = [bool(values[i]) for i in range(n)]
+            return function(instance, vr, n, flags, n)
+        status = function(instance, vr, n, flags, n)
+        for i in range(n):
+            values[i] = flags[i]
+        return status
+    return boolean
+
+
+def _fmi3_do_step(fmu: FMU3Slave) -> Callable[[Any, float, float, Any], int]:
+    """fmi3DoStep with the FMI 2.0 signature; its four results are not needed (no event mode)."""
+    function = fmu.dll.fmi3DoStep
+    results = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+    refs = tuple(ctypes.byref(r) for r in results)
+    return lambda instance, t, h, _no_set_fmu_state_prior: function(instance, t, h, fmi3True, *refs)
+
+
+def _release(fmus: list[_Slave], directories: list[str], paths: list[str], token: int,
              _callbacks: fmi2CallbackFunctions) -> None:
     # _callbacks: the instances may log while being freed, so the callbacks must outlive them.
     for fmu in fmus:
@@ -244,12 +290,13 @@ class Simulator:
         recorded = self._resolve_record(["*"] if record is None else record)
         self._plan(recorded)
         self._log: deque[LogMessage] = deque(maxlen=_LOG_LIMIT)
-        self._fmus: dict[str, FMU2Slave] = {}
+        self._fmus: dict[str, _Slave] = {}
+        self._fmi3 = {c.name: self._models[c.name].description.fmiVersion == "3.0" for c in system.components}
         token = next(_TOKENS)
         _LOGS[token] = self._log
         self._callbacks = self._make_callbacks(token)
         self._used = False
-        instances: list[FMU2Slave] = []
+        instances: list[_Slave] = []
         self._directories: list[str] = []
         self._paths: list[str] = []  # sys.path entries the instantiations added
         self._unzipped: dict[Path, str] = {}
@@ -365,12 +412,13 @@ class Simulator:
         addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
 
-    def _instantiate(self, component: Component) -> FMU2Slave:
+    def _instantiate(self, component: Component) -> _Slave:
         model = self._models[component.name]
         if model.path not in self._unzipped:
             self._unzipped[model.path] = extract(str(model.path))
             self._directories.append(self._unzipped[model.path])
-        fmu = FMU2Slave(
+        fmi3 = self._fmi3[component.name]
+        fmu = (FMU3Slave if fmi3 else FMU2Slave)(
             guid=model.description.guid,
             unzipDirectory=self._unzipped[model.path],
             modelIdentifier=model.description.coSimulation.modelIdentifier,
@@ -378,12 +426,16 @@ class Simulator:
         )
         before = list(sys.path)
         try:
-            fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            if fmi3:
+                fmu.instantiate(loggingOn=True, logMessage=_fmi3_logger(self._log, component.name))
+            else:
+                fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
             _demote_inserted_paths(before, self._paths)
         except Exception as exc:
             fmu.freeLibrary()
+            function = "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate"
             raise SimulationError(
-                f"{component.name}: fmi2Instantiate failed ({exc}); FMU log: {self._log_text(component.name)}",
+                f"{component.name}: {function} failed ({exc}); FMU log: {self._log_text(component.name)}",
                 result=self._empty_result(), instance=component.name,
                 time=self.system.settings.start_time, log=tuple(self._log),
             ) from None
@@ -398,37 +450,45 @@ class Simulator:
         # fmpy's FMU2Slave methods add a Python call, an argument tuple and a dict lookup per
         # call around the C function they wrap (fmpy.fmi1._FMU._call): the loops call the C
         # functions (fmu.dll, argument types set by fmpy) and check the statuses themselves.
-        writes, reads = {}, {"step": {}, "grid": {}}
+        writes, reads, do_steps = {}, {"step": {}, "grid": {}}, {}
+        self._step_function = {}
         for name, fmu in self._fmus.items():
+            fmi3 = self._fmi3[name]
+
+            def access(direction: str, kind: str, fmu: _Slave = fmu, fmi3: bool = fmi3) -> tuple[Any, str]:
+                if fmi3:
+                    return _fmi3_access(fmu, direction, kind), f"fmi3{direction}{_FMI3_TYPE[kind]}"
+                return getattr(fmu.dll, f"fmi2{direction}{kind}"), f"fmi2{direction}{kind}"
+
             ops = []
             for kind, vrs, idx in self._write_plan[name]:
-                values, ctype, function = self._values[kind], _KINDS[kind][1], f"fmi2Set{kind}"
+                values, ctype = self._values[kind], _KINDS[kind][1]
+                setter, function = access("Set", kind)
                 vr = (fmi2ValueReference * len(vrs))(*vrs)
                 if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-                    ops.append((None, None, None, getattr(fmu.dll, function), vr, len(vrs),
-                                _pointer(values, int(idx[0]), ctype), function))
+                    ops.append((None, None, None, setter, vr, len(vrs), _pointer(values, int(idx[0]), ctype), function))
                 else:
                     buffer = np.zeros(len(vrs), dtype=values.dtype)
-                    ops.append((values, idx, buffer, getattr(fmu.dll, function), vr, len(vrs),
-                                _pointer(buffer, 0, ctype), function))
+                    ops.append((values, idx, buffer, setter, vr, len(vrs), _pointer(buffer, 0, ctype), function))
             writes[name] = tuple(ops)
             for when in ("step", "grid"):
                 ops = []
                 for kind, vrs, offset, n, every in self._read_plan[name]:
                     count = every if when == "step" else n
                     if count:
-                        function = f"fmi2Get{kind}"
-                        ops.append((getattr(fmu.dll, function), (fmi2ValueReference * count)(*vrs[:count]), count,
+                        getter, function = access("Get", kind)
+                        ops.append((getter, (fmi2ValueReference * count)(*vrs[:count]), count,
                                     _pointer(self._values[kind], offset, _KINDS[kind][1]), function))
                 reads[when][name] = tuple(ops)
+            do_steps[name] = _fmi3_do_step(fmu) if fmi3 else fmu.dll.fmi2DoStep
+            self._step_function[name] = "fmi3DoStep" if fmi3 else "fmi2DoStep"
         order = self.system.order
         self._gauss_seidel = {
-            when: tuple((name, self._fmus[name].dll.fmi2DoStep, self._fmus[name].component, writes[name],
-                         reads[when][name]) for name in order)
+            when: tuple((name, do_steps[name], self._fmus[name].component, writes[name], reads[when][name])
+                        for name in order)
             for when in ("step", "grid")}
         self._jacobi_writes = tuple((name, self._fmus[name].component, writes[name]) for name in order if writes[name])
-        self._jacobi_steps = tuple((name, self._fmus[name].dll.fmi2DoStep, self._fmus[name].component)
-                                   for name in order)
+        self._jacobi_steps = tuple((name, do_steps[name], self._fmus[name].component) for name in order)
         self._read_all = {
             when: tuple((name, self._fmus[name].component, reads[when][name]) for name in order if reads[when][name])
             for when in ("step", "grid")}
@@ -496,7 +556,9 @@ class Simulator:
                 vrs, vals = by_kind.setdefault(kind, ([], []))
                 vrs.append(variable.valueReference)
                 vals.append(value)
-            grouped[instance] = [(f"set{kind}", vrs, vals) for kind, (vrs, vals) in by_kind.items()]
+            fmi3 = self._fmi3[instance]
+            grouped[instance] = [(f"set{_FMI3_TYPE[kind]}" if fmi3 else f"set{kind}", vrs, vals)
+                                 for kind, (vrs, vals) in by_kind.items()]
         return grouped
 
     def _initialize(self, starts: dict[str, list[tuple[str, list[int], list[Any]]]], targets: tuple) -> None:
@@ -507,8 +569,11 @@ class Simulator:
             for instance, fmu in self._fmus.items():
                 if self._used:
                     fmu.reset()
-                fmu.setupExperiment(startTime=t0, stopTime=settings.end_time)
-                fmu.enterInitializationMode()
+                if self._fmi3[instance]:
+                    fmu.enterInitializationMode(startTime=t0, stopTime=settings.end_time)
+                else:
+                    fmu.setupExperiment(startTime=t0, stopTime=settings.end_time)
+                    fmu.enterInitializationMode()
                 for setter, vrs, values in starts[instance]:
                     getattr(fmu, setter)(vrs, values)
                 fmu.exitInitializationMode()
@@ -528,6 +593,7 @@ class Simulator:
     def _loop_gauss_seidel(self, targets: tuple) -> None:
         settings = self.system.settings
         t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
+        step_function = self._step_function
         inside, grid = self._gauss_seidel["step"], self._gauss_seidel["grid"]
         view, take, isfinite = self._real_view, np.take, math.isfinite
         for row in range(1, settings.n_outputs):
@@ -544,7 +610,7 @@ class Simulator:
                             raise of_call(function, status, instance, t, row)
                     status = do_step(component, t, h, fmi2True)
                     if status > fmi2Warning:
-                        raise of_call("fmi2DoStep", status, instance, t, row)
+                        raise of_call(step_function[instance], status, instance, t, row)
                     for getter, vr, n, pointer, function in reads:
                         status = getter(component, vr, n, pointer)
                         if status > fmi2Warning:
@@ -557,6 +623,7 @@ class Simulator:
     def _loop_jacobi(self, targets: tuple) -> None:
         settings = self.system.settings
         t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
+        step_function = self._step_function
         set_all, step_all = self._jacobi_writes, self._jacobi_steps
         inside, grid = self._read_all["step"], self._read_all["grid"]
         take, isfinite, view = np.take, math.isfinite, self._real_view
@@ -575,7 +642,7 @@ class Simulator:
                 for instance, do_step, component in step_all:
                     status = do_step(component, t, h, fmi2True)
                     if status > fmi2Warning:
-                        raise of_call("fmi2DoStep", status, instance, t, row)
+                        raise of_call(step_function[instance], status, instance, t, row)
                 for instance, component, reads in grid if k == last else inside:
                     for getter, vr, n, pointer, function in reads:
                         status = getter(component, vr, n, pointer)

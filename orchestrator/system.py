@@ -12,6 +12,7 @@ A system is loaded from a TOML file (or a built-in one shipped in ``orchestrator
 
     [components.plant]
     fmu = "CartPendulum"    # bare name: project FMU (fmus.build.ensure_built); else a path
+    fmi_version = "2.0"     # optional, project FMUs only: "3.0" for the FMI 3.0 build
     [components.plant.start]
     theta0 = 0.3
 
@@ -41,6 +42,7 @@ from types import MappingProxyType
 from typing import Any
 from xml.etree import ElementTree
 
+import attrs
 from fmpy.model_description import ModelDescription, ScalarVariable, ValidationError, read_model_description
 
 # Imported here, not when first needed: an FMU instantiated earlier may have put its own copy
@@ -51,6 +53,7 @@ from .errors import ConfigError, unknown_name
 
 __all__ = [
     "COUPLINGS",
+    "FMI_VERSIONS",
     "TRANSFER_TYPES",
     "StartValue",
     "MasterSettings",
@@ -69,6 +72,7 @@ __all__ = [
 
 StartValue = float | int | bool | str
 COUPLINGS = ("gauss-seidel", "jacobi")
+FMI_VERSIONS = ("2.0", "3.0")
 # FMI types the engine can connect and record; Enumeration travels through the Integer API.
 TRANSFER_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
 
@@ -329,12 +333,30 @@ class Model:
             raise unknown_name(f"variable of {instance} ({self.path.name})", name, self.variables, where) from None
 
 
+# FMI 3.0 scalar types the engine handles -> their FMI 2.0 names (same C types). An FMI 3.0
+# Enumeration is an Int64, which nothing here transfers.
+_FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Enumeration": "Int64"}
+
+
+def _as_fmi2_type(variable: ScalarVariable) -> ScalarVariable:
+    """An FMI 3.0 variable as the engine addresses it: Float64 is Real, Int32 is Integer.
+
+    Other types (Float32, Int64, arrays as ``Float64[]``...) keep or get names that no
+    connection, record or start value accepts, so using them is a ConfigError.
+    """
+    kind = f"{variable.type}[]" if variable.dimensions else _FMI3_TYPES.get(variable.type, variable.type)
+    return variable if kind == variable.type else attrs.evolve(variable, type=kind)
+
+
 @functools.lru_cache(maxsize=64)
 def _read_model(path: Path, _mtime_ns: int, _size: int) -> Model:
     description = read_model_description(str(path))
     if description.coSimulation is None:
-        raise ConfigError(f"FMU {path} has no Co-Simulation interface; expected an FMI 2.0 Co-Simulation FMU")
-    return Model(path, description, MappingProxyType({v.name: v for v in description.modelVariables}))
+        raise ConfigError(f"FMU {path} has no Co-Simulation interface; expected a Co-Simulation FMU")
+    variables = description.modelVariables
+    if description.fmiVersion == "3.0":
+        variables = [_as_fmi2_type(v) for v in variables]
+    return Model(path, description, MappingProxyType({v.name: v for v in variables}))
 
 
 def read_model(path: Path, owner: str = "") -> Model:
@@ -345,8 +367,8 @@ def read_model(path: Path, owner: str = "") -> Model:
         owner: who refers to the file, for messages (e.g. ``"component 'plant'"``).
 
     Raises:
-        ConfigError: missing file, not a zip, no modelDescription.xml, FMI version not 2.0,
-            invalid model description, or no Co-Simulation interface.
+        ConfigError: missing file, not a zip, no modelDescription.xml, FMI version not 2.0
+            or 3.0, invalid model description, or no Co-Simulation interface.
     """
     path = Path(path).resolve()
     of = f" (FMU of {owner})" if owner else ""
@@ -362,8 +384,9 @@ def read_model(path: Path, owner: str = "") -> Model:
         except ElementTree.ParseError as exc:
             raise ConfigError(f"{path}{of}: modelDescription.xml is not valid XML ({exc})") from None
     version = root.get("fmiVersion")
-    if version != "2.0":
-        raise ConfigError(f"{path}{of} is an FMI {version} FMU; expected FMI 2.0 (Co-Simulation)")
+    if version not in FMI_VERSIONS:
+        raise ConfigError(f"{path}{of} is an FMI {version} FMU; expected FMI {' or '.join(FMI_VERSIONS)} "
+                          f"(Co-Simulation)")
     stat = path.stat()
     try:
         return _read_model(path, stat.st_mtime_ns, stat.st_size)
@@ -401,7 +424,10 @@ def _coerce(variable: ScalarVariable, value: object, qualified: str) -> StartVal
     elif kind == "String" and isinstance(value, str):
         return value
     expected = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer",
-                "Boolean": "true or false", "String": "a string"}[kind]
+                "Boolean": "true or false", "String": "a string"}.get(kind)
+    if expected is None:
+        raise ConfigError(f"start value of {qualified}: variables of type {kind} cannot be set; expected "
+                          f"Real/Float64, Integer/Int32, Enumeration, Boolean or String")
     raise ConfigError(
         f"start value of {qualified} ({kind}): expected {expected}, received {value!r} ({type(value).__name__})"
     )
@@ -461,20 +487,29 @@ def check_system(system: System) -> dict[str, Model]:
     return models
 
 
-def resolve_fmu(reference: str, base_dir: Path) -> Path:
+def resolve_fmu(reference: str, base_dir: Path, fmi_version: str | None = None) -> Path:
     """Resolve an ``fmu`` entry: a bare name is a project FMU (built on demand), else a path.
 
     Args:
         reference: the entry, e.g. ``"CartPendulum"`` or ``"../fmus/Gain.fmu"``.
         base_dir: directory that relative paths are relative to (the TOML file's).
+        fmi_version: for a project FMU, the build to use (``"2.0"`` when None, or ``"3.0"``);
+            a file's version is in its model description, so a path takes none.
     """
     if "/" in reference or "\\" in reference or reference.endswith(".fmu"):
+        if fmi_version is not None:
+            raise ConfigError(f"fmi_version of {reference!r}: expected none for an FMU file (its model "
+                              f"description has it), received {fmi_version!r}")
         path = Path(reference).expanduser()
         return path if path.is_absolute() else base_dir / path
-    names = build.available()
+    version = "2.0" if fmi_version is None else fmi_version
+    if version not in FMI_VERSIONS:
+        raise unknown_name("FMI version", version, FMI_VERSIONS, f"of project FMU {reference!r}")
+    names = build.available(fmi_version=version)
     if reference not in names:
-        raise unknown_name("project FMU", reference, names, "(a bare fmu name; give a path to use a file)")
-    return Path(build.ensure_built(reference))
+        kind = "project FMU" if version == "2.0" else f"project FMU (FMI {version})"
+        raise unknown_name(kind, reference, names, "(a bare fmu name; give a path to use a file)")
+    return Path(build.ensure_built(reference, fmi_version=version))
 
 
 def builtin_systems() -> tuple[str, ...]:
@@ -522,13 +557,16 @@ def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[st
     components = []
     for instance, entry in _table(data.get("components", {}), "[components]").items():
         entry = _table(entry, f"[components.{instance}]")
-        _check_keys(entry, ("fmu", "start"), f"[components.{instance}]")
+        _check_keys(entry, ("fmu", "start", "fmi_version"), f"[components.{instance}]")
         if "fmu" not in entry:
             raise ConfigError(f"[components.{instance}]: fmu is missing; expected a project FMU name or a path")
         fmu = _string(entry["fmu"], f"[components.{instance}] fmu")
+        version = entry.get("fmi_version")
+        if version is not None:
+            version = _string(version, f"[components.{instance}] fmi_version")
         start = _table(entry.get("start", {}), f"[components.{instance}.start]")
         _check_instance_name(instance)  # before resolving the FMU: resolving may build it
-        components.append(Component(instance, resolve_fmu(fmu, base_dir), start))
+        components.append(Component(instance, resolve_fmu(fmu, base_dir, version), start))
 
     connections = []
     entries = data.get("connections", [])

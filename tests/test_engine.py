@@ -277,14 +277,14 @@ def test_fmu_file_errors(tmp_path: Path) -> None:
     no_description = tmp_path / "empty.fmu"
     with zipfile.ZipFile(no_description, "w") as archive:
         archive.writestr("resources/readme.txt", "nothing")
-    fmi3 = tmp_path / "fmi3.fmu"
-    with zipfile.ZipFile(fmi3, "w") as archive:
-        archive.writestr("modelDescription.xml", '<fmiModelDescription fmiVersion="3.0" modelName="m"/>')
+    fmi1 = tmp_path / "fmi1.fmu"
+    with zipfile.ZipFile(fmi1, "w") as archive:
+        archive.writestr("modelDescription.xml", '<fmiModelDescription fmiVersion="1.0" modelName="m"/>')
     cases = [
         (tmp_path / "missing.fmu", r"missing\.fmu \(FMU of component 'c'\) does not exist"),
         (not_zip, r"text\.fmu \(FMU of component 'c'\) is not an FMU: expected a zip archive"),
         (no_description, r"empty\.fmu .* expected modelDescription\.xml at the root"),
-        (fmi3, r"fmi3\.fmu .* is an FMI 3\.0 FMU; expected FMI 2\.0"),
+        (fmi1, r"fmi1\.fmu .* is an FMI 1\.0 FMU; expected FMI 2\.0 or 3\.0"),
     ]
     for path, message in cases:
         with pytest.raises(ConfigError, match=message):
