@@ -5,6 +5,8 @@
     orchestrate FILE.toml [options]       run a sweep file (see README, "Sweep files")
     orchestrate report DIR [--signal S]   plots and report.html of a finished sweep
     orchestrate export DIR --mat          MATLAB .mat files of a sweep's runs and summary
+    orchestrate export-ssp SOURCE OUT.ssp  a system or sweep file as an SSP 1.0 archive (docs/fmu-hosts.md)
+    orchestrate export-fmu SYSTEM OUT.fmu  a system as one co-simulation FMU (fmpy's container FMU)
 
 Exit status: 0 on success; 1 when a run fails (SimulationError: the partial result is still
 written to ``--out``) or, for a sweep, when some runs failed (each is recorded with its
@@ -29,7 +31,7 @@ from .system import builtin_systems, load_system
 
 __all__ = ["COMMANDS", "main"]
 
-COMMANDS = ("build", "run", "report", "export")
+COMMANDS = ("build", "run", "report", "export", "export-ssp", "export-fmu")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -67,6 +69,17 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("--mat", action="store_true", required=True,
                         help="MATLAB .mat files (scipy.io.savemat) into DIR/mat/")
     export.set_defaults(handler=_export)
+
+    export_ssp = commands.add_parser("export-ssp", help="write a system or a sweep file as an SSP 1.0 archive")
+    export_ssp.add_argument("source", metavar="SOURCE",
+                            help="a built-in system, a system TOML file, or a sweep file (each run: an .ssv)")
+    export_ssp.add_argument("out", metavar="OUT.ssp", help="the archive to write")
+    export_ssp.set_defaults(handler=_export_ssp)
+
+    export_fmu = commands.add_parser("export-fmu", help="write a system as one co-simulation FMU (Jacobi inside)")
+    export_fmu.add_argument("system", metavar="SYSTEM", help="a built-in system, a system TOML file or an .ssp")
+    export_fmu.add_argument("out", metavar="OUT.fmu", help="the FMU to write")
+    export_fmu.set_defaults(handler=_export_fmu)
     return parser
 
 
@@ -168,6 +181,20 @@ def _sweep(args: argparse.Namespace) -> int:
         shown = ", ".join(map(str, failed[:20])) + (", ..." if len(failed) > 20 else "")
         print(f"orchestrate: failed runs: {shown} (reasons in the 'error' column of summary.csv)", file=sys.stderr)
         return 1
+    return 0
+
+
+def _export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import export_source
+
+    print(export_source(args.source, args.out))
+    return 0
+
+
+def _export_fmu(args: argparse.Namespace) -> int:
+    from .container import export_fmu
+
+    print(export_fmu(load_system(args.system), args.out))
     return 0
 
 

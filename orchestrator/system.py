@@ -605,17 +605,21 @@ def system_from_table(data: Mapping[str, Any], base_dir: Path, name: str = "syst
 
 
 def load_system(source: str | os.PathLike[str], settings: Mapping[str, Any] | None = None) -> System:
-    """Load a system from a TOML file or a built-in system name, and check it against its FMUs.
+    """Load a system from a TOML file, an SSP archive or a built-in system name; check it against its FMUs.
 
     Args:
-        source: a path to a ``.toml`` file, or the name of a built-in system
-            (see :func:`builtin_systems`).
+        source: a path to a ``.toml`` file or an ``.ssp`` archive (:func:`orchestrator.ssp.read_ssp`),
+            or the name of a built-in system (see :func:`builtin_systems`).
         settings: master settings that complete or override the file's [simulation] table.
 
     Raises:
         ConfigError: anything wrong in the file, the names, or the FMUs.
     """
     text_source = os.fspath(source)
+    if text_source.endswith(".ssp"):
+        from .ssp import read_ssp  # late: orchestrator.ssp builds on this module
+
+        return read_ssp(text_source, settings)
     is_path = isinstance(source, os.PathLike) or "/" in text_source or os.sep in text_source \
         or text_source.endswith(".toml")
     if is_path:
