@@ -2,10 +2,11 @@
 
 An exported ``.ssp`` is a zip with:
 
-- ``SystemStructure.ssd``: one flat system, an FMU component per instance (every connection
-  end and every parameter set is a connector), the connections, the run's start and stop time
-  (DefaultExperiment) and, as an annotation of type :data:`ANNOTATION`, the master settings
-  SSP 1.0 has no place for (step size, output interval, coupling, order);
+- ``SystemStructure.ssd`` (named as the system): one flat system ``root``, an FMU component
+  per instance (every connection end and every parameter set is a connector), the
+  connections, the run's start and stop time (DefaultExperiment) and, as an annotation of type
+  :data:`ANNOTATION`, the master settings SSP 1.0 has no place for (step size, output
+  interval, coupling, order);
 - ``resources/<Name>.fmu``: the FMUs, each file once;
 - ``resources/parameters.ssv``: the start values, bound to the system (names ``instance.variable``);
 - for a sweep, ``resources/runs/run_<id>.ssv``: every start value of each run, for tools that
@@ -113,7 +114,7 @@ def _ssd(system: System, models: Mapping[str, Any], files: Mapping[Path, str],
     settings = system.settings
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=system.name,
                       generationTool="nstsmc-cosim orchestrator")
-    top = ET.SubElement(root, _q("ssd", "System"), name=system.name)
+    top = ET.SubElement(root, _q("ssd", "System"), name="root")  # OMSimulator's name: <model>.root.<component>
     bindings = ET.SubElement(top, _q("ssd", "ParameterBindings"))
     ET.SubElement(bindings, _q("ssd", "ParameterBinding"), type=_SSV_TYPE, source=_PARAMETERS)
     elements = ET.SubElement(top, _q("ssd", "Elements"))
