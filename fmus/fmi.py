@@ -3,7 +3,8 @@
 The helpers every adapter uses whatever the FMI version live in :mod:`fmus.slave` and are
 re-exported here: :class:`Var`, :func:`guard`, :func:`check_finite`, :class:`PlantAdapter`.
 :data:`FMI2` is the :class:`fmus.slave.Kit` of FMI 2.0; :func:`real`, :func:`integer` and
-:func:`boolean` are its methods. pythonfmu3 (FMI 3.0, :mod:`fmus.fmi3`) behaves as below too.
+:func:`boolean` are its methods. pythonfmu3 (FMI 3.0, :mod:`fmus.fmi3`) behaves as below too
+(fmi3 in place of fmi2).
 
 What pythonfmu 0.7 does with Python's results (read in its C++ layer, confirmed with probe FMUs):
 
@@ -26,7 +27,7 @@ What pythonfmu 0.7 does with Python's results (read in its C++ layer, confirmed 
   empty category list (all) or a list that holds the category. With logging off nothing
   reaches the logger, errors included.
 
-Hence the two error paths here. :func:`guard` wraps a callback: an exception inside it is
+Hence the two error paths of :mod:`fmus.slave`. :func:`guard` wraps a callback: an exception inside it is
 logged as an fmi2Error message (a ValueError by its own message, which for a parameter names
 it, its value and the valid range) and propagates, so the call returns fmi2Fatal, the nearest
 to fmi2Error that pythonfmu offers, and fmpy raises ``FMICallException``; first it takes one
