@@ -18,7 +18,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from orchestrator.cli import main
+from orchestrator.cli import COMMANDS, main
 from orchestrator.errors import ConfigError
 from orchestrator.expand import SweepSettings
 from orchestrator.sweep import load_sweep, parse_sweep, prepare
@@ -258,7 +258,7 @@ def test_not_utf8_and_not_a_command(tmp_path: Path, monkeypatch, capsys: pytest.
     assert main(["latin.toml"]) == 2
     assert "latin.toml: not UTF-8 text (invalid continuation byte" in capsys.readouterr().err
     assert main(["buidl"]) == 2
-    assert "'buidl' is neither a command (build, run, report, export) nor a sweep file" in capsys.readouterr().err
+    assert f"'buidl' is neither a command ({', '.join(COMMANDS)}) nor a sweep file" in capsys.readouterr().err
     assert snapshot(tmp_path) == {"latin.toml": 'name = "caf\xe9"'.encode("latin-1")}
 
 
