@@ -33,7 +33,7 @@ from fmpy.container_fmu.config import Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable, Unit, Unknown
 
 from .errors import ConfigError
-from .system import System, check_system
+from .system import Model, System, check_system
 
 __all__ = ["EXPOSED_TYPES", "export_fmu"]
 
@@ -44,7 +44,7 @@ EXPOSED_TYPES = ("Real", "Integer", "Boolean")
 _CONFIGURATION_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 
 
-def _exposed(system: System, models: Mapping[str, object]) -> list[tuple[str, str, ModelVariable]]:
+def _exposed(system: System, models: Mapping[str, Model]) -> list[tuple[str, str, ModelVariable]]:
     """(instance, causality in the container, component variable) of every exposed variable."""
     fed = {(c.target_instance, c.target_variable) for c in system.connections}
     exposed = []
