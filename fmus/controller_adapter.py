@@ -15,6 +15,7 @@ and keeps the FMU state whole, the law's memories included (:func:`fmus.slave.ke
 
 from __future__ import annotations
 
+from operator import attrgetter
 from typing import Any, Callable, Mapping, Sequence
 
 from controllers.errors import ControllerError
@@ -45,12 +46,17 @@ class ControllerAdapter:
         self._build = build
         self._table = table
         self._inputs = tuple(v.name for v in inputs)
+        sample = attrgetter(*self._inputs)  # one C call per step; a value, not a tuple, for one name
+        self._sample = sample if len(self._inputs) > 1 else lambda slave: (sample(slave),)
         self._law: Any = None
         self._out: Any = None
         for v in inputs:
             kit.real(slave, v.name, "input", 0.0, v.unit, f"sampled plant output: {v.description}")
         for v, read in outputs:
-            kit.real(slave, v.name, "output", 0.0, v.unit, v.description, getter=lambda read=read: self._read(read))
+            # One lambda per output (not a method call inside one): this runs for every recorded
+            # output at every step.
+            kit.real(slave, v.name, "output", 0.0, v.unit, v.description,
+                     getter=lambda read=read: 0.0 if self._out is None else read(self._out))
         for name, par in table.items():
             if isinstance(par.default, bool):
                 kit.boolean(slave, name, "parameter", par.default, par.description)
@@ -60,9 +66,7 @@ class ControllerAdapter:
                 kit.real(slave, name, "parameter", par.default, par.unit, par.description)
         # The law carries the RBF weights and the fractional memories: part of the FMU state.
         keep_state(slave, self, ("_law", "_out"))
-
-    def _read(self, read: Callable[[Any], float]) -> float:
-        return 0.0 if self._out is None else read(self._out)
+        kit.fast_reals(slave)
 
     @property
     def last(self) -> Any:
@@ -78,7 +82,7 @@ class ControllerAdapter:
     def step(self, current_time: float, step_size: float) -> bool:
         """Sample the inputs at t_k and expose the law's result for [t_k, t_k + h] (``do_step``)."""
         slave = self._slave
-        state = tuple(getattr(slave, name) for name in self._inputs)
+        state = self._sample(slave)
         with guard(slave):
             try:
                 out = self._law.step(current_time, state, step_size)

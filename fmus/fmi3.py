@@ -19,7 +19,7 @@ from fmus.slave import Kit
 
 __all__ = ["FMI3", "independent_time"]
 
-FMI3 = Kit(Float64, Int32, Boolean, Fmi3Causality, Fmi3Variability, Fmi3Initial)
+FMI3 = Kit(Float64, Int32, Boolean, Fmi3Causality, Fmi3Variability, Fmi3Initial, ("get_float64", "set_float64"))
 """The FMI 3.0 variable registration (pythonfmu3)."""
 
 

@@ -6,6 +6,14 @@ works on either. The version-specific part comes in as a :class:`Kit` (``fmus.fm
 ``fmus.fmi3.FMI3``). Nothing here imports pythonfmu or pythonfmu3: an FMU carries only one
 of them.
 
+Speed: a co-simulation calls get/set and do_step at every step, so these paths avoid
+per-variable work. The packages' ``get_real``/``set_real`` (FMI 3.0: ``get_float64``/
+``set_float64``) test each variable's class with ``isinstance`` (an ABC check, ~0.2 us) and
+reach its value through two lambdas; :meth:`Kit.fast_reals` installs versions that look up a
+prepared getter or setter per value reference (attribute access in C through
+``functools.partial``) and defer to the package's method for anything else, which then
+raises its usual error.
+
 Error paths (what pythonfmu 0.7 and pythonfmu3 0.3 do with exceptions: ``fmus/fmi.py``):
 :func:`guard` logs an exception as an error message and makes the fmiFatal it causes safe to
 free or reset; :func:`check_finite` turns a non-finite state into a discarded step.
@@ -19,13 +27,15 @@ reruns bit for bit.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import ctypes
 import dataclasses
 import math
 from enum import IntEnum
-from typing import Any, Callable, Iterator, NamedTuple, Sequence
+from functools import partial
+from operator import attrgetter
+from types import TracebackType
+from typing import Any, Callable, NamedTuple, Sequence
 
 from fmus.plants.integrate import Dynamics, rk4
 from fmus.plants.validation import FINITE, POSITIVE, check
@@ -58,22 +68,28 @@ class Kit:
         causality: the package's causality enum.
         variability: the package's variability enum.
         initial: the package's initial enum.
+        real_methods: the names of the slave's get and set methods for Reals (FMI 3.0:
+            ``get_float64``, ``set_float64``).
     """
 
     def __init__(self, real_type: type, integer_type: type, boolean_type: type, causality: Any,
-                 variability: Any, initial: Any) -> None:
+                 variability: Any, initial: Any, real_methods: tuple[str, str] = ("get_real", "set_real")) -> None:
         self._types = {"real": real_type, "integer": integer_type, "boolean": boolean_type}
         self._causality = causality
         self._variability = variability
         self._initial = initial
+        self._real_methods = real_methods
 
     def _register(self, slave: Any, kind: str, name: str, causality: str, start: Any, description: str,
                   getter: Callable[[], Any] | None, **extra: Any) -> None:
         if causality not in _CAUSALITIES:
             raise ValueError(f"causality of {name}: expected one of {', '.join(_CAUSALITIES)}, "
                              f"received {causality!r}")
+        setter = None
         if getter is None:
             setattr(slave, name, start)
+            # What the packages would make (lambdas reading slave.<name>), as C calls.
+            getter, setter = partial(getattr, slave, name), partial(setattr, slave, name)
         elif causality not in ("output", "calculatedParameter"):
             raise ValueError(f"getter of {name}: expected causality output or calculatedParameter, "
                              f"received {causality!r}")
@@ -83,7 +99,19 @@ class Kit:
             variability = self._variability.continuous if kind == "real" else self._variability.discrete
         initial = self._initial.calculated if causality == "calculatedParameter" else None
         slave.register_variable(self._types[kind](name, causality=self._causality[causality], variability=variability,
-                                                  initial=initial, description=description, getter=getter, **extra))
+                                                  initial=initial, description=description, getter=getter,
+                                                  setter=setter, **extra))
+
+    def fast_reals(self, slave: Any) -> None:
+        """Install fast Real get and set methods on ``slave`` (module docstring, "Speed").
+
+        They serve the scalar Reals the slave has when called (variables registered later
+        count too) and defer to the package's methods for any other value reference.
+        """
+        access = _FastReals(slave, self._types["real"], *(getattr(type(slave), m) for m in self._real_methods))
+        get_name, set_name = self._real_methods
+        setattr(slave, get_name, access.get)
+        setattr(slave, set_name, access.set)
 
     def real(self, slave: Any, name: str, causality: str, start: float, unit: str, description: str,
              *, getter: Callable[[], float] | None = None) -> None:
@@ -140,6 +168,62 @@ class Status(IntEnum):
     fatal = 4
 
 
+class _Defer(Exception):
+    """A value reference the fast path does not serve: the package's method takes the call."""
+
+
+def _defer() -> None:
+    raise _Defer
+
+
+def _defer_set(_value: Any) -> None:
+    raise _Defer
+
+
+class _FastReals:
+    """Real get/set by value reference through prepared getters and setters (:meth:`Kit.fast_reals`)."""
+
+    def __init__(self, slave: Any, real_type: type, package_get: Callable, package_set: Callable) -> None:
+        self._slave = slave
+        self._real_type = real_type
+        self._package_get = package_get
+        self._package_set = package_set
+        self._count = -1
+        self._getters: dict[int, Callable[[], Any]] = {}
+        self._setters: dict[int, Callable[[Any], None]] = {}
+
+    def _refresh(self) -> None:
+        """Prepare the table for the variables registered so far."""
+        getters, setters = {}, {}
+        for vr, var in self._slave.vars.items():
+            # Scalars only (pythonfmu3's arrays have dimensions); no setter: the package refuses.
+            scalar = isinstance(var, self._real_type) and not getattr(var, "dimensions", None)
+            getters[vr] = var.getter if scalar else _defer
+            setters[vr] = var.setter if scalar and var.setter is not None else _defer_set
+        self._getters, self._setters, self._count = getters, setters, len(self._slave.vars)
+
+    def get(self, vrs: Sequence[int]) -> list[float]:
+        """The values of ``vrs`` as floats (as the package's method returns them)."""
+        if len(self._slave.vars) != self._count:
+            self._refresh()
+        getters = self._getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except (_Defer, KeyError):
+            return self._package_get(self._slave, vrs)
+
+    def set(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        """Set ``vrs`` to ``values``; on a value reference it does not serve, the package's method sets them all."""
+        if len(self._slave.vars) != self._count:
+            self._refresh()
+        setters = self._setters
+        try:
+            for vr, value in zip(vrs, values):
+                setters[vr](value)
+        except (_Defer, KeyError):
+            self._package_set(self._slave, vrs, values)
+
+
 def resolve_kit(kit: Kit | None) -> Kit:
     """``kit``, or the FMI 2.0 kit :data:`fmus.fmi.FMI2` if None."""
     if kit is not None:
@@ -149,22 +233,35 @@ def resolve_kit(kit: Kit | None) -> Kit:
     return FMI2
 
 
-@contextlib.contextmanager
-def guard(slave: Any) -> Iterator[None]:
+class guard:  # noqa: N801  a context manager used like a function, as contextlib.suppress
     """Report an exception raised inside the block and make the fmiFatal it causes safe.
 
     Wrap the body of every callback that may raise, above all ``exit_initialization_mode``
     where the parameter dataclass is built: the log then names the parameter, its value and
-    the valid range, and the host may free or reset the instance (``fmus/fmi.py``).
+    the valid range, and the host may free or reset the instance (``fmus/fmi.py``). A class,
+    not a generator-based context manager: it wraps every do_step, and costs a third.
+
+    Args:
+        slave: the FMU object.
     """
-    try:
-        yield
-    except Exception as err:
-        # ValueErrors are the user's (a parameter, a gain) and say so; anything else is a bug.
-        reason = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
-        slave.log(f"{slave.instance_name}: {reason}", Status.error)
-        _outlive_double_release(slave)
-        raise
+
+    __slots__ = ("_slave",)
+
+    def __init__(self, slave: Any) -> None:
+        self._slave = slave
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None,
+                 traceback: TracebackType | None) -> bool:
+        if isinstance(err, Exception):
+            slave = self._slave
+            # ValueErrors are the user's (a parameter, a gain) and say so; anything else is a bug.
+            reason = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
+            slave.log(f"{slave.instance_name}: {reason}", Status.error)
+            _outlive_double_release(slave)
+        return False  # the exception propagates: the call returns fmiFatal
 
 
 def _outlive_double_release(slave: Any) -> None:
@@ -257,11 +354,14 @@ class PlantAdapter:
         if {p.name for p in params} != defaults.keys():
             raise ValueError(f"params of {type(slave).__name__}: expected the fields {sorted(defaults)} of "
                              f"{params_type.__name__}, received {sorted(p.name for p in params)}")
-        real = resolve_kit(kit).real
+        kit = resolve_kit(kit)
+        real = kit.real
         self._slave = slave
         self._dynamics = dynamics
         self._params_type = params_type
         self._inputs = tuple(v.name for v in inputs)
+        # u: the input's value if there is one, else the tuple of inputs (attrgetter's results)
+        self._sample = attrgetter(*self._inputs) if self._inputs else lambda _slave: ()
         self._states = tuple(v.name for v in states)
         self._initial = tuple(f"{name}0" for name in self._states)
         self._state: tuple[float, ...] | None = None
@@ -269,18 +369,15 @@ class PlantAdapter:
         for v in inputs:
             real(slave, v.name, "input", 0.0, v.unit, v.description)
         for i, v in enumerate(states):
-            real(slave, v.name, "output", 0.0, v.unit, v.description, getter=lambda i=i: self._output(i))
+            real(slave, v.name, "output", 0.0, v.unit, v.description,
+                 getter=lambda i=i: getattr(slave, self._initial[i]) if self._state is None else self._state[i])
         for v in params:
             real(slave, v.name, "parameter", defaults[v.name], v.unit, v.description)
         for name, v in zip(self._initial, states):
             real(slave, name, "parameter", 0.0, v.unit, f"initial value of {v.name}: {v.description}")
         real(slave, "max_substep", "parameter", max_substep, "s", "longest RK4 substep within a communication step")
         keep_state(slave, self, ("_state", "_params"))
-
-    def _output(self, i: int) -> float:
-        if self._state is None:
-            return getattr(self._slave, self._initial[i])
-        return self._state[i]
+        kit.fast_reals(slave)
 
     def initialize(self) -> None:
         """Build and validate the parameters and the initial state (``exit_initialization_mode``)."""
@@ -297,12 +394,12 @@ class PlantAdapter:
         """Advance one communication step with the inputs held (``do_step``); False if refused."""
         slave = self._slave
         with guard(slave):
-            values = tuple(getattr(slave, name) for name in self._inputs)
-            u = values[0] if len(values) == 1 else values
+            u = self._sample(slave)
             try:
                 new = rk4(self._dynamics, current_time, self._state, step_size, u, self._params, slave.max_substep)
             except (ArithmeticError, ValueError) as err:
                 # e.g. math.sin(inf) in an intermediate stage: the state is lost, not the instance
+                values = u if len(self._inputs) > 1 else (u,)
                 inputs = ", ".join(f"{n} = {v!r}" for n, v in zip(self._inputs, values))
                 slave.log(f"{slave.instance_name}: step from t = {current_time!r} s failed ({err}) with {inputs}",
                           Status.error)
