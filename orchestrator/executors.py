@@ -2,14 +2,17 @@
 
 Both drive the same worker processes (:mod:`orchestrator.worker`), so a run gives the same
 numbers bit for bit wherever it runs, and both apply the per-run time limit and turn a
-crashed worker process into a failed run.
+crashed worker process into a failed run. An executor is a session: opened once, it runs
+any number of batches of tasks (a sweep is one batch, a tuning one batch per generation),
+keeping its worker processes, and stops them when closed.
 
-- :func:`run_local`: one thread per worker, each driving one worker process.
-- :func:`run_dask`: a worker plugin carries the FMU files as bytes to every Dask worker,
+- :class:`LocalExecutor`: one thread per worker, each driving one worker process.
+- :class:`DaskExecutor`: a worker plugin carries the FMU files as bytes to every Dask worker,
   including workers that join or restart later, so no shared file system is needed; each
   Dask worker writes them to its local folder and drives its own worker processes. A Dask
   worker lost mid-run has that run rescheduled by Dask. Without an address a
   ``LocalCluster`` is started on 127.0.0.1.
+- :func:`open_executor`: the one of them that ``[executor] kind`` names.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from dask.distributed import Client, LocalCluster, WorkerPlugin, get_worker
 from dask.distributed import as_completed as dask_completed
@@ -31,28 +34,45 @@ from dask.distributed import as_completed as dask_completed
 from .errors import OrchestratorError
 from .worker import ChildPool, Outcome, Task, WorkerInit
 
-__all__ = ["run_local", "run_dask"]
+if TYPE_CHECKING:
+    from .sweep import ExecutorSettings
+
+__all__ = ["LocalExecutor", "DaskExecutor", "open_executor"]
 
 
-def run_local(init: WorkerInit, tasks: Sequence[Task], workers: int, timeout: float | None) -> Iterator[Outcome]:
-    """Run ``tasks`` in ``workers`` worker processes on this machine; yield outcomes as they finish.
+class LocalExecutor:
+    """Worker processes on this machine, one thread each; use as a context manager.
 
-    Closing the generator early (an interrupted sweep) stops every worker process.
+    Args:
+        init: the systems and their FMU files.
+        workers: number of worker processes (started when first needed).
+        timeout: time limit of one run in seconds, or None.
     """
-    if not tasks:
-        return
-    pool = ChildPool(init, timeout)
-    threads = ThreadPoolExecutor(max_workers=min(workers, len(tasks)), thread_name_prefix="orchestrate-run")
-    futures = []
-    try:
-        futures = [threads.submit(pool.execute, task) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        for future in futures:
-            future.cancel()
-        pool.close()
-        threads.shutdown(wait=True)
+
+    def __init__(self, init: WorkerInit, workers: int, timeout: float | None) -> None:
+        self._pool = ChildPool(init, timeout)
+        self._threads = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="orchestrate-run")
+
+    def map(self, tasks: Sequence[Task]) -> Iterator[Outcome]:
+        """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest)."""
+        futures = [self._threads.submit(self._pool.execute, task) for task in tasks]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self) -> None:
+        """Stop every worker process (a run in flight is killed)."""
+        self._pool.close()
+        self._threads.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
 
 
 class _FmuFiles(WorkerPlugin):
@@ -91,9 +111,8 @@ def _dask_execute(plugin: str, task: Task) -> Outcome:
     return get_worker().plugins[plugin].pool.execute(task)
 
 
-def run_dask(init: WorkerInit, tasks: Sequence[Task], workers: int, timeout: float | None,
-             address: str | None = None) -> Iterator[Outcome]:
-    """Run ``tasks`` on a Dask cluster (at ``address``, else a LocalCluster on 127.0.0.1).
+class DaskExecutor:
+    """A Dask cluster (at ``address``, else a LocalCluster on 127.0.0.1); use as a context manager.
 
     The workers need this package installed, not the FMU files. A run that takes down
     several Dask workers (Dask gives up on it) comes back as a failed Outcome naming the
@@ -101,30 +120,55 @@ def run_dask(init: WorkerInit, tasks: Sequence[Task], workers: int, timeout: flo
 
     Args:
         init: the systems; its ``fmus`` are paths on this machine, sent as bytes.
-        tasks: the runs.
         workers: number of workers of the LocalCluster (ignored with ``address``).
         timeout: time limit of one run in seconds, or None.
         address: scheduler address of an existing cluster.
     """
-    if not tasks:
-        return
-    files = {sha: Path(path).read_bytes() for sha, path in init.fmus.items()}
-    plugin = _FmuFiles(f"orchestrator-{uuid.uuid4().hex}", replace(init, fmus={}), files, timeout)
-    with contextlib.ExitStack() as stack:
-        if address is None:
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, silence_logs=logging.ERROR))
-            client = stack.enter_context(Client(cluster))
-        else:
-            client = stack.enter_context(Client(address))
-        client.register_plugin(plugin, name=plugin.name)
-        stack.callback(client.unregister_worker_plugin, plugin.name)
-        futures = {client.submit(_dask_execute, plugin.name, task, key=f"{plugin.name}-run-{task.run}",
-                                 pure=False): task for task in tasks}
-        stack.callback(client.cancel, list(futures))
-        for future in dask_completed(futures):
-            try:
-                yield future.result()
-            except Exception as exc:  # e.g. KilledWorker: Dask gave up on the run
-                yield Outcome(futures[future].run, False, f"dask: {type(exc).__name__}: {exc}")
+
+    def __init__(self, init: WorkerInit, workers: int, timeout: float | None, address: str | None = None) -> None:
+        files = {sha: Path(path).read_bytes() for sha, path in init.fmus.items()}
+        self._plugin = _FmuFiles(f"orchestrator-{uuid.uuid4().hex}", replace(init, fmus={}), files, timeout)
+        self._batches = 0
+        with contextlib.ExitStack() as stack:
+            if address is None:
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=None, silence_logs=logging.ERROR))
+                self._client = stack.enter_context(Client(cluster))
+            else:
+                self._client = stack.enter_context(Client(address))
+            self._client.register_plugin(self._plugin, name=self._plugin.name)
+            stack.callback(self._client.unregister_worker_plugin, self._plugin.name)
+            self._stack = stack.pop_all()
+
+    def map(self, tasks: Sequence[Task]) -> Iterator[Outcome]:
+        """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest)."""
+        self._batches += 1
+        name = self._plugin.name
+        futures = {self._client.submit(_dask_execute, name, task, key=f"{name}-{self._batches}-run-{task.run}",
+                                       pure=False): task for task in tasks}
+        try:
+            for future in dask_completed(futures):
+                try:
+                    yield future.result()
+                except Exception as exc:  # e.g. KilledWorker: Dask gave up on the run
+                    yield Outcome(futures[future].run, False, f"dask: {type(exc).__name__}: {exc}")
+        finally:
+            self._client.cancel(list(futures))
+
+    def close(self) -> None:
+        """Unregister the plugin (stopping its worker processes) and the cluster started here."""
+        self._stack.close()
+
+    def __enter__(self) -> DaskExecutor:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+def open_executor(settings: ExecutorSettings, init: WorkerInit, workers: int) -> LocalExecutor | DaskExecutor:
+    """The executor that ``settings.kind`` names, with ``workers`` workers (a context manager)."""
+    if settings.kind == "dask":
+        return DaskExecutor(init, workers, settings.timeout, settings.address)
+    return LocalExecutor(init, workers, settings.timeout)

@@ -9,13 +9,16 @@ Layout of ``results/<name>/``::
     runs/run-000012.parquet  time series of run 12: ``time`` and every recorded signal
     runs/run-000012.json     run 12's record: status, error, wall time, metrics
     .lock                    held (flock) by the sweep writing into the folder
+    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.tune`)
 
 Every file is written under a temporary name, flushed to disk and renamed, so a kill leaves
 either the old file or the new one, never half of one. A run's record is written after its
 time series and is what marks the run finished: a re-run of the sweep (same fingerprint)
 keeps every run with a valid record and runs only the others, so each run is present
-exactly once. Folders are only ever created below the results folder, under names made
-here from run ids.
+exactly once. A tuning does not know its runs in advance: it adds them as its search asks
+for them (:meth:`ResultsFolder.extend`), in an order that its seed fixes, so a re-run finds
+the same runs under the same ids. Folders are only ever created below the results folder,
+under names made here from run ids.
 """
 
 from __future__ import annotations
@@ -29,7 +32,8 @@ import os
 import platform
 import shutil
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -41,7 +45,7 @@ import pyarrow.parquet as pq
 
 from .errors import ConfigError
 from .metrics import metric_columns, score
-from .sweep import SweepPlan
+from .sweep import Run, SweepPlan
 from .worker import Outcome
 
 __all__ = [
@@ -61,7 +65,8 @@ MANIFEST = "manifest.json"
 SUMMARY = "summary.parquet"
 RUNS = "runs"
 _LOCK = ".lock"
-_OURS = (MANIFEST, SUMMARY, "summary.csv", RUNS, "plots", "report.html", "mat")  # what --fresh may delete
+_OURS = (MANIFEST, SUMMARY, "summary.csv", RUNS, "plots", "report.html", "mat",  # what --fresh may delete
+         "candidates.parquet", "candidates.csv", "tune.json")
 _TEMP = ".tmp-"
 _PACKAGES = ("nstsmc-cosim", "numpy", "scipy", "fmpy", "pythonfmu", "pandas", "pyarrow", "dask", "distributed")
 
@@ -158,13 +163,16 @@ class ResultsFolder:
         plan: the prepared sweep.
         fresh: delete earlier results of this folder and start over.
         executor: how this session runs (recorded in the manifest).
+        manifest: entries added to (or replacing) the manifest's, e.g. a tuning's settings.
     """
 
-    def __init__(self, plan: SweepPlan, fresh: bool, executor: Mapping[str, Any]) -> None:
+    def __init__(self, plan: SweepPlan, fresh: bool, executor: Mapping[str, Any],
+                 manifest: Mapping[str, Any] | None = None) -> None:
         self.plan = plan
         self.out = plan.out
         self._fresh = fresh
         self._executor = dict(executor)
+        self._extra = dict(manifest or {})
         self._lock: int | None = None
         self._manifest: dict[str, Any] = {}
         self.records: dict[int, dict[str, Any]] = {}
@@ -189,7 +197,7 @@ class ResultsFolder:
             for folder in (self.out, self.out / RUNS):
                 for stale in folder.glob(f".*{_TEMP}*"):  # left by a killed session; ours alone under the lock
                     stale.unlink()
-            self.records = self._finished()
+            self.records = self._finished(self.plan.runs)
             if len(self.records) < len(self.plan.runs):
                 for name in (SUMMARY, "summary.csv"):
                     (self.out / name).unlink(missing_ok=True)
@@ -223,18 +231,32 @@ class ResultsFolder:
             os.close(self._lock)  # releases the flock
             self._lock = None
 
-    def _finished(self) -> dict[int, dict[str, Any]]:
+    def _finished(self, runs: Sequence[Run]) -> dict[int, dict[str, Any]]:
         records = {}
-        for run in self.plan.runs:
+        for run in runs:
             stem = self.out / RUNS / run_stem(run.id)
             try:
                 record = json.loads(stem.with_suffix(".json").read_text(encoding="utf-8"))
             except (OSError, ValueError):
                 continue
+            # JSON gives floats back exactly, so equal values mean the same run.
             if (record.get("fingerprint") == self.plan.fingerprint and record.get("run") == run.id
-                    and stem.with_suffix(".parquet").is_file()):
+                    and record.get("values") == dict(run.values) and stem.with_suffix(".parquet").is_file()):
                 records[run.id] = record
         return records
+
+    def extend(self, runs: Sequence[Run]) -> list[int]:
+        """Add runs to the plan (ids following on); return the ids of those without a record.
+
+        Raises:
+            ValueError: the ids do not follow on from the plan's.
+        """
+        first = len(self.plan.runs)
+        if [run.id for run in runs] != list(range(first, first + len(runs))):
+            raise ValueError(f"expected run ids from {first} on, received {[run.id for run in runs]}")
+        self.plan = replace(self.plan, runs=self.plan.runs + tuple(runs))
+        self.records |= self._finished(runs)
+        return [run.id for run in runs if run.id not in self.records]
 
     @property
     def pending(self) -> list[int]:
@@ -265,7 +287,7 @@ class ResultsFolder:
             "metrics": [{"signal": m.signal, "target": m.target, "band": m.band, "effort": m.effort}
                         for m in spec.metrics],
             "metric_columns": self._columns,
-            "table": [{"run": r.id, "system": r.system, **r.values} for r in plan.runs],
+            "table": self._table(),
             "systems": {label: {
                 "components": [{"name": c.name, "fmu": str(c.fmu), "sha256": plan.fmus[c.fmu], "start": dict(c.start)}
                                for c in system.components],
@@ -283,16 +305,19 @@ class ResultsFolder:
                                                          "executor": self._executor}],
             "status": "running",
             "counts": self.counts(),
-        }
+        } | self._extra
         _write_json(self.out / MANIFEST, self._manifest)
+
+    def _table(self) -> list[dict[str, Any]]:
+        return [{"run": r.id, "system": r.system, **r.values} for r in self.plan.runs]
 
     def _end_manifest(self, interrupted: bool) -> None:
         counts = self.counts()
-        complete = counts["missing"] == 0
+        complete = counts["missing"] == 0 and not interrupted  # a tuning has no missing runs until it is done
         now = _now()
         self._manifest["sessions"][-1]["finished"] = now
         self._manifest.update(counts=counts, status="complete" if complete else "interrupted" if interrupted
-                              else "incomplete", finished=now if complete else None)
+                              else "incomplete", finished=now if complete else None, table=self._table())
         _write_json(self.out / MANIFEST, self._manifest)
 
     # -- runs --------------------------------------------------------------------------------

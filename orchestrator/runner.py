@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TextIO
 
@@ -20,10 +20,10 @@ from tqdm import tqdm
 
 from .errors import ConfigError
 from .results import ResultsFolder
-from .sweep import SweepPlan
+from .sweep import ExecutorSettings, SweepPlan
 from .worker import Outcome, Task
 
-__all__ = ["SweepOutcome", "default_workers", "run_sweep"]
+__all__ = ["SweepOutcome", "default_workers", "session_workers", "run_sweep"]
 
 _REASON = 300  # characters of a failure reason shown in the progress output (the record has all of it)
 
@@ -54,6 +54,17 @@ class SweepOutcome:
 def default_workers() -> int:
     """The number of cores this process may use."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def session_workers(settings: ExecutorSettings, workers: int | None) -> int:
+    """The workers of a session: ``workers`` (``--workers``), else the file's ``[executor] workers``, else every core.
+
+    Raises:
+        ConfigError: ``workers`` < 1.
+    """
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers: expected an integer >= 1, received {workers}")
+    return workers or settings.workers or default_workers()
 
 
 class _Progress:
@@ -108,27 +119,21 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
     """
     stream = sys.stderr if stream is None else stream
     settings = plan.spec.executor
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers: expected an integer >= 1, received {workers}")
-    workers = workers or settings.workers or default_workers()
+    workers = session_workers(settings, workers)
     from . import executors  # imports Dask: only once the plan is known to be runnable
 
-    executor = {"kind": settings.kind, "workers": workers, "address": settings.address, "timeout": settings.timeout}
-    with ResultsFolder(plan, fresh, executor) as folder:
+    with ResultsFolder(plan, fresh, asdict(replace(settings, workers=workers))) as folder:
         tasks = [Task(run.id, run.system, dict(run.overrides)) for run in (plan.runs[i] for i in folder.pending)]
         counts = folder.counts()
         progress = _Progress(plan.spec.name, len(plan.runs), counts["ok"], counts["failed"], stream)
         start = time.monotonic()
-        if settings.kind == "dask":
-            outcomes = executors.run_dask(plan.worker_init(), tasks, workers, settings.timeout, settings.address)
-        else:
-            outcomes = executors.run_local(plan.worker_init(), tasks, workers, settings.timeout)
         try:
-            for outcome in outcomes:
-                folder.add(outcome)
-                progress.update(outcome)
+            if tasks:
+                with executors.open_executor(settings, plan.worker_init(), min(workers, len(tasks))) as executor:
+                    for outcome in executor.map(tasks):
+                        folder.add(outcome)
+                        progress.update(outcome)
         finally:
-            outcomes.close()
             progress.close()
         seconds = time.monotonic() - start
         counts = folder.counts()

@@ -53,6 +53,7 @@ __all__ = [
     "parse_sweep",
     "prepare",
     "check_archive",
+    "find_variable",
     "sha256_file",
 ]
 
@@ -157,6 +158,8 @@ class SweepPlan:
         record: what each run records (``spec.record`` plus the metric signals).
         fingerprint: sha256 of everything that determines the results; a results folder
             resumes only a sweep with the same fingerprint.
+        axes: the keys of the runs' values that the summary shows as columns: the swept
+            keys, in file order.
     """
 
     spec: SweepSpec
@@ -166,11 +169,7 @@ class SweepPlan:
     fmus: Mapping[Path, str]
     record: tuple[str, ...]
     fingerprint: str
-
-    @property
-    def axes(self) -> tuple[str, ...]:
-        """The swept keys, in file order."""
-        return tuple(a.key for a in self.spec.sweep.axes)
+    axes: tuple[str, ...]
 
     def worker_init(self) -> WorkerInit:
         """What a worker process needs to run this plan's runs on this machine."""
@@ -233,10 +232,10 @@ def _qualified(key: str, where: str) -> None:
         raise ConfigError(f"{where}: expected a key 'instance.variable' (e.g. \"plant.x0\"), received {key!r}")
 
 
-def _axes(table: Mapping[str, Any]) -> tuple[Axis, ...]:
+def _axes(table: Mapping[str, Any], name: str = "[sweep.axes]") -> tuple[Axis, ...]:
     axes = []
     for key, entry in table.items():
-        where = f"[sweep.axes] {key!r}"
+        where = f"{name} {key!r}"
         if key != SYSTEM_AXIS:
             _qualified(key, where)
         kinds = ("values", "linspace", "geomspace", "uniform", "loguniform")
@@ -277,6 +276,9 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
         ConfigError: an unknown key, a wrong type or an inconsistent value, with its place.
     """
     valid = ("name", "description", "system", "simulation", "parameters", "record", "sweep", "metrics", "executor")
+    if "tune" in data:
+        raise ConfigError("[tune]: a file with a [tune] table is a tuning; expected orchestrate tune FILE "
+                          "(or a sweep file without [tune])")
     _check_keys(data, valid, "at the top level")
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not _NAME.fullmatch(name):
@@ -394,7 +396,12 @@ def _system(label: str | Mapping[str, Any], spec: SweepSpec) -> System:
     raise error
 
 
-def _variable(models: Mapping[str, Model], key: str, where: str) -> tuple[str, Model, str]:
+def find_variable(models: Mapping[str, Model], key: str, where: str) -> tuple[str, Model, str]:
+    """Split ``instance.variable`` and find it among ``models`` (by instance).
+
+    Raises:
+        ConfigError: an unknown instance or variable, with the closest names.
+    """
     instance, _, name = key.partition(".")
     if instance not in models:
         raise unknown_name("instance", instance, models, f"in {where}")
@@ -403,7 +410,7 @@ def _variable(models: Mapping[str, Model], key: str, where: str) -> tuple[str, M
 
 
 def _converter(models: Mapping[str, Model], key: str, where: str) -> typing.Callable[[Value], StartValue]:
-    instance, model, name = _variable(models, key, where)
+    instance, model, name = find_variable(models, key, where)
     variable = model.variables[name]
 
     def convert(value: Value) -> StartValue:
@@ -457,7 +464,8 @@ def _recipe(system: System, fmus: Mapping[Path, str]) -> dict[str, Any]:
     }
 
 
-def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None) -> SweepPlan:
+def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None,
+            axes_table: str = "[sweep.axes]") -> SweepPlan:
     """Check a loaded sweep against its FMUs and expand it; write nothing.
 
     Args:
@@ -465,18 +473,20 @@ def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None
         out: the results folder; None means ``<cwd>/results/<name>``.
         cwd: the folder that the default results folder is relative to (default: the
             current directory).
+        axes_table: where the file gives the axes, for messages (a tuning's scenarios are
+            in ``[tune.scenarios.axes]``).
 
     Raises:
         ConfigError: an unknown system, instance or variable (with the closest names), a value
             of the wrong type, an unsafe FMU archive, or a results folder that cannot be used.
     """
     try:
-        return _prepare(spec, out, Path.cwd() if cwd is None else cwd)
+        return _prepare(spec, out, Path.cwd() if cwd is None else cwd, axes_table)
     except ConfigError as exc:
         raise ConfigError(f"{spec.path}: {exc}") from None
 
 
-def _prepare(spec: SweepSpec, out: Path | None, cwd: Path) -> SweepPlan:
+def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str) -> SweepPlan:
     if out is None:
         root = (cwd / "results").resolve()
         out = root / spec.name
@@ -503,14 +513,14 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path) -> SweepPlan:
         of = f" (system {key!r})" if len(labels) > 1 else ""
         converters[key] = {
             name: _converter(models, name, f"{table} {name!r}{of}")
-            for table, names in (("[parameters]", spec.parameters), ("[sweep.axes]", axis_of))
+            for table, names in (("[parameters]", spec.parameters), (axes_table, axis_of))
             for name in names if name != SYSTEM_AXIS}
         for entry in spec.record:
             _check_record(models, entry, f"record{of}")
         for metric in spec.metrics:
             place = f"[metrics] {metric.signal!r}{of}"
             for signal in [metric.signal, *([metric.target] if isinstance(metric.target, str) else [])]:
-                _, model, name = _variable(models, signal, place)
+                _, model, name = find_variable(models, signal, place)
                 if model.variables[name].type != "Real":
                     raise ConfigError(f"{place}: {signal} is {model.variables[name].type}; expected a Real variable")
         systems[key] = system
@@ -531,4 +541,5 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path) -> SweepPlan:
         "record": list(record),
         "metrics": [[m.signal, m.target, m.band, m.effort] for m in spec.metrics],
     })
-    return SweepPlan(spec, out, MappingProxyType(systems), tuple(runs), MappingProxyType(fmus), record, fingerprint)
+    return SweepPlan(spec, out, MappingProxyType(systems), tuple(runs), MappingProxyType(fmus), record, fingerprint,
+                     tuple(axis_of))
