@@ -14,6 +14,7 @@
 """
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -145,4 +146,8 @@ def test_a_python_without_numpy_is_explained(host, tmp_path):
                         host_environment(PYTHONPATH=str(fake.parent)))
     assert child.returncode == 1
     assert "this FMU needs numpy in the Python that runs it" in child.stderr
-    assert f"sys.prefix {sys.base_prefix!r}" in child.stderr and "set PYTHONPATH" in child.stderr
+    # The message names the Python the host embedded (which is this one's base or, when the
+    # venv's site-packages is on PYTHONPATH, may resolve to the venv) and the fix.
+    named = re.search(r"sys\.prefix '([^']+)'", child.stderr)
+    assert named and Path(named.group(1)).resolve() in {Path(sys.prefix).resolve(), Path(sys.base_prefix).resolve()}
+    assert "set PYTHONPATH" in child.stderr
