@@ -9,12 +9,19 @@ Robustness, on top of the gradient law (39):
 - projection onto the ball |W| <= w_max after every step (bounded weights);
 - g_hat clipped to [g_low, g_high] * g_nom: it keeps the sign of g_nom and stays away
   from zero, so dividing by it is always safe.
+
+The network is small (3 to 25 nodes here) and runs at every control step, so it computes
+with Python floats and lists: a numpy call costs about a microsecond whatever the size,
+more than the arithmetic on 25 floats. The centres lie on a grid, so each Gaussian is a
+product of one factor per input, one exp per node of each axis (10 for 25 nodes on 2 inputs).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
+from operator import mul
 
 import numpy as np
 
@@ -64,37 +71,53 @@ class RBFSettings:
         require("rbf_g_high", self.g_high, self.g_high >= 1.0, ">= 1")
 
     @property
+    def axis(self) -> tuple[float, ...]:
+        """The centres' coordinates along each input, in span units: ``nodes`` points on [-1, 1]."""
+        return tuple(np.linspace(-1.0, 1.0, self.nodes).tolist()) if self.nodes > 1 else (0.0,)
+
+    @property
     def centers(self) -> np.ndarray:
-        """Grid of centres in span units, shape (nodes**inputs, inputs)."""
-        axis = np.linspace(-1.0, 1.0, self.nodes) if self.nodes > 1 else np.zeros(1)
-        return np.array(list(itertools.product(axis, repeat=len(self.spans))))
+        """Grid of centres in span units, shape (nodes**inputs, inputs); the last input varies fastest."""
+        return np.array(list(itertools.product(self.axis, repeat=len(self.spans))))
 
 
 class RBFEstimator:
-    """Adaptive estimates f_hat, g_hat around a nominal model; weights start at zero."""
+    """Adaptive estimates f_hat, g_hat around a nominal model; weights start at zero.
+
+    Attributes:
+        w_f: weights of the drift correction, one per centre (in the order of
+            :attr:`RBFSettings.centers`).
+        w_g: weights of the gain correction.
+    """
 
     def __init__(self, settings: RBFSettings) -> None:
         self.settings = settings
-        self._centers = settings.centers
-        self._scale = 1.0 / np.asarray(settings.spans, dtype=float)
-        self._inv_two_b2 = 1.0 / (2.0 * settings.width**2)
-        self.w_f = np.zeros(len(self._centers))
-        self.w_g = np.zeros(len(self._centers))
+        self._axis = settings.axis
+        self._scale = tuple(1.0 / span for span in settings.spans)
+        self._minus_inv_two_b2 = -1.0 / (2.0 * settings.width**2)
+        size = len(self._axis) ** len(settings.spans)
+        self.w_f = [0.0] * size
+        self.w_g = [0.0] * size
 
-    def features(self, x: tuple[float, ...]) -> np.ndarray:
-        """Hidden layer h(x) of (30)."""
-        d = np.asarray(x, dtype=float) * self._scale - self._centers
-        return np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_two_b2)
+    def features(self, x: tuple[float, ...]) -> list[float]:
+        """Hidden layer h(x) of (30), one value per centre."""
+        k, exp = self._minus_inv_two_b2, math.exp
+        h = [1.0]
+        for value, scale in zip(x, self._scale):  # exp(-|d|^2/2b^2) = product over the inputs
+            z = value * scale
+            factors = [exp(k * (z - a) * (z - a)) for a in self._axis]
+            h = [p * q for p in h for q in factors]
+        return h
 
-    def estimate(self, h: np.ndarray, f_nom: float, g_nom: float) -> tuple[float, float]:
+    def estimate(self, h: list[float], f_nom: float, g_nom: float) -> tuple[float, float]:
         """f_hat and g_hat of (29) as corrections of the nominal f_nom, g_nom."""
         s = self.settings
-        f_hat = f_nom + float(self.w_f @ h)
-        g_hat = g_nom + float(self.w_g @ h)
+        f_hat = f_nom + sum(map(mul, self.w_f, h))
+        g_hat = g_nom + sum(map(mul, self.w_g, h))
         lo, hi = sorted((s.g_low * g_nom, s.g_high * g_nom))
         return f_hat, min(max(g_hat, lo), hi)
 
-    def update(self, h: np.ndarray, sliding: float, gain: float, u: float, dt: float) -> None:
+    def update(self, h: list[float], sliding: float, gain: float, u: float, dt: float) -> None:
         """One explicit Euler step of the weight law (39), with leakage and projection.
 
         Args:
@@ -106,10 +129,13 @@ class RBFEstimator:
             dt: the step [s].
         """
         s = self.settings
-        common = sliding * gain * h
-        self.w_f += dt * (s.gamma_f * common - s.sigma * self.w_f)
-        self.w_g += dt * (s.gamma_g * common * u - s.sigma * self.w_g)
-        for w in (self.w_f, self.w_g):
-            norm = float(np.sqrt(w @ w))
-            if norm > s.w_max:
-                w *= s.w_max / norm
+        common = dt * sliding * gain
+        rate_f, rate_g, leak = s.gamma_f * common, s.gamma_g * common * u, dt * s.sigma
+        self.w_f = self._project([w + (rate_f * hj - leak * w) for w, hj in zip(self.w_f, h)])
+        self.w_g = self._project([w + (rate_g * hj - leak * w) for w, hj in zip(self.w_g, h)])
+
+    def _project(self, w: list[float]) -> list[float]:
+        """``w`` scaled back onto the ball |w| <= w_max if it left it."""
+        w_max = self.settings.w_max
+        norm = math.sqrt(sum(map(mul, w, w)))
+        return [v * (w_max / norm) for v in w] if norm > w_max else w

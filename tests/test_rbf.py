@@ -51,7 +51,7 @@ def test_g_hat_keeps_its_sign_and_weights_stay_bounded():
 
 def test_sigma_modification_leaks_weights_to_zero():
     est = RBFEstimator(RBFSettings(spans=(1.0,), nodes=1, sigma=2.0))
-    est.w_f[:] = 1.0
+    est.w_f = [1.0] * len(est.w_f)
     for _ in range(1000):
         est.update(est.features((0.0,)), 0.0, 1.0, 0.0, 1e-3)
     assert est.w_f[0] == pytest.approx(math.exp(-2.0), rel=1e-2)
