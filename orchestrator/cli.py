@@ -3,6 +3,7 @@
     orchestrate build [NAME ...]          build the named project FMUs, or all of them
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
     orchestrate FILE.toml [options]       run a sweep file (see README, "Sweep files")
+    orchestrate tune FILE [options]       tune parameters by differential evolution (README, "Tuning")
     orchestrate report DIR [--signal S]   plots and report.html of a finished sweep
     orchestrate export DIR --mat          MATLAB .mat files of a sweep's runs and summary
     orchestrate export-ssp SOURCE OUT.ssp  a system or sweep file as an SSP 1.0 archive (docs/fmu-hosts.md)
@@ -12,7 +13,8 @@ Exit status: 0 on success; 1 when a run fails (SimulationError: the partial resu
 written to ``--out``) or, for a sweep, when some runs failed (each is recorded with its
 reason); 2 for an invalid system, sweep file, name, value or usage (ConfigError), with
 nothing run and nothing written; 130 for a sweep interrupted by Ctrl-C (the finished runs
-are kept: run it again to finish it). A first argument that is not a command is a sweep file.
+are kept: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
+when none was. A first argument that is not a command is a sweep file.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from .system import builtin_systems, load_system
 
 __all__ = ["COMMANDS", "main"]
 
-COMMANDS = ("build", "run", "report", "export", "export-ssp", "export-fmu")
+COMMANDS = ("build", "run", "tune", "report", "export", "export-ssp", "export-fmu")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -58,7 +60,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="FILE.csv", help="write the recorded signals as CSV")
     run.set_defaults(handler=_run)
 
-    report = commands.add_parser("report", help="write the plots and report.html of a finished sweep")
+    tune = commands.add_parser("tune", help="tune parameters by differential evolution (a file with [tune])")
+    tune.add_argument("file", metavar="FILE", help="the tune file: a sweep-style file with a [tune] table")
+    _session_options(tune)
+    tune.set_defaults(handler=_tune)
+
+    report = commands.add_parser("report", help="write the plots and report.html of a finished sweep or tuning")
     report.add_argument("folder", metavar="DIR", help="the sweep's results folder, e.g. results/<name>")
     report.add_argument("--signal", action="append", metavar="NAME",
                         help="signal of a time-history plot (repeatable; default: the metric signals)")
@@ -86,12 +93,16 @@ def _parser() -> argparse.ArgumentParser:
 def _sweep_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="orchestrate FILE.toml", description="Run a sweep file.")
     parser.add_argument("sweep", metavar="FILE.toml", help="the sweep file")
+    _session_options(parser)
+    return parser
+
+
+def _session_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
     parser.add_argument("--fresh", action="store_true",
                         help="delete the folder's earlier results and start over (default: resume)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes (default: the file's [executor] workers, else every core)")
-    return parser
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -180,6 +191,33 @@ def _sweep(args: argparse.Namespace) -> int:
         failed = outcome.summary.loc[outcome.summary["status"] == "failed", "run"].tolist()
         shown = ", ".join(map(str, failed[:20])) + (", ..." if len(failed) > 20 else "")
         print(f"orchestrate: failed runs: {shown} (reasons in the 'error' column of summary.csv)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from .tune import load_tune, prepare_tune
+    from .tuner import run_tune
+
+    plan = prepare_tune(load_tune(args.file), None if args.out is None else Path(args.out))
+    try:
+        outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
+    except KeyboardInterrupt:
+        print(f"orchestrate: interrupted; the finished runs are kept in {plan.out}: run the same command again "
+              f"to resume the tuning", file=sys.stderr)
+        return 130
+    best, default = outcome.best, outcome.default
+    values = ", ".join(f"{key} = {value:.6g}" for key, value in best.values.items())
+    print(f"{plan.spec.sweep.name}: {outcome.candidates} candidates ({outcome.ran} runs run now in "
+          f"{outcome.seconds:.1f} s); {outcome.message}")
+    print(f"best: candidate {best.id}: {values}; objective {best.score.objective:.6g} (defaults: "
+          f"{default.score.objective:.6g})")
+    if outcome.holdout:
+        tuned, untuned = outcome.holdout["tuned"], outcome.holdout["default"]
+        print(f"held-out scenarios: objective {tuned.objective:.6g} (defaults: {untuned.objective:.6g})")
+    print(f"results in {outcome.out}")
+    if not best.score.feasible:
+        print(f"orchestrate: no feasible candidate: {best.score.reason}", file=sys.stderr)
         return 1
     return 0
 

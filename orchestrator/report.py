@@ -15,11 +15,27 @@ the summary table. Plots:
   two axes, one panel per group; failed or unsettled cells are grey.
 
 Failed runs appear in the table only; the plots show the successful runs.
+
+A tuning's folder (``orchestrate tune``) gets, instead of the time histories, heat maps and
+bars over all of its runs:
+
+- ``tune_<signal>.png``: the defaults against the tuned values, one panel per scenario
+  (tuning and held-out).
+- ``tune_convergence.png``: the objective of every feasible candidate in evaluation order,
+  the best so far and the defaults' (infeasible candidates as ticks along the bottom).
+- ``tune_pareto.png``: with ``pareto``, every feasible candidate in the plane of two metrics
+  (three panels for three), the non-dominated ones joined.
+- ``metrics_vs_<parameter>.png`` for each tuned parameter, one colour per scenario.
+
+and report.html tables of the defaults against the tuned values, on the tuning and on the
+held-out scenarios, and of every candidate.
 """
 
 from __future__ import annotations
 
 import html
+import json
+import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -31,6 +47,7 @@ from matplotlib.figure import Figure
 
 from .errors import unknown_name
 from .results import atomic_write, read_manifest, read_run, read_summary
+from .tuner import CANDIDATES, RESULT
 
 __all__ = ["MAX_LINES", "write_report"]
 
@@ -170,7 +187,102 @@ def _heat_map(folder: Path, metric: str, frame: pd.DataFrame, rows: str, columns
     return path
 
 
-def _html(manifest: dict, summary: pd.DataFrame, sections: list[tuple[str, list[Path]]], folder: Path) -> str:
+def _tune_history(folder: Path, signal: str, summary: pd.DataFrame, best: int) -> Path:
+    scenarios = list(dict.fromkeys(summary["scenario"]))
+    figure, panels = _grid(len(scenarios))
+    for scenario, ax in zip(scenarios, panels):
+        for candidate, label, style in ((0, "defaults", "--"), (best, f"tuned (candidate {best})", "-")):
+            rows = summary[(summary["candidate"] == candidate) & (summary["scenario"] == scenario)]
+            if len(rows):
+                series = read_run(folder, int(rows["run"].iloc[0]))
+                ax.plot(series["time"], series[signal], style, linewidth=1.1, label=label)
+        ax.set_title(scenario, fontsize=9)
+        ax.set_xlabel("time [s]", fontsize=8)
+        ax.set_ylabel(signal, fontsize=8)
+        ax.grid(True, alpha=0.3)
+    panels[0].legend(fontsize=7)
+    path = folder / "plots" / f"tune_{_file_name(signal)}.png"
+    _save(figure, path)
+    return path
+
+
+def _convergence(folder: Path, candidates: pd.DataFrame, default: float) -> Path:
+    figure = Figure(figsize=(8, 4.5))
+    ax = figure.subplots()
+    feasible = candidates[candidates["feasible"]]
+    ax.plot(feasible["candidate"], feasible["objective"], "o", markersize=3, alpha=0.6, label="feasible candidates")
+    best = candidates["objective"].where(candidates["feasible"]).cummin().ffill()
+    ax.step(candidates["candidate"], best, where="post", color="tab:red", label="best so far")
+    if math.isfinite(default):
+        ax.axhline(default, color="black", linestyle="--", linewidth=1, label="defaults")
+    infeasible = candidates[~candidates["feasible"]]
+    if len(infeasible):
+        ax.plot(infeasible["candidate"], np.zeros(len(infeasible)), "|", color="tab:grey", markersize=8,
+                transform=ax.get_xaxis_transform(), label=f"infeasible ({len(infeasible)})")
+    ax.set_xlabel("candidate (evaluation order)")
+    ax.set_ylabel("objective")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    path = folder / "plots" / "tune_convergence.png"
+    _save(figure, path)
+    return path
+
+
+def _pareto(folder: Path, candidates: pd.DataFrame, metrics: Sequence[str], best: int) -> Path:
+    pairs = [(0, 1)] if len(metrics) == 2 else [(0, 1), (0, 2), (1, 2)]
+    figure, panels = _grid(len(pairs), size=(5.0, 4.2))
+    feasible = candidates[candidates["feasible"]]
+    front = feasible[feasible["pareto"]]
+    for (i, j), ax in zip(pairs, panels):
+        x, y = metrics[i], metrics[j]
+        ax.plot(feasible[x], feasible[y], "o", color="tab:grey", markersize=3, alpha=0.5, label="feasible candidates")
+        ordered = front.sort_values([x, y])
+        ax.plot(ordered[x], ordered[y], "o-" if len(pairs) == 1 else "o", color="tab:red", markersize=4,
+                linewidth=1, label=f"non-dominated ({len(front)})")
+        for candidate, marker, label in ((0, "s", "defaults"), (best, "*", "tuned")):
+            row = feasible[feasible["candidate"] == candidate]
+            if len(row):
+                ax.plot(row[x], row[y], marker, color="black", markersize=9, label=label)
+        ax.set_xlabel(x, fontsize=8)
+        ax.set_ylabel(y, fontsize=8)
+        ax.grid(True, alpha=0.3)
+    panels[0].legend(fontsize=7)
+    path = folder / "plots" / "tune_pareto.png"
+    _save(figure, path)
+    return path
+
+
+def _number(value: float | None) -> str:
+    return "infeasible" if value is None else f"{value:.6g}"
+
+
+def _comparison(manifest: dict, result: dict) -> str:
+    """The defaults against the tuned values: objectives, each scenario's J_s, the parameters."""
+    tune = manifest["tune"]
+    rows = [("", "defaults", f"tuned (candidate {result['best']['candidate']})")]
+    groups = [("tuning", result["default"], result["best"], tune["scenarios"])]
+    if result["holdout"]:
+        groups.append(("held-out", result["holdout"]["default"], result["holdout"]["tuned"], tune["holdout"]))
+    for name, default, tuned, scenarios in groups:
+        rows.append((f"objective on the {name} scenarios ({tune['aggregate']})", _number(default["objective"]),
+                     _number(tuned["objective"])))
+        for k, scenario in enumerate(scenarios):
+            values = _describe([key for key in scenario if key != "scenario"],
+                               [value for key, value in scenario.items() if key != "scenario"])
+            rows.append((f"{scenario['scenario']}: {values}", _number(default["per_scenario"][k]),
+                         _number(tuned["per_scenario"][k])))
+    rows += [(key, f"{result['default']['values'][key]:.6g}", f"{result['best']['values'][key]:.6g}")
+             for key in result["best"]["values"]]
+    cells = ["<tr>" + "".join(f"<{'th' if i == 0 else 'td'}>{html.escape(c)}</{'th' if i == 0 else 'td'}>"
+                              for c in row) + "</tr>" for i, row in enumerate(rows)]
+    notes = [f"{name} defaults: {score['reason']}" for name, score in
+             (("tuning", result["default"]), ("held-out", result["holdout"].get("default", {})))
+             if score.get("reason")]
+    return "<table>" + "".join(cells) + "</table>" + "".join(f"<p>{html.escape(n)}</p>" for n in notes)
+
+
+def _html(manifest: dict, summary: pd.DataFrame, sections: list[tuple[str, list[Path]]], folder: Path,
+          tables: Sequence[tuple[str, str]] = ()) -> str:
     counts = summary["status"].value_counts().to_dict()
     facts = [f"{len(summary)} runs: {counts.get('ok', 0)} ok, {counts.get('failed', 0)} failed",
              f"mode {manifest['mode']}" + (f", {manifest['samples']} samples, seed {manifest['seed']}"
@@ -186,6 +298,9 @@ def _html(manifest: dict, summary: pd.DataFrame, sections: list[tuple[str, list[
             parts.append(f"<h2>{html.escape(title)}</h2>")
             parts += [f'<img src="{html.escape(p.relative_to(folder).as_posix())}" alt="{html.escape(p.stem)}">'
                       for p in images]
+    for title, table in tables:
+        parts.append(f"<h2>{html.escape(title)}</h2>")
+        parts.append(table)
     parts.append("<h2>Summary</h2>")
     parts.append(summary.to_html(index=False, na_rep="NaN", float_format=lambda v: f"{v:.6g}", border=0))
     style = ("body{font-family:sans-serif;margin:2em} img{max-width:100%;display:block;margin:1em 0}"
@@ -195,7 +310,7 @@ def _html(manifest: dict, summary: pd.DataFrame, sections: list[tuple[str, list[
 
 
 def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Path:
-    """Write the plots and report.html of a finished sweep; return the path of report.html.
+    """Write the plots and report.html of a finished sweep or tuning; return the path of report.html.
 
     Args:
         folder: the results folder.
@@ -210,10 +325,6 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
     summary = read_summary(folder)
     axes = list(manifest["axes"])
     metrics = [c for c in manifest["metric_columns"] if c in summary.columns]
-    ok = summary[summary["status"] == "ok"]
-    types = pd.api.types
-    numeric = [a for a in axes if types.is_numeric_dtype(summary[a]) and not types.is_bool_dtype(summary[a])]
-    categorical = [a for a in axes if a not in numeric]
     recorded = [c for c in read_run(folder, int(summary["run"].iloc[0])).columns if c != "time"]
     if signals:
         for signal in signals:
@@ -222,7 +333,39 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
     else:
         signals = list(dict.fromkeys(m["signal"] for m in manifest["metrics"])) or recorded[:4]
     (folder / "plots").mkdir(exist_ok=True)
+    if "tune" in manifest:
+        page = _tune_page(folder, manifest, summary, signals, metrics)
+    else:
+        page = _sweep_page(folder, manifest, summary, signals, axes, metrics)
+    path = folder / "report.html"
+    atomic_write(path, lambda tmp: tmp.write_text(page, encoding="utf-8"))
+    return path
 
+
+def _tune_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Sequence[str],
+               metrics: Sequence[str]) -> str:
+    result = json.loads((folder / RESULT).read_text(encoding="utf-8"))
+    candidates = pd.read_parquet(folder / CANDIDATES)
+    best = result["best"]["candidate"]
+    tuned = [p["key"] for p in manifest["tune"]["parameters"]]
+    ok = summary[summary["status"] == "ok"]
+    histories = [_tune_history(folder, s, ok, best) for s in signals]
+    search = [_convergence(folder, candidates, result["default"]["objective"] or math.nan)]
+    if manifest["tune"]["pareto"]:
+        search.append(_pareto(folder, candidates, manifest["tune"]["pareto"], best))
+    against = [_against(folder, key, ok, tuned, metrics, ["scenario"]) for key in tuned] if len(ok) else []
+    table = candidates.to_html(index=False, na_rep="NaN", float_format=lambda v: f"{v:.6g}", border=0)
+    return _html(manifest, summary, [("Defaults and tuned values", histories), ("Search", search),
+                                     ("Metrics against the tuned parameters", against)], folder,
+                 [("Defaults against tuned values", _comparison(manifest, result)), ("Candidates", table)])
+
+
+def _sweep_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Sequence[str], axes: Sequence[str],
+                metrics: Sequence[str]) -> str:
+    ok = summary[summary["status"] == "ok"]
+    types = pd.api.types
+    numeric = [a for a in axes if types.is_numeric_dtype(summary[a]) and not types.is_bool_dtype(summary[a])]
+    categorical = [a for a in axes if a not in numeric]
     failed = len(summary) - len(ok)
     histories = [_time_history(folder, s, ok, axes, categorical, failed) for s in signals] if len(ok) else []
     against = [_against(folder, a, ok, axes, metrics, categorical) for a in numeric] if metrics and len(ok) else []
@@ -230,8 +373,5 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
     headline = [c for c in metrics if c.rsplit(".", 1)[1] in _HEADLINE]
     heat = [_heat_map(folder, m, summary, numeric[0], numeric[1], categorical) for m in headline] \
         if len(numeric) == 2 and manifest["mode"] == "grid" else []
-    page = _html(manifest, summary, [("Time histories", histories), ("Metrics against the swept parameters",
+    return _html(manifest, summary, [("Time histories", histories), ("Metrics against the swept parameters",
                                       against + by), ("Heat maps", heat)], folder)
-    path = folder / "report.html"
-    atomic_write(path, lambda tmp: tmp.write_text(page, encoding="utf-8"))
-    return path
