@@ -6,17 +6,11 @@ from functools import partial
 from typing import Any
 
 from controllers.cart_pendulum_params import cart_pendulum_law, parameters
+from fmus.cart_plant import STATES
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, Var
 
-__all__ = ["STATES", "SLIDING_OUTPUTS", "LQR_OUTPUTS", "cart_controller"]
-
-STATES = (
-    Var("x", "m", "cart position"),
-    Var("v", "m/s", "cart velocity"),
-    Var("theta", "rad", "rod angle from the upright"),
-    Var("omega", "rad/s", "rod angular velocity"),
-)
+__all__ = ["SLIDING_OUTPUTS", "LQR_OUTPUTS", "cart_controller"]
 
 _FORCE: Output = (Var("F", "N", "force on the cart, held over the step (after F_max)"), lambda o: o.F)
 

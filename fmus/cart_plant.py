@@ -7,7 +7,15 @@ from typing import Any
 from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
 from fmus.slave import Kit, PlantAdapter, Var
 
-__all__ = ["cart_plant"]
+__all__ = ["STATES", "cart_plant"]
+
+STATES = (
+    Var("x", "m", "cart position"),
+    Var("v", "m/s", "cart velocity"),
+    Var("theta", "rad", "rod angle from the upright, positive towards +x"),
+    Var("omega", "rad/s", "rod angular velocity"),
+)
+"""The plant's outputs, which are also every cart-pendulum controller's inputs."""
 
 
 def cart_plant(slave: Any, kit: Kit | None = None) -> PlantAdapter:
@@ -20,12 +28,7 @@ def cart_plant(slave: Any, kit: Kit | None = None) -> PlantAdapter:
     return PlantAdapter(
         slave, dynamics, CartPendulumParams,
         inputs=[Var("F", "N", "horizontal force on the cart")],
-        states=[
-            Var("x", "m", "cart position"),
-            Var("v", "m/s", "cart velocity"),
-            Var("theta", "rad", "rod angle from the upright, positive towards +x"),
-            Var("omega", "rad/s", "rod angular velocity"),
-        ],
+        states=STATES,
         params=[
             Var("M", "kg", "cart mass, > 0"),
             Var("m", "kg", "rod mass, > 0"),

@@ -14,24 +14,11 @@ from pythonfmu import Fmi2Slave
 
 from controllers.quadcopter_params import parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
+from fmus.quadcopter_plant import STATES
 from fmus.fmi import Var, integer
 
-__all__ = ["STATES", "COMMON_OUTPUTS", "QuadcopterAdapter"]
+__all__ = ["COMMON_OUTPUTS", "QuadcopterAdapter"]
 
-STATES = (
-    Var("x", "m", "position x"),
-    Var("y", "m", "position y"),
-    Var("z", "m", "altitude (z up)"),
-    Var("vx", "m/s", "velocity x"),
-    Var("vy", "m/s", "velocity y"),
-    Var("vz", "m/s", "velocity z"),
-    Var("phi", "rad", "roll angle"),
-    Var("theta", "rad", "pitch angle"),
-    Var("psi", "rad", "yaw angle"),
-    Var("p", "rad/s", "roll rate phi'"),
-    Var("q", "rad/s", "pitch rate theta'"),
-    Var("r", "rad/s", "yaw rate psi'"),
-)
 
 COMMON_OUTPUTS: tuple[Output, ...] = (
     *((Var(f"w{i + 1}", "rad/s", f"speed of rotor {i + 1}, held over the step"), lambda o, i=i: o.w[i])
