@@ -53,6 +53,7 @@ __all__ = [
     "parse_sweep",
     "prepare",
     "check_archive",
+    "read_toml",
     "find_variable",
     "sha256_file",
 ]
@@ -321,26 +322,34 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
                      MappingProxyType(parameters), record, sweep, tuple(metrics), executor)
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and type-check a sweep file (see :func:`parse_sweep`); every error names the file."""
+def read_toml(path: str | Path, what: str) -> tuple[Path, str, dict[str, Any]]:
+    """The path, text and parsed table of a TOML file; every error names the file.
+
+    Args:
+        path: the file.
+        what: what it is, for the messages (``"sweep file"``, ``"tune file"``).
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"cannot read the sweep file {path}: {exc.strerror}; expected a readable file") from None
+        raise ConfigError(f"cannot read the {what} {path}: {exc.strerror}; expected a readable file") from None
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); expected a TOML file") from None
     try:
-        data = tomllib.loads(text)
+        return path, text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}; fix the syntax there") from None
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and type-check a sweep file (see :func:`parse_sweep`); every error names the file."""
+    path, text, data = read_toml(path, "sweep file")
     try:
         return parse_sweep(data, path, text)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
 
-
-# -- checks against the FMUs -----------------------------------------------------------------
 
 def sha256_file(path: Path) -> str:
     """The sha256 of a file's bytes, hex."""

@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -34,7 +33,7 @@ import numpy as np
 from .errors import ConfigError, unknown_name
 from .expand import SweepSettings
 from .metrics import metric_columns
-from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare
+from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare, read_toml
 from .sweep import _axes, _build, _check_keys, _qualified, _table, _typed  # the sweep file's table readers
 from .system import check_start, check_system
 
@@ -394,17 +393,7 @@ def parse_tune(data: Mapping[str, Any], path: Path, text: str = "") -> TuneSpec:
 
 def load_tune(path: str | Path) -> TuneSpec:
     """Read and type-check a tune file (see :func:`parse_tune`); every error names the file."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read the tune file {path}: {exc.strerror}; expected a readable file") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); expected a TOML file") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}; fix the syntax there") from None
+    path, text, data = read_toml(path, "tune file")
     try:
         return parse_tune(data, path, text)
     except ConfigError as exc:
