@@ -1,9 +1,10 @@
 """Controller cost: one do_step of each controller FMU in microseconds, and of its law without FMI.
 
 Each controller FMU runs alone: its inputs are set, untimed, to the states of its closed
-loop (from the in-process route), and every fmi2DoStep is timed on its own; the law's
-``step`` is timed the same way on the same states. The median over the calls is robust to
-the other jobs on the machine (a preempted call is an outlier, not a shift). The NSTSMC runs
+loop (from the in-process route), and every fmi2DoStep is timed on its own; a fresh law
+steps through the same states in lockstep, each of its ``step`` calls timed right next to
+the FMU's. The median over the calls is robust to the other jobs on the machine (a
+preempted call is an outlier, not a shift). The NSTSMC runs
 with its RBF estimator on and off; the baselines are twisting, linear SMC, LQR (cart-pendulum)
 and the fractional-order SMC (quadcopter).
 
@@ -16,7 +17,7 @@ import statistics
 import time
 from collections.abc import Sequence
 
-from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
+from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from common import PURE, Instance, closed_loop, in_process, options, print_table, ratio, with_start
 from orchestrator.system import System
@@ -36,42 +37,40 @@ CONTROLLERS = (
 """(label, built-in system, controller start values)."""
 
 
-def _fmu_pass(instance: Instance, system: System, states: list[tuple[float, ...]]) -> list[int]:
-    """One pass of the controller FMU over the states: the duration of every fmi2DoStep [ns]."""
+def _lockstep(instance: Instance, system: System, states: list[tuple[float, ...]]) -> tuple[list[int], list[int]]:
+    """One pass over the states, the FMU and a fresh law in lockstep: each one's step durations [ns].
+
+    At every state both run, one right after the other (which one first alternates), so a
+    disturbance from another job hits both alike.
+    """
     settings = system.settings
     controller = system.component("controller")
     instance.start(settings.start_time, settings.end_time, controller.start)
-    fmu, names = instance.fmu, PURE[controller.fmu.stem].states
-    vr = (fmi2ValueReference * len(names))(*instance.vrs(names))
-    values = (fmi2Real * len(names))()
-    set_real, do_step, c, n = fmu.dll.fmi2SetReal, fmu.dll.fmi2DoStep, fmu.component, len(names)
+    pure = PURE[controller.fmu.stem]
+    law = pure.law(**controller.start).step
+    fmu = instance.fmu
+    vr = (fmi2ValueReference * len(pure.states))(*instance.vrs(pure.states))
+    values = (fmi2Real * len(pure.states))()
+    set_real, do_step, c, n = fmu.dll.fmi2SetReal, fmu.dll.fmi2DoStep, fmu.component, len(pure.states)
     t0, h, clock = settings.start_time, settings.step_size, time.perf_counter_ns
-    durations = []
+    fmu_ns, law_ns = [], []
     for k, state in enumerate(states):
+        t = t0 + k * h
         values[:] = state
-        if set_real(c, vr, n, values) > 1:
-            raise RuntimeError("fmi2SetReal failed")
-        start = clock()
-        status = do_step(c, t0 + k * h, h, fmi2True)
-        durations.append(clock() - start)
-        if status > 1:
-            raise RuntimeError(f"fmi2DoStep failed at t = {t0 + k * h}")
+        if set_real(c, vr, n, values) > fmi2Warning:
+            raise RuntimeError(f"fmi2SetReal failed at t = {t}")
+        for which in ((0, 1) if k % 2 else (1, 0)):
+            start = clock()
+            if which:
+                status = do_step(c, t, h, fmi2True)
+                fmu_ns.append(clock() - start)
+                if status > fmi2Warning:
+                    raise RuntimeError(f"fmi2DoStep failed at t = {t}")
+            else:
+                law(t, state, h)
+                law_ns.append(clock() - start)
     fmu.terminate()
-    return durations
-
-
-def _law_pass(system: System, states: list[tuple[float, ...]]) -> list[int]:
-    """One pass of the law (built afresh) over the states: the duration of every ``step`` [ns]."""
-    settings = system.settings
-    controller = system.component("controller")
-    step = PURE[controller.fmu.stem].law(**controller.start).step
-    t0, h, clock = settings.start_time, settings.step_size, time.perf_counter_ns
-    durations = []
-    for k, state in enumerate(states):
-        start = clock()
-        step(t0 + k * h, state, h)
-        durations.append(clock() - start)
-    return durations
+    return fmu_ns, law_ns
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -85,9 +84,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         instance = Instance(system.component("controller").fmu, "controller")
         try:
             fmu_us, law_us = [], []
-            for _ in range(args.repeats):  # interleaved: a disturbance hits both the same way
-                fmu_us.append(statistics.median(_fmu_pass(instance, system, states)) / 1e3)
-                law_us.append(statistics.median(_law_pass(system, states)) / 1e3)
+            for _ in range(args.repeats):
+                fmu_ns, law_ns = _lockstep(instance, system, states)
+                fmu_us.append(statistics.median(fmu_ns) / 1e3)
+                law_us.append(statistics.median(law_ns) / 1e3)
         finally:
             instance.close()
         cost[label] = fmu_best = min(fmu_us)

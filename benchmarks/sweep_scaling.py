@@ -5,8 +5,11 @@ One sweep of equal cart-pendulum NSTSMC runs (the initial angle swept), run by
 results folder, the variants interleaved over the rounds. Wall-clock time (several
 processes run at once): the session's run time as ``run_sweep`` reports it (worker start-up
 included), and the time from the call to the first finished run (start-up: worker
-processes or the Dask cluster, the first FMU instantiation, the first run). Targets of
-issue 9 on 2 cores: 2 workers >= 1.8x one worker; Dask >= 0.9x the local pool.
+processes or the Dask cluster, the first FMU instantiation, the first run). The machine's
+own ceiling comes alongside: the same runs in 1 and 2 plain processes (a Simulator each, no
+sweep machinery, start-up included), since two processes on a shared 2-core machine rarely
+get 2x. Targets of issue 9 on 2 cores: 2 workers >= 1.8x one worker; Dask >= 0.9x the local
+pool.
 
     python benchmarks/sweep_scaling.py [--quick] [--repeats N]
 """
@@ -15,6 +18,8 @@ from __future__ import annotations
 
 import io
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -27,6 +32,9 @@ from orchestrator.runner import run_sweep
 __all__ = ["main"]
 
 _LOOP = "cart_pendulum_nstsmc"
+_PLAIN = ("import sys; sys.path.insert(0, sys.argv[1]); from common import closed_loop; "
+          "from orchestrator.engine import Simulator; "
+          "s = Simulator(closed_loop(sys.argv[2], float(sys.argv[3]))); [s.run() for _ in range(int(sys.argv[4]))]")
 
 
 class _FirstResult(io.StringIO):
@@ -53,16 +61,32 @@ def _session(folder: Path, kind: str, workers: int, runs: int, stop: float) -> t
     return outcome.seconds, stream.first - start
 
 
+def _plain(workers: int, runs: int, stop: float) -> float:
+    """The runs split over ``workers`` plain processes: the wall seconds until the last one ends."""
+    start = time.perf_counter()
+    share = [runs // workers + (i < runs % workers) for i in range(workers)]
+    children = [subprocess.Popen([sys.executable, "-c", _PLAIN, str(Path(__file__).parent), _LOOP, str(stop), str(n)])
+                for n in share]
+    if any(child.wait() for child in children):
+        raise RuntimeError("a plain process failed")
+    return time.perf_counter() - start
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the variants interleaved; print the table and the ratios."""
     args = options(__doc__.splitlines()[0], argv, repeats=3)
     runs, stop = (4, 0.2) if args.quick else (24, 10.0)
-    variants = {"local, 1 worker": ("local", 1), "local, 2 workers": ("local", 2), "dask, 2 workers": ("dask", 2)}
+    variants = {"local, 1 worker": ("local", 1), "local, 2 workers": ("local", 2), "dask, 2 workers": ("dask", 2),
+                "ceiling: 1 plain process": ("plain", 1), "ceiling: 2 plain processes": ("plain", 2)}
     seconds: dict[str, list[float]] = {name: [] for name in variants}
     first: dict[str, list[float]] = {name: [] for name in variants}
     with tempfile.TemporaryDirectory(prefix="sweep-scaling-") as tmp:
         for name in rounds(list(variants), args.repeats):
-            total, to_first = _session(Path(tmp), *variants[name], runs, stop)
+            kind, workers = variants[name]
+            if kind == "plain":
+                seconds[name].append(_plain(workers, runs, stop))
+                continue
+            total, to_first = _session(Path(tmp), kind, workers, runs, stop)
             seconds[name].append(total)
             first[name].append(to_first)
     best = {name: min(values) for name, values in seconds.items()}
@@ -70,9 +94,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     print_table(f"{_LOOP}: {runs} runs of {stop:g} s, best of {args.repeats} rounds (wall clock)",
                 ("executor", "best [s]", "median [s]", "runs/s", "vs 1 worker", "first result [s]"),
                 [(name, best[name], statistics.median(seconds[name]), runs / best[name], ratio(one, best[name]),
-                  min(first[name])) for name in variants])
+                  min(first[name]) if first[name] else "-") for name in variants])
     print("\nratio of sweep times (speed-up):")
-    print(f"  2 local workers vs 1: {ratio(one, best['local, 2 workers'])} (target >= 1.8x on 2 cores)")
+    print(f"  2 local workers vs 1: {ratio(one, best['local, 2 workers'])} (target >= 1.8x on 2 cores; "
+          f"this machine's ceiling, 2 plain processes vs 1: "
+          f"{ratio(best['ceiling: 1 plain process'], best['ceiling: 2 plain processes'])})")
     print(f"  dask vs local, 2 workers each: {ratio(best['local, 2 workers'], best['dask, 2 workers'])} "
           f"(target >= 0.9x)")
 
