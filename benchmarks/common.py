@@ -39,7 +39,7 @@ from orchestrator.sweep import SweepPlan, parse_sweep, prepare
 from orchestrator.system import StartValue, System, load_system
 
 __all__ = ["Timing", "Pure", "Instance", "LOOPS", "PURE", "options", "interleaved", "rounds", "print_table", "ratio",
-           "fit_exponent", "closed_loop", "with_start", "in_process", "sweep_plan"]
+           "fit_exponent", "closed_loop", "with_start", "in_process", "sweep_axis", "sweep_values", "sweep_plan"]
 
 LOOPS = ("cart_pendulum_nstsmc", "quadcopter_nstsmc")
 """The closed loops the issue measures (built-in systems, 1 ms step)."""
@@ -202,12 +202,20 @@ def in_process(system: System) -> Callable[[], ClosedLoopRun]:
         max_substep=float(start.get("max_substep", _PLANT_DEFAULT_SUBSTEP)))
 
 
-def sweep_plan(folder: Path, loop: str, runs: int, stop_time: float, kind: str = "local") -> SweepPlan:
-    """A prepared sweep of ``runs`` runs of a built-in closed loop (theta0 or the like swept).
+def sweep_axis(loop: str) -> str:
+    """The start value the benchmark sweeps vary: the plant's initial angle or height."""
+    return "plant.theta0" if loop.startswith("cart") else "plant.z0"
 
-    The runs differ in the plant's initial angle ``theta0`` (cart-pendulum) or height ``z0``
-    (quadcopter), on a grid, so every run does the same amount of work; everything is
-    recorded, as by default. Results go to ``folder/<kind>-<runs>``.
+
+def sweep_values(runs: int) -> list[float]:
+    """The swept values of a benchmark sweep of ``runs`` runs (a grid on [0.05, 0.3])."""
+    return np.linspace(0.05, 0.3, runs).tolist()
+
+
+def sweep_plan(folder: Path, loop: str, runs: int, stop_time: float, kind: str = "local") -> SweepPlan:
+    """A prepared sweep of ``runs`` runs of a built-in closed loop over :func:`sweep_values`.
+
+    Everything is recorded, as by default. Results go to ``folder/<kind>-<runs>``.
 
     Args:
         folder: where the sweep file is notionally and the results go.
@@ -216,9 +224,8 @@ def sweep_plan(folder: Path, loop: str, runs: int, stop_time: float, kind: str =
         stop_time: stop time of every run [s].
         kind: the executor, ``local`` or ``dask``.
     """
-    axis = "plant.theta0" if loop.startswith("cart") else "plant.z0"
     spec = parse_sweep({"name": f"bench-{kind}-{runs}", "system": loop, "simulation": {"stop_time": stop_time},
-                        "sweep": {"mode": "grid", "axes": {axis: {"linspace": [0.05, 0.3, runs]}}},
+                        "sweep": {"mode": "grid", "axes": {sweep_axis(loop): {"values": sweep_values(runs)}}},
                         "executor": {"kind": kind}}, folder / f"bench-{kind}-{runs}.toml")
     return prepare(spec, folder / f"{kind}-{runs}")
 

@@ -1,6 +1,6 @@
 """Sweep scaling: 1 vs 2 local workers, a Dask LocalCluster vs the local pool, and the time to first result.
 
-One sweep of equal cart-pendulum NSTSMC runs (the initial angle swept), run by
+One sweep of cart-pendulum NSTSMC runs (the initial angle swept), run by
 :func:`orchestrator.runner.run_sweep` through its public API, each variant into a fresh
 results folder, the variants interleaved over the rounds. Wall-clock time (several
 processes run at once): the session's run time as ``run_sweep`` reports it (worker start-up
@@ -25,16 +25,17 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from common import options, print_table, ratio, rounds, sweep_plan
+from common import options, print_table, ratio, rounds, sweep_plan, sweep_values
 import orchestrator.executors  # noqa: F401  run_sweep imports it (and Dask) on first use: not on a variant's time
 from orchestrator.runner import run_sweep
 
 __all__ = ["main"]
 
 _LOOP = "cart_pendulum_nstsmc"
-_PLAIN = ("import sys; sys.path.insert(0, sys.argv[1]); from common import closed_loop; "
+_PLAIN = ("import sys; sys.path.insert(0, sys.argv[1]); from common import closed_loop, sweep_axis; "
           "from orchestrator.engine import Simulator; "
-          "s = Simulator(closed_loop(sys.argv[2], float(sys.argv[3]))); [s.run() for _ in range(int(sys.argv[4]))]")
+          "s = Simulator(closed_loop(sys.argv[2], float(sys.argv[3]))); "
+          "[s.run({sweep_axis(sys.argv[2]): float(v)}) for v in sys.argv[4:]]")
 
 
 class _FirstResult(io.StringIO):
@@ -62,11 +63,11 @@ def _session(folder: Path, kind: str, workers: int, runs: int, stop: float) -> t
 
 
 def _plain(workers: int, runs: int, stop: float) -> float:
-    """The runs split over ``workers`` plain processes: the wall seconds until the last one ends."""
+    """The sweep's runs split over ``workers`` plain processes: the wall seconds until the last one ends."""
     start = time.perf_counter()
-    share = [runs // workers + (i < runs % workers) for i in range(workers)]
-    children = [subprocess.Popen([sys.executable, "-c", _PLAIN, str(Path(__file__).parent), _LOOP, str(stop), str(n)])
-                for n in share]
+    values = [str(v) for v in sweep_values(runs)]
+    children = [subprocess.Popen([sys.executable, "-c", _PLAIN, str(Path(__file__).parent), _LOOP, str(stop),
+                                  *values[i::workers]]) for i in range(workers)]
     if any(child.wait() for child in children):
         raise RuntimeError("a plain process failed")
     return time.perf_counter() - start
