@@ -112,7 +112,8 @@ def options(description: str, argv: Sequence[str] | None = None, *, repeats: int
     """
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--quick", action="store_true", help="short runs and few rounds (a smoke test)")
-    parser.add_argument("--repeats", type=int, help=f"rounds per variant (default {repeats}, {quick_repeats} with --quick)")
+    parser.add_argument("--repeats", type=int,
+                        help=f"rounds per variant (default {repeats}, {quick_repeats} with --quick)")
     args = parser.parse_args(argv)
     if args.repeats is None:
         args.repeats = quick_repeats if args.quick else repeats

@@ -103,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         fmi, python, pure = (t.best for t in timings.values())
         print_table(f"{loop}: {stop:g} s, {steps} steps, {args.repeats} rounds",
                     ("route", "best [s]", "median [s]", "us/step", "vs in-process"),
-                    [(name, t.best, t.median, t.best / steps * 1e6, ratio(t.best, pure)) for name, t in timings.items()])
+                    [(name, t.best, t.median, t.best / steps * 1e6, ratio(t.best, pure))
+                     for name, t in timings.items()])
         summary.append((loop, ratio(fmi, pure), (fmi - pure) / steps * 1e6, (python - pure) / steps * 1e6,
                         (fmi - python) / steps * 1e6))
     print("\nratio FMUs / in-process (the FMI price), and its parts per step:")

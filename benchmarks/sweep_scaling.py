@@ -25,17 +25,17 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from common import options, print_table, ratio, rounds, sweep_plan, sweep_values
+from common import options, print_table, ratio, rounds, sweep_axis, sweep_plan, sweep_values
 import orchestrator.executors  # noqa: F401  run_sweep imports it (and Dask) on first use: not on a variant's time
 from orchestrator.runner import run_sweep
 
 __all__ = ["main"]
 
 _LOOP = "cart_pendulum_nstsmc"
-_PLAIN = ("import sys; sys.path.insert(0, sys.argv[1]); from common import closed_loop, sweep_axis; "
-          "from orchestrator.engine import Simulator; "
-          "s = Simulator(closed_loop(sys.argv[2], float(sys.argv[3]))); "
-          "[s.run({sweep_axis(sys.argv[2]): float(v)}) for v in sys.argv[4:]]")
+# What a sweep's worker process imports (the engine), not this folder's common (scipy, pandas...).
+_PLAIN = ("import sys; from orchestrator.engine import Simulator; from orchestrator.system import load_system; "
+          "s = Simulator(load_system(sys.argv[1]).with_settings(stop_time=float(sys.argv[2]))); "
+          "[s.run({sys.argv[3]: float(v)}) for v in sys.argv[4:]]")
 
 
 class _FirstResult(io.StringIO):
@@ -66,7 +66,7 @@ def _plain(workers: int, runs: int, stop: float) -> float:
     """The sweep's runs split over ``workers`` plain processes: the wall seconds until the last one ends."""
     start = time.perf_counter()
     values = [str(v) for v in sweep_values(runs)]
-    children = [subprocess.Popen([sys.executable, "-c", _PLAIN, str(Path(__file__).parent), _LOOP, str(stop),
+    children = [subprocess.Popen([sys.executable, "-c", _PLAIN, _LOOP, str(stop), sweep_axis(_LOOP),
                                   *values[i::workers]]) for i in range(workers)]
     if any(child.wait() for child in children):
         raise RuntimeError("a plain process failed")
