@@ -21,9 +21,11 @@ import contextlib
 import hashlib
 import logging
 import os
+import queue
+import threading
 import uuid
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -51,22 +53,51 @@ class LocalExecutor:
 
     def __init__(self, init: WorkerInit, workers: int, timeout: float | None) -> None:
         self._pool = ChildPool(init, timeout)
+        self._workers = workers
         self._threads = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="orchestrate-run")
+        self._closed = threading.Event()
 
     def map(self, tasks: Sequence[Task]) -> Iterator[Outcome]:
-        """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest)."""
-        futures = [self._threads.submit(self._pool.execute, task) for task in tasks]
+        """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest).
+
+        Each thread takes the next task when its run ends, so only the runs in flight and the
+        outcomes not yet taken are in memory, however long the batch.
+        """
+        todo = iter(tasks)
+        lock = threading.Lock()
+        stop = threading.Event()
+        done: queue.SimpleQueue[Outcome | None] = queue.SimpleQueue()  # None: a thread found no task left
+
+        def drive() -> None:
+            try:
+                while not (stop.is_set() or self._closed.is_set()):
+                    with lock:
+                        task = next(todo, None)
+                    if task is None:
+                        return
+                    done.put(self._pool.execute(task))
+            finally:
+                done.put(None)
+
+        drivers = [self._threads.submit(drive) for _ in range(self._workers)]
+        running = len(drivers)
         try:
-            for future in as_completed(futures):
-                yield future.result()
+            while running:
+                outcome = done.get()
+                if outcome is None:
+                    running -= 1
+                else:
+                    yield outcome
         finally:
-            for future in futures:
-                future.cancel()
+            stop.set()
+        for driver in drivers:
+            driver.result()  # a thread's own error (ChildPool.execute turns a run's into an Outcome)
 
     def close(self) -> None:
         """Stop every worker process (a run in flight is killed)."""
+        self._closed.set()
         self._pool.close()
-        self._threads.shutdown(wait=True, cancel_futures=True)
+        self._threads.shutdown(wait=True)
 
     def __enter__(self) -> LocalExecutor:
         return self
@@ -131,8 +162,10 @@ class DaskExecutor:
         self._batches = 0
         with contextlib.ExitStack() as stack:
             if address is None:
+                # Thread workers: each already drives its own worker process, which is where the runs
+                # execute and crash; a process per Dask worker would be a second layer to start and feed.
                 cluster = stack.enter_context(LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    n_workers=workers, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
                     dashboard_address=None, silence_logs=logging.ERROR))
                 self._client = stack.enter_context(Client(cluster))
             else:
@@ -145,16 +178,20 @@ class DaskExecutor:
         """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest)."""
         self._batches += 1
         name = self._plugin.name
-        futures = {self._client.submit(_dask_execute, name, task, key=f"{name}-{self._batches}-run-{task.run}",
-                                       pure=False): task for task in tasks}
+        pending = {self._client.submit(_dask_execute, name, task, key=f"{name}-{self._batches}-run-{task.run}",
+                                       pure=False): task.run for task in tasks}
         try:
-            for future in dask_completed(futures):
+            for future in dask_completed(pending):
+                # Released once yielded: Dask then frees the run's arrays on its worker.
+                run = pending.pop(future)
                 try:
-                    yield future.result()
+                    outcome = future.result()
                 except Exception as exc:  # e.g. KilledWorker: Dask gave up on the run
-                    yield Outcome(futures[future].run, False, f"dask: {type(exc).__name__}: {exc}")
+                    outcome = Outcome(run, False, f"dask: {type(exc).__name__}: {exc}")
+                future.release()
+                yield outcome
         finally:
-            self._client.cancel(list(futures))
+            self._client.cancel(list(pending))
 
     def close(self) -> None:
         """Unregister the plugin (stopping its worker processes) and the cluster started here."""

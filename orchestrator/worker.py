@@ -47,6 +47,7 @@ __all__ = ["Task", "Outcome", "WorkerInit", "ChildPool", "serve"]
 _HEADER = struct.Struct(">Q")
 _START_ATTEMPTS = 2  # a child that dies before it takes a run is replaced once, not blamed on the run
 _OUTPUT_TAIL = 600  # characters of a dead child's output quoted in the failure reason
+_EXIT_WAIT = 1.0  # [s] a child given the end of its input has this long to exit before it is killed
 _CHILD = "import sys; from orchestrator.worker import serve; serve(int(sys.argv[1]), int(sys.argv[2]))"
 
 
@@ -260,14 +261,20 @@ class _Child:
             self._process.kill()
         self._process.wait()
 
+    def end_input(self) -> None:
+        """Close the child's input: it finishes its run, if any, and exits."""
+        if self._in >= 0:
+            os.close(self._in)
+            self._in = -1
+
     def close(self) -> None:
         """End the child's input, kill it if it has not exited within a second, close the pipes."""
         if self._closed:
             return
         self._closed = True
-        os.close(self._in)  # the child sees the end of its input and exits
+        self.end_input()
         try:
-            self._process.wait(timeout=1.0)
+            self._process.wait(timeout=_EXIT_WAIT)
         except subprocess.TimeoutExpired:
             self.kill()
         os.close(self._out)
@@ -338,8 +345,13 @@ class ChildPool:
             busy = list(self._busy)
         for child in busy:
             child.kill()
+        idle = []
         while True:
             try:
-                self._idle.get_nowait().close()
+                idle.append(self._idle.get_nowait())
             except queue.Empty:
                 break
+        for child in idle:  # all of them exit at once: the pool closes in one child's exit time, not the sum
+            child.end_input()
+        for child in idle:
+            child.close()
