@@ -14,20 +14,18 @@ import hashlib
 import json
 import math
 import re
-import stat
 import tomllib
-import types
 import typing
-import zipfile
 from collections.abc import Mapping
-from dataclasses import MISSING, dataclass, field, fields
-from pathlib import Path, PurePosixPath
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 from .errors import ConfigError, unknown_name
 from .expand import Axis, SweepSettings, Value, expand
 from .metrics import MetricSpec
+from .tables import as_table, build, check_keys, qualified, typed
 from .system import (
     TRANSFER_TYPES,
     MasterSettings,
@@ -52,9 +50,9 @@ __all__ = [
     "load_sweep",
     "parse_sweep",
     "prepare",
-    "check_archive",
     "read_toml",
     "find_variable",
+    "read_axes",
     "sha256_file",
 ]
 
@@ -63,7 +61,6 @@ SYSTEM_AXIS = "system"
 EXECUTORS = ("local", "dask")
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 _SETTING_KEYS = tuple(f.name for f in fields(MasterSettings) if f.init)
-_TYPE_NAMES = {str: "a string", int: "an integer", float: "a finite number", bool: "true or false"}
 _EXPECTED = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer", "Boolean": "true or false"}
 
 
@@ -180,68 +177,16 @@ class SweepPlan:
 
 # -- typed loading ---------------------------------------------------------------------------
 
-def _check_keys(table: Mapping[str, Any], valid: tuple[str, ...], where: str) -> None:
-    """Refuse unknown keys; ``where`` reads after the key, e.g. ``"in [sweep]"``."""
-    for key in table:
-        if key not in valid:
-            error = unknown_name("key", str(key), valid, where)
-            raise ConfigError(f"{error} (valid keys: {', '.join(valid)})")
-
-
-def _table(value: object, where: str) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise ConfigError(f"{where}: expected a table, received {value!r} ({type(value).__name__})")
-    return value
-
-
-def _typed(value: object, hint: Any, what: str) -> Any:
-    """Check ``value`` against a field type: str, int, float, bool, tuple[str, ...], or a union of them."""
-    options = [a for a in typing.get_args(hint) if a is not type(None)] if isinstance(hint, types.UnionType) else [hint]
-    for option in options:
-        if typing.get_origin(option) is tuple:
-            if isinstance(value, list) and all(isinstance(v, str) for v in value):
-                return tuple(value)
-        elif option is float:
-            if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-                return float(value)
-        elif isinstance(value, option) and not (option is int and isinstance(value, bool)):
-            return value
-    expected = " or ".join("a list of strings" if typing.get_origin(o) is tuple else _TYPE_NAMES[o] for o in options)
-    raise ConfigError(f"{what}: expected {expected}, received {value!r} ({type(value).__name__})")
-
-
-def _build(cls: type, table: Mapping[str, Any], where: str, **given: Any) -> Any:
-    """Build the dataclass ``cls`` from a TOML table: known keys, typed values, required ones present."""
-    names = tuple(f.name for f in fields(cls) if f.init and f.name not in given)
-    _check_keys(table, names, f"in {where}")
-    hints = typing.get_type_hints(cls)
-    kwargs = dict(given)
-    for f in fields(cls):
-        if f.name in table:
-            kwargs[f.name] = _typed(table[f.name], hints[f.name], f"{where} {f.name}")
-        elif f.init and f.name not in given and f.default is MISSING and f.default_factory is MISSING:
-            raise ConfigError(f"{where}: {f.name} is missing")
-    try:
-        return cls(**kwargs)
-    except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-
-
-def _qualified(key: str, where: str) -> None:
-    instance, dot, variable = key.partition(".")
-    if not (dot and instance and variable):
-        raise ConfigError(f"{where}: expected a key 'instance.variable' (e.g. \"plant.x0\"), received {key!r}")
-
-
-def _axes(table: Mapping[str, Any], name: str = "[sweep.axes]") -> tuple[Axis, ...]:
+def read_axes(table: Mapping[str, Any], name: str = "[sweep.axes]") -> tuple[Axis, ...]:
+    """The axes of an axes table (``[sweep.axes]``, or a tune file's scenario axes, named by ``name``)."""
     axes = []
     for key, entry in table.items():
         where = f"{name} {key!r}"
         if key != SYSTEM_AXIS:
-            _qualified(key, where)
+            qualified(key, where)
         kinds = ("values", "linspace", "geomspace", "uniform", "loguniform")
-        entry = _table(entry, f"{where} (expected e.g. {{ values = [1.0, 2.0] }})")
-        _check_keys(entry, kinds, f"in {where}")
+        entry = as_table(entry, f"{where} (expected e.g. {{ values = [1.0, 2.0] }})")
+        check_keys(entry, kinds, f"in {where}")
         if len(entry) != 1:
             raise ConfigError(f"{where}: expected exactly one of {', '.join(kinds)}, received {len(entry)}")
         (kind, spec), = entry.items()
@@ -258,7 +203,7 @@ def _axes(table: Mapping[str, Any], name: str = "[sweep.axes]") -> tuple[Axis, .
 
 def _scalars(table: Mapping[str, Any], where: str) -> dict[str, Value]:
     for key, value in table.items():
-        _qualified(key, where)
+        qualified(key, where)
         if not isinstance(value, bool | int | float | str) or (isinstance(value, float) and not math.isfinite(value)):
             raise ConfigError(f"{where} {key!r}: expected a finite number, a boolean or a string, "
                               f"received {value!r} ({type(value).__name__})")
@@ -280,25 +225,25 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
     if "tune" in data:
         raise ConfigError("[tune]: a file with a [tune] table is a tuning; expected orchestrate tune FILE "
                           "(or a sweep file without [tune])")
-    _check_keys(data, valid, "at the top level")
+    check_keys(data, valid, "at the top level")
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not _NAME.fullmatch(name):
         raise ConfigError(f"name: expected 1 to 100 letters, digits, '.', '_' or '-', starting with a letter or "
                           f"digit (it names the folder results/<name>/, which must stay inside results/), "
                           f"received {name!r}")
-    description = _typed(data.get("description", ""), str, "description")
+    description = typed(data.get("description", ""), str, "description")
     system = data.get("system")
     if system is not None and not isinstance(system, str | dict):
         raise ConfigError(f"system: expected a built-in system name, a .toml path or a [system] table, "
                           f"received {system!r} ({type(system).__name__})")
-    simulation = _table(data.get("simulation", {}), "[simulation]")
-    _check_keys(simulation, _SETTING_KEYS, "in [simulation]")
-    parameters = _scalars(_table(data.get("parameters", {}), "[parameters]"), "[parameters]")
-    record = _typed(data.get("record", ["*"]), tuple[str, ...], "record")
+    simulation = as_table(data.get("simulation", {}), "[simulation]")
+    check_keys(simulation, _SETTING_KEYS, "in [simulation]")
+    parameters = _scalars(as_table(data.get("parameters", {}), "[parameters]"), "[parameters]")
+    record = typed(data.get("record", ["*"]), tuple[str, ...], "record")
 
-    sweep_table = dict(_table(data.get("sweep", {}), "[sweep]"))
-    axes = _axes(_table(sweep_table.pop("axes", {}), "[sweep.axes]"))
-    sweep = _build(SweepSettings, sweep_table, "[sweep]", axes=axes)
+    sweep_table = dict(as_table(data.get("sweep", {}), "[sweep]"))
+    axes = read_axes(as_table(sweep_table.pop("axes", {}), "[sweep.axes]"))
+    sweep = build(SweepSettings, sweep_table, "[sweep]", axes=axes)
     keys = [a.key for a in axes]
     if system is None and SYSTEM_AXIS not in keys:
         raise ConfigError("system is missing: expected system = \"<built-in name or .toml path>\" at the top level, "
@@ -310,14 +255,14 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
             raise ConfigError(f"[parameters] {key!r} is also an axis in [sweep.axes]; expected it in one place only")
 
     metrics = []
-    for signal, entry in _table(data.get("metrics", {}), "[metrics]").items():
+    for signal, entry in as_table(data.get("metrics", {}), "[metrics]").items():
         where = f"[metrics] {signal!r}"
-        _qualified(signal, where)
-        metric = _build(MetricSpec, _table(entry, where), where, signal=signal)
+        qualified(signal, where)
+        metric = build(MetricSpec, as_table(entry, where), where, signal=signal)
         if isinstance(metric.target, str):
-            _qualified(metric.target, f"{where} target")
+            qualified(metric.target, f"{where} target")
         metrics.append(metric)
-    executor = _build(ExecutorSettings, _table(data.get("executor", {}), "[executor]"), "[executor]")
+    executor = build(ExecutorSettings, as_table(data.get("executor", {}), "[executor]"), "[executor]")
     return SweepSpec(Path(path), text, name, description, system, MappingProxyType(dict(simulation)),
                      MappingProxyType(parameters), record, sweep, tuple(metrics), executor)
 
@@ -358,22 +303,6 @@ def sha256_file(path: Path) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
-
-
-def check_archive(path: Path) -> None:
-    """Refuse an FMU archive with a member that would land outside its extraction folder.
-
-    Raises:
-        ConfigError: an absolute path, a drive, a backslash, a ``..`` component or a symbolic link.
-    """
-    with zipfile.ZipFile(path) as archive:
-        for info in archive.infolist():
-            name = info.filename
-            parts = PurePosixPath(name).parts
-            link = stat.S_ISLNK(info.external_attr >> 16)
-            if link or "\\" in name or ":" in name or name.startswith("/") or ".." in parts:
-                raise ConfigError(f"FMU {path}: archive member {name!r} would be extracted outside the FMU's "
-                                  f"folder; expected relative paths without '..' (refusing the archive)")
 
 
 def _load(label: str | Mapping[str, Any], base: Path, settings: Mapping[str, Any] | None) -> System:
@@ -517,8 +446,6 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str) -> S
         except ConfigError as exc:
             raise ConfigError(f"{where}{exc}") from None
         models = check_system(system)
-        for component in system.components:
-            check_archive(models[component.name].path)
         of = f" (system {key!r})" if len(labels) > 1 else ""
         converters[key] = {
             name: _converter(models, name, f"{table} {name!r}{of}")

@@ -32,12 +32,13 @@ import functools
 import math
 import os
 import re
+import stat
 import tomllib
 import zipfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from types import MappingProxyType
 from typing import Any
 from xml.etree import ElementTree
@@ -50,6 +51,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable, ValidationE
 from fmus import build
 
 from .errors import ConfigError, unknown_name
+from .tables import as_table, check_keys, typed
 
 __all__ = [
     "COUPLINGS",
@@ -311,7 +313,7 @@ class System:
 
     def with_settings(self, **changes: Any) -> System:
         """Return a copy with some master settings replaced (keys as in the [simulation] table)."""
-        _check_keys(changes, _SETTING_KEYS, "the settings")
+        check_keys(changes, _SETTING_KEYS, "in the settings")
         if "order" in changes:
             changes["order"] = tuple(changes["order"])
         return dataclasses.replace(self, settings=dataclasses.replace(self.settings, **changes))
@@ -359,6 +361,16 @@ def _read_model(path: Path, _mtime_ns: int, _size: int) -> Model:
     return Model(path, description, MappingProxyType({v.name: v for v in variables}))
 
 
+def _check_members(archive: zipfile.ZipFile, fmu: str) -> None:
+    # fmpy.extract would quietly sanitise such a member; a tampered FMU is refused instead.
+    for info in archive.infolist():
+        name = info.filename
+        link = stat.S_ISLNK(info.external_attr >> 16)
+        if link or "\\" in name or ":" in name or name.startswith("/") or ".." in PurePosixPath(name).parts:
+            raise ConfigError(f"{fmu}: archive member {name!r} would be extracted outside the FMU's folder; "
+                              f"expected relative paths without '..' (refusing the archive)")
+
+
 def read_model(path: Path, owner: str = "") -> Model:
     """Read and check an FMU's model description (cached per file version).
 
@@ -367,8 +379,10 @@ def read_model(path: Path, owner: str = "") -> Model:
         owner: who refers to the file, for messages (e.g. ``"component 'plant'"``).
 
     Raises:
-        ConfigError: missing file, not a zip, no modelDescription.xml, FMI version not 2.0
-            or 3.0, invalid model description, or no Co-Simulation interface.
+        ConfigError: missing file, not a zip, a member that would be extracted outside the
+            FMU's folder (absolute, ``..``, a drive, a backslash or a symbolic link), no
+            modelDescription.xml, FMI version not 2.0 or 3.0, invalid model description, or
+            no Co-Simulation interface.
     """
     path = Path(path).resolve()
     of = f" (FMU of {owner})" if owner else ""
@@ -377,6 +391,7 @@ def read_model(path: Path, owner: str = "") -> Model:
     if not zipfile.is_zipfile(path):
         raise ConfigError(f"{path}{of} is not an FMU: expected a zip archive")
     with zipfile.ZipFile(path) as archive:
+        _check_members(archive, f"{path}{of}")
         if "modelDescription.xml" not in archive.namelist():
             raise ConfigError(f"{path}{of} is not an FMU: expected modelDescription.xml at the root of the archive")
         try:
@@ -387,9 +402,9 @@ def read_model(path: Path, owner: str = "") -> Model:
     if version not in FMI_VERSIONS:
         raise ConfigError(f"{path}{of} is an FMI {version} FMU; expected FMI {' or '.join(FMI_VERSIONS)} "
                           f"(Co-Simulation)")
-    stat = path.stat()
+    file_version = path.stat()
     try:
-        return _read_model(path, stat.st_mtime_ns, stat.st_size)
+        return _read_model(path, file_version.st_mtime_ns, file_version.st_size)
     except ValidationError as exc:
         raise ConfigError(f"{path}{of}: invalid model description: {exc}") from None
 
@@ -518,31 +533,12 @@ def builtin_systems() -> tuple[str, ...]:
     return tuple(sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml")))
 
 
-def _check_keys(table: Mapping[str, Any], valid: Iterable[str], where: str) -> None:
-    valid = tuple(valid)
-    for key in table:
-        if key not in valid:
-            raise unknown_name("key", str(key), valid, f"in {where} (valid keys: {', '.join(valid)})")
-
-
-def _table(value: object, where: str) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise ConfigError(f"{where}: expected a table, received {value!r} ({type(value).__name__})")
-    return value
-
-
-def _string(value: object, where: str) -> str:
-    if not isinstance(value, str):
-        raise ConfigError(f"{where}: expected a string, received {value!r} ({type(value).__name__})")
-    return value
-
-
 def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[str, Any] | None) -> System:
-    _check_keys(data, ("simulation", "components", "connections"), "the top level")
-    simulation = dict(_table(data.get("simulation", {}), "[simulation]"))
-    _check_keys(simulation, _SETTING_KEYS, "[simulation]")
+    check_keys(data, ("simulation", "components", "connections"), "at the top level")
+    simulation = dict(as_table(data.get("simulation", {}), "[simulation]"))
+    check_keys(simulation, _SETTING_KEYS, "in [simulation]")
     if settings:
-        _check_keys(settings, _SETTING_KEYS, "the settings given by the caller")
+        check_keys(settings, _SETTING_KEYS, "in the settings given by the caller")
         simulation.update(settings)
     for key in ("stop_time", "step_size"):
         if key not in simulation:
@@ -555,16 +551,16 @@ def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[st
     master = MasterSettings(**simulation)
 
     components = []
-    for instance, entry in _table(data.get("components", {}), "[components]").items():
-        entry = _table(entry, f"[components.{instance}]")
-        _check_keys(entry, ("fmu", "start", "fmi_version"), f"[components.{instance}]")
+    for instance, entry in as_table(data.get("components", {}), "[components]").items():
+        entry = as_table(entry, f"[components.{instance}]")
+        check_keys(entry, ("fmu", "start", "fmi_version"), f"in [components.{instance}]")
         if "fmu" not in entry:
             raise ConfigError(f"[components.{instance}]: fmu is missing; expected a project FMU name or a path")
-        fmu = _string(entry["fmu"], f"[components.{instance}] fmu")
+        fmu = typed(entry["fmu"], str, f"[components.{instance}] fmu")
         version = entry.get("fmi_version")
         if version is not None:
-            version = _string(version, f"[components.{instance}] fmi_version")
-        start = _table(entry.get("start", {}), f"[components.{instance}.start]")
+            version = typed(version, str, f"[components.{instance}] fmi_version")
+        start = as_table(entry.get("start", {}), f"[components.{instance}.start]")
         _check_instance_name(instance)  # before resolving the FMU: resolving may build it
         components.append(Component(instance, resolve_fmu(fmu, base_dir, version), start))
 
@@ -574,12 +570,13 @@ def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[st
         raise ConfigError(f"connections: expected an array of tables ([[connections]]), received {entries!r}")
     for i, entry in enumerate(entries):
         where = f"[[connections]] #{i + 1}"
-        entry = _table(entry, where)
-        _check_keys(entry, ("from", "to"), where)
+        entry = as_table(entry, where)
+        check_keys(entry, ("from", "to"), f"in {where}")
         for key in ("from", "to"):
             if key not in entry:
                 raise ConfigError(f"{where}: {key!r} is missing; expected 'instance.variable'")
-        connections.append(Connection(_string(entry["from"], f"{where} from"), _string(entry["to"], f"{where} to")))
+        connections.append(Connection(typed(entry["from"], str, f"{where} from"),
+                                      typed(entry["to"], str, f"{where} to")))
 
     return System(tuple(components), tuple(connections), master, name)
 
@@ -599,7 +596,7 @@ def system_from_table(data: Mapping[str, Any], base_dir: Path, name: str = "syst
     Raises:
         ConfigError: anything wrong in the table, the names, or the FMUs.
     """
-    system = _parse(dict(_table(data, "system")), Path(base_dir), name, settings)
+    system = _parse(dict(as_table(data, "system")), Path(base_dir), name, settings)
     check_system(system)
     return system
 

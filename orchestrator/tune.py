@@ -33,9 +33,9 @@ import numpy as np
 from .errors import ConfigError, unknown_name
 from .expand import SweepSettings
 from .metrics import metric_columns
-from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare, read_toml
-from .sweep import _axes, _build, _check_keys, _qualified, _table, _typed  # the sweep file's table readers
+from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare, read_axes, read_toml
 from .system import check_start, check_system
+from .tables import as_table, build, check_keys, qualified, typed
 
 __all__ = [
     "SCALES",
@@ -313,16 +313,16 @@ class Score:
 # -- typed loading ---------------------------------------------------------------------------
 
 def _numbers(table: Mapping[str, Any], where: str) -> dict[str, float]:
-    return {key: _typed(value, float, f"{where} {key!r}") for key, value in table.items()}
+    return {key: typed(value, float, f"{where} {key!r}") for key, value in table.items()}
 
 
 def _scenarios(value: object, where: str) -> SweepSettings:
-    table = dict(_table(value, where))
-    axes = _axes(_table(table.pop("axes", {}), f"[{where[1:-1]}.axes]"), f"[{where[1:-1]}.axes]")
+    table = dict(as_table(value, where))
+    axes = read_axes(as_table(table.pop("axes", {}), f"[{where[1:-1]}.axes]"), f"[{where[1:-1]}.axes]")
     if any(axis.key == SYSTEM_AXIS for axis in axes):
         raise ConfigError(f"[{where[1:-1]}.axes] {SYSTEM_AXIS!r}: expected 'instance.variable' keys (a tuning tunes "
                           f"the top-level system), received a system axis")
-    return _build(SweepSettings, table, where, axes=axes)
+    return build(SweepSettings, table, where, axes=axes)
 
 
 def _known_metric(name: str, columns: Sequence[str], where: str) -> None:
@@ -350,26 +350,26 @@ def parse_tune(data: Mapping[str, Any], path: Path, text: str = "") -> TuneSpec:
     if "tune" not in data:
         raise ConfigError("[tune] is missing: expected a [tune] table with [tune.parameters], [tune.objective] and "
                           "[tune.budget]")
-    table = dict(_table(data.pop("tune"), "[tune]"))
+    table = dict(as_table(data.pop("tune"), "[tune]"))
     sweep = parse_sweep(data, path, text)
-    _check_keys(table, tuple(f.name for f in fields(TuneSettings)), "in [tune]")
+    check_keys(table, tuple(f.name for f in fields(TuneSettings)), "in [tune]")
     for name in ("parameters", "objective", "budget"):
         if name not in table:
             raise ConfigError(f"[tune.{name}] is missing: expected it in [tune]")
     parameters = []
-    for key, entry in _table(table.pop("parameters"), "[tune.parameters]").items():
+    for key, entry in as_table(table.pop("parameters"), "[tune.parameters]").items():
         where = f"[tune.parameters] {key!r}"
-        _qualified(key, where)
-        parameters.append(_build(TunedParameter, _table(entry, f"{where} (expected e.g. {{ low = 0.1, high = 1.0 }})"),
+        qualified(key, where)
+        parameters.append(build(TunedParameter, as_table(entry, f"{where} (expected e.g. {{ low = 0.1, high = 1.0 }})"),
                                  where, key=key))
-    objective = _numbers(_table(table.pop("objective"), "[tune.objective]"), "[tune.objective]")
-    budget = _build(Budget, _table(table.pop("budget"), "[tune.budget]"), "[tune.budget]")
-    constraints = tuple(_build(Constraint, _table(entry, f"[tune.constraints] {metric!r}"),
+    objective = _numbers(as_table(table.pop("objective"), "[tune.objective]"), "[tune.objective]")
+    budget = build(Budget, as_table(table.pop("budget"), "[tune.budget]"), "[tune.budget]")
+    constraints = tuple(build(Constraint, as_table(entry, f"[tune.constraints] {metric!r}"),
                                f"[tune.constraints] {metric!r}", metric=metric)
-                        for metric, entry in _table(table.pop("constraints", {}), "[tune.constraints]").items())
+                        for metric, entry in as_table(table.pop("constraints", {}), "[tune.constraints]").items())
     scenarios = _scenarios(table.pop("scenarios", {}), "[tune.scenarios]")
     holdout = _scenarios(table.pop("holdout"), "[tune.holdout]") if "holdout" in table else None
-    tune = _build(TuneSettings, table, "[tune]", parameters=tuple(parameters), objective=MappingProxyType(objective),
+    tune = build(TuneSettings, table, "[tune]", parameters=tuple(parameters), objective=MappingProxyType(objective),
                   budget=budget, constraints=constraints, scenarios=scenarios, holdout=holdout)
 
     columns = metric_columns(sweep.metrics)

@@ -169,7 +169,8 @@ FILE_CASES = [  # need the files made by the fixture fmu_files
      r"unknown variable of plant \(NoForce.fmu\) 'F' in connection controller.F -> plant.F; "
      r"expected one of .*'F_gone'"),
     ("zip-slip FMU", doc(top=TABLE, simulation=TABLE_SIMULATION, extra=table_system("Slip.fmu")),
-     r"FMU .*Slip.fmu: archive member '../../escaped.txt' would be extracted outside the FMU's folder"),
+     r"Slip.fmu \(FMU of component 'plant'\): archive member '../../escaped.txt' would be extracted outside "
+     r"the FMU's folder"),
 ]
 
 
@@ -225,6 +226,17 @@ def test_bad_fmu_is_refused_before_any_run(text: str, message: str, fmu_files: P
         shutil.copy(fmu_files / name, tmp_path / name)
     monkeypatch.chdir(tmp_path)
     assert re.search(message, refused(tmp_path, text, capsys))
+    assert not (tmp_path.parent / "escaped.txt").exists()
+
+
+def test_zip_slip_fmu_is_refused_by_a_single_run_too(fmu_files: Path, tmp_path: Path, monkeypatch,
+                                                    capsys: pytest.CaptureFixture) -> None:
+    # `orchestrate run` reads the FMUs through the same model reader as a sweep, not only the sweep's checks.
+    shutil.copy(fmu_files / "Slip.fmu", tmp_path / "Slip.fmu")
+    (tmp_path / "slip.toml").write_text(f'[simulation]\n{TABLE_SIMULATION}\n' + table_system("Slip.fmu").replace("system.", ""))
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "slip.toml"]) == 2
+    assert "archive member '../../escaped.txt' would be extracted outside the FMU's folder" in capsys.readouterr().err
     assert not (tmp_path.parent / "escaped.txt").exists()
 
 

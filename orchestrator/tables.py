@@ -1,0 +1,87 @@
+"""Typed reading of parsed TOML tables: the one set of readers behind system, sweep and tune files.
+
+Every reader raises :class:`~orchestrator.errors.ConfigError` naming the place (``where``)
+and saying expected vs received; unknown keys are refused with the closest valid ones.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from dataclasses import MISSING, fields
+from typing import Any
+
+from .errors import ConfigError, unknown_name
+
+__all__ = ["check_keys", "as_table", "typed", "build", "qualified"]
+
+_TYPE_NAMES = {str: "a string", int: "an integer", float: "a finite number", bool: "true or false"}
+
+
+def check_keys(table: Mapping[str, Any], valid: Iterable[str], where: str) -> None:
+    """Refuse a key of ``table`` not in ``valid``; ``where`` reads after the key, e.g. ``"in [sweep]"``."""
+    valid = tuple(valid)
+    for key in table:
+        if key not in valid:
+            error = unknown_name("key", str(key), valid, where)
+            raise ConfigError(f"{error} (valid keys: {', '.join(valid)})")
+
+
+def as_table(value: object, where: str) -> dict[str, Any]:
+    """``value`` if it is a TOML table, else a ConfigError naming ``where``."""
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a table, received {value!r} ({type(value).__name__})")
+    return value
+
+
+def typed(value: object, hint: Any, what: str) -> Any:
+    """Check ``value`` against a field type: str, int, float, bool, tuple[str, ...], or a union of them.
+
+    Returns the value as the field holds it: an int given for a float becomes a float, a
+    list of strings a tuple.
+    """
+    options = [a for a in typing.get_args(hint) if a is not type(None)] if isinstance(hint, types.UnionType) else [hint]
+    for option in options:
+        if typing.get_origin(option) is tuple:
+            if isinstance(value, list) and all(isinstance(v, str) for v in value):
+                return tuple(value)
+        elif option is float:
+            if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+                return float(value)
+        elif isinstance(value, option) and not (option is int and isinstance(value, bool)):
+            return value
+    expected = " or ".join("a list of strings" if typing.get_origin(o) is tuple else _TYPE_NAMES[o] for o in options)
+    raise ConfigError(f"{what}: expected {expected}, received {value!r} ({type(value).__name__})")
+
+
+def build(cls: type, table: Mapping[str, Any], where: str, **given: Any) -> Any:
+    """Build the dataclass ``cls`` from a TOML table: known keys, typed values, required ones present.
+
+    Args:
+        cls: the dataclass; its field types say what each key accepts.
+        table: the TOML table.
+        where: the table's name for messages, e.g. ``"[executor]"``.
+        **given: fields the caller has read already (not accepted as keys of ``table``).
+    """
+    names = tuple(f.name for f in fields(cls) if f.init and f.name not in given)
+    check_keys(table, names, f"in {where}")
+    hints = typing.get_type_hints(cls)
+    kwargs = dict(given)
+    for f in fields(cls):
+        if f.name in table:
+            kwargs[f.name] = typed(table[f.name], hints[f.name], f"{where} {f.name}")
+        elif f.init and f.name not in given and f.default is MISSING and f.default_factory is MISSING:
+            raise ConfigError(f"{where}: {f.name} is missing")
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def qualified(key: str, where: str) -> None:
+    """Refuse a key that is not ``instance.variable``."""
+    instance, dot, variable = key.partition(".")
+    if not (dot and instance and variable):
+        raise ConfigError(f"{where}: expected a key 'instance.variable' (e.g. \"plant.x0\"), received {key!r}")
