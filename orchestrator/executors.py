@@ -30,6 +30,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import dask
 from dask.distributed import Client, LocalCluster, WorkerPlugin, get_worker
 from dask.distributed import as_completed as dask_completed
 
@@ -164,9 +165,11 @@ class DaskExecutor:
             if address is None:
                 # Thread workers: each already drives its own worker process, which is where the runs
                 # execute and crash; a process per Dask worker would be a second layer to start and feed.
-                cluster = stack.enter_context(LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                    dashboard_address=None, silence_logs=logging.ERROR))
+                # Their profiler would sample threads that only wait on a pipe, on the cores the runs need.
+                with dask.config.set({"distributed.worker.profile.enabled": False}):
+                    cluster = stack.enter_context(LocalCluster(
+                        n_workers=workers, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
+                        dashboard_address=None, silence_logs=logging.ERROR))
                 self._client = stack.enter_context(Client(cluster))
             else:
                 self._client = stack.enter_context(Client(address))
