@@ -8,8 +8,14 @@ included), and the time from the call to the first finished run (start-up: worke
 processes or the Dask cluster, the first FMU instantiation, the first run). The machine's
 own ceiling comes alongside: the same runs in 1 and 2 plain processes (a Simulator each, no
 sweep machinery, start-up included), since two processes on a shared 2-core machine rarely
-get 2x. Targets of issue 9 on 2 cores: 2 workers >= 1.8x one worker; Dask >= 0.9x the local
-pool.
+get 2x. The worker processes' CPU seconds show why: the same runs cost more CPU time when
+both cores are busy. "Cores kept busy" (the workers' CPU seconds over workers x wall
+seconds, median of the rounds) is the part the sweep machinery decides, whatever the
+machine's speed: how much of the cores it keeps running runs; "stolen by the host" (steal
+time from /proc/stat over cores x wall seconds) is how much of the cores a virtual machine's
+host gave to its other guests meanwhile. Dask's LocalCluster runs its
+workers as threads of the sweep process, so its worker processes are children too. Targets
+of issue 9 on 2 cores: 2 workers >= 1.8x one worker; Dask >= 0.9x the local pool.
 
     python benchmarks/sweep_scaling.py [--quick] [--repeats N]
 """
@@ -17,6 +23,8 @@ pool.
 from __future__ import annotations
 
 import io
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -32,6 +40,7 @@ from orchestrator.runner import run_sweep
 __all__ = ["main"]
 
 _LOOP = "cart_pendulum_nstsmc"
+_CORES = os.cpu_count() or 1
 # What a sweep's worker process imports (the engine), not this folder's common (scipy, pandas...).
 _PLAIN = ("import sys; from orchestrator.engine import Simulator; from orchestrator.system import load_system; "
           "s = Simulator(load_system(sys.argv[1]).with_settings(stop_time=float(sys.argv[2]))); "
@@ -73,6 +82,21 @@ def _plain(workers: int, runs: int, stop: float) -> float:
     return time.perf_counter() - start
 
 
+def _steal() -> float:
+    """Seconds of CPU time the hypervisor gave to other guests so far, summed over the cores (0 if unknown)."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+    except OSError:
+        return 0.0
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else 0.0
+
+
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of this process's reaped children so far: the worker processes."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the variants interleaved; print the table and the ratios."""
     args = options(__doc__.splitlines()[0], argv, repeats=3)
@@ -81,27 +105,41 @@ def main(argv: Sequence[str] | None = None) -> None:
                 "ceiling: 1 plain process": ("plain", 1), "ceiling: 2 plain processes": ("plain", 2)}
     seconds: dict[str, list[float]] = {name: [] for name in variants}
     first: dict[str, list[float]] = {name: [] for name in variants}
+    cpu: dict[str, list[float]] = {name: [] for name in variants}
+    steal: dict[str, list[float]] = {name: [] for name in variants}
     with tempfile.TemporaryDirectory(prefix="sweep-scaling-") as tmp:
         for name in rounds(list(variants), args.repeats):
             kind, workers = variants[name]
+            before, stolen = _children_cpu(), _steal()
             if kind == "plain":
                 seconds[name].append(_plain(workers, runs, stop))
-                continue
-            total, to_first = _session(Path(tmp), kind, workers, runs, stop)
-            seconds[name].append(total)
-            first[name].append(to_first)
+            else:
+                total, to_first = _session(Path(tmp), kind, workers, runs, stop)
+                seconds[name].append(total)
+                first[name].append(to_first)
+            cpu[name].append(_children_cpu() - before)
+            steal[name].append(_steal() - stolen)
     best = {name: min(values) for name, values in seconds.items()}
     one = best["local, 1 worker"]
     print_table(f"{_LOOP}: {runs} runs of {stop:g} s, best of {args.repeats} rounds (wall clock)",
-                ("executor", "best [s]", "median [s]", "runs/s", "vs 1 worker", "first result [s]"),
+                ("executor", "best [s]", "median [s]", "runs/s", "vs 1 worker", "first result [s]", "worker CPU [s]",
+                 "cores kept busy", "stolen by the host"),
                 [(name, best[name], statistics.median(seconds[name]), runs / best[name], ratio(one, best[name]),
-                  min(first[name]) if first[name] else "-") for name in variants])
+                  min(first[name]) if first[name] else "-", min(cpu[name]),
+                  f"{statistics.median(c / (variants[name][1] * w) for c, w in zip(cpu[name], seconds[name])):.1%}",
+                  f"{statistics.median(t / (_CORES * w) for t, w in zip(steal[name], seconds[name])):.1%}")
+                 for name in variants])
+    ceiling = ratio(best["ceiling: 1 plain process"], best["ceiling: 2 plain processes"])
     print("\nratio of sweep times (speed-up):")
     print(f"  2 local workers vs 1: {ratio(one, best['local, 2 workers'])} (target >= 1.8x on 2 cores; "
-          f"this machine's ceiling, 2 plain processes vs 1: "
-          f"{ratio(best['ceiling: 1 plain process'], best['ceiling: 2 plain processes'])})")
+          f"this machine's ceiling, 2 plain processes vs 1: {ceiling})")
+    print(f"  2 local workers vs 2 plain processes: {ratio(best['ceiling: 2 plain processes'], best['local, 2 workers'])}"
+          f" (1.00x: the sweep machinery costs nothing)")
     print(f"  dask vs local, 2 workers each: {ratio(best['local, 2 workers'], best['dask, 2 workers'])} "
           f"(target >= 0.9x)")
+    print(f"  CPU seconds of the same runs, 2 plain processes vs 1: "
+          f"{ratio(min(cpu['ceiling: 2 plain processes']), min(cpu['ceiling: 1 plain process']))} "
+          f"(start-up included; above 1.00x the two cores slow each other down, which caps any 2-process speed-up at 2 / that)")
 
 
 if __name__ == "__main__":
