@@ -24,7 +24,7 @@ import os
 import queue
 import threading
 import uuid
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -58,7 +58,7 @@ class LocalExecutor:
         self._threads = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="orchestrate-run")
         self._closed = threading.Event()
 
-    def map(self, tasks: Sequence[Task]) -> Iterator[Outcome]:
+    def map(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
         """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest).
 
         Each thread takes the next task when its run ends, so only the runs in flight and the
@@ -177,7 +177,7 @@ class DaskExecutor:
             stack.callback(self._client.unregister_worker_plugin, self._plugin.name)
             self._stack = stack.pop_all()
 
-    def map(self, tasks: Sequence[Task]) -> Iterator[Outcome]:
+    def map(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
         """Run ``tasks``; yield their outcomes as they finish (closing early cancels the rest)."""
         self._batches += 1
         name = self._plugin.name

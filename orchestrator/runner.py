@@ -123,13 +123,15 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
     from . import executors  # imports Dask: only once the plan is known to be runnable
 
     with ResultsFolder(plan, fresh, asdict(replace(settings, workers=workers))) as folder:
-        tasks = [Task(run.id, run.system, dict(run.overrides)) for run in (plan.runs[i] for i in folder.pending)]
+        pending = folder.pending
+        # Made as the workers take them (the local executor reads lazily), not held for the whole sweep.
+        tasks = (Task(run.id, run.system, dict(run.overrides)) for run in (plan.runs[i] for i in pending))
         counts = folder.counts()
         progress = _Progress(plan.spec.name, len(plan.runs), counts["ok"], counts["failed"], stream)
         start = time.monotonic()
         try:
-            if tasks:
-                with executors.open_executor(settings, plan.worker_init(), min(workers, len(tasks))) as executor:
+            if pending:
+                with executors.open_executor(settings, plan.worker_init(), min(workers, len(pending))) as executor:
                     for outcome in executor.map(tasks):
                         folder.add(outcome)
                         progress.update(outcome)
@@ -138,4 +140,4 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
         seconds = time.monotonic() - start
         counts = folder.counts()
         summary = folder.write_summary() if counts["missing"] == 0 else None
-    return SweepOutcome(plan.out, len(plan.runs), counts["ok"], counts["failed"], len(tasks), seconds, summary)
+    return SweepOutcome(plan.out, len(plan.runs), counts["ok"], counts["failed"], len(pending), seconds, summary)
