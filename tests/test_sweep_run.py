@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
+import psutil
 import pyarrow.parquet as pq
 import pytest
 import scipy.io
@@ -262,6 +263,26 @@ def test_sigkill_then_rerun_gives_every_run_once_and_the_same_summary(work: Path
     assert not [p for p in (work / "kill").rglob(".*") if p.name != ".lock"]  # no temporary file left
     manifest = read_manifest(work / "kill")
     assert len(manifest["sessions"]) == 2 and manifest["status"] == "complete"
+
+
+def test_ctrl_c_stops_the_sweep_at_once_and_keeps_every_finished_run(work: Path) -> None:
+    (work / "ctrl-c.toml").write_text(faulty([0] * 40, stop=2.0, extra="[executor]\nworkers = 2"))
+    sweep = subprocess.Popen([*ORCHESTRATE, "ctrl-c.toml", "--out", "ctrl-c"], cwd=work,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + PATIENCE
+    workers: set[psutil.Process] = set()
+    while records(work / "ctrl-c") < 3 and sweep.poll() is None and time.monotonic() < deadline:
+        workers |= set(psutil.Process(sweep.pid).children())
+        time.sleep(POLL)
+    sweep.send_signal(signal.SIGINT)
+    _, err = sweep.communicate(timeout=PATIENCE)
+    manifest = read_manifest(work / "ctrl-c")
+    finished = manifest["counts"]["ok"] + manifest["counts"]["failed"]
+    assert sweep.returncode == 130 and "interrupted; the finished runs are kept" in err, err
+    assert manifest["status"] == "interrupted" and 3 <= finished < 40 and records(work / "ctrl-c") == finished
+    assert len(workers) == 2 and not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
+    done = orchestrate("ctrl-c.toml", "--out", "ctrl-c", cwd=work)
+    assert f"({40 - finished} run now" in done.stdout and records(work / "ctrl-c") == 40
 
 
 def test_a_second_sweep_into_the_same_folder_refuses(work: Path, capsys: pytest.CaptureFixture) -> None:
