@@ -11,7 +11,10 @@ keeping its worker processes, and stops them when closed.
   including workers that join or restart later, so no shared file system is needed; each
   Dask worker writes them to its local folder and drives its own worker processes. A Dask
   worker lost mid-run has that run rescheduled by Dask. Without an address a
-  ``LocalCluster`` is started on 127.0.0.1.
+  ``LocalCluster`` of thread workers is started on 127.0.0.1.
+- Both stream: a task is handed out when a worker is free (local) and a finished run's
+  outcome is released once taken (both), so a batch of any length holds only the runs in
+  flight and the outcomes not yet taken.
 - :func:`open_executor`: the one of them that ``[executor] kind`` names.
 """
 
