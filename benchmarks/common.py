@@ -32,8 +32,9 @@ from fmpy.fmi2 import FMU2Slave
 from controllers.cart_pendulum_params import cart_pendulum_law
 from controllers.quadcopter_params import quadcopter_law
 from fmus.inprocess import ClosedLoopRun, simulate_closed_loop
-from fmus.plants import cart_pendulum, quadcopter
-from fmus.plants.integrate import Dynamics
+from fmus.cart_pendulum import physics as cart_pendulum
+from fmus.quadcopter import physics as quadcopter
+from fmus.integrate import Dynamics
 from orchestrator.sweep import SweepPlan, parse_sweep, prepare
 from orchestrator.system import StartValue, System, load_system
 

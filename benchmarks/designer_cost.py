@@ -20,7 +20,7 @@ from common import interleaved, options, print_table, ratio
 from controllers.cart_pendulum_params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
 from fmus.inprocess import simulate_closed_loop
-from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 
 __all__ = ["main"]
 

@@ -2,9 +2,9 @@
 
 The in-process route (:mod:`fmus.inprocess`) runs the law's ``step`` and the plant's RK4 with
 the same sampled-data timing and no FMI at all, so the difference is what FMI costs. A
-third route splits it: the FMU classes of ``fmus/sources`` instantiated as plain Python
-objects and driven with the calls the engine makes through FMI (set_real, do_step,
-get_real of every recorded Real output), without the FMI C layer (ctypes, pythonfmu's C++
+third route splits it: the FMU classes of the FMU scripts (``fmus/<plant>/fmi2/``)
+instantiated as plain Python objects and driven with the calls the engine makes through FMI
+(set_real, do_step, get_real of every recorded Real output), without the FMI C layer (ctypes, pythonfmu's C++
 wrapper) and the engine. All routes must end in the same state (checked before timing).
 
     python benchmarks/fmi_price.py [--quick] [--repeats N]
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from common import LOOPS, PURE, closed_loop, in_process, interleaved, options, print_table, ratio
-from fmus.build import ROOT
+from fmus.build import script
 from orchestrator.engine import Simulator
 from orchestrator.system import System
 
@@ -29,7 +29,7 @@ _AGREE = 1e-9  # relative: the routes do the same arithmetic (tests: round-off o
 
 def _fmu_class(name: str) -> type:
     """The slave class of the project FMU ``name``, imported from its script."""
-    spec = importlib.util.spec_from_file_location(name, ROOT / "fmus" / "sources" / f"{name}.py")
+    spec = importlib.util.spec_from_file_location(name, script(name))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return getattr(module, name)

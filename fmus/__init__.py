@@ -1,7 +1,7 @@
-"""The FMU side of the project: plant physics, adapter helpers, FMU sources and their builder.
+"""The FMU side of the project: one folder per plant (physics, adapters, FMU scripts), the shared FMU kit and the builder.
 
 Submodules are imported on demand: the controller FMUs import only what they need, and
 nothing here may pull scipy or fmpy into an FMU.
 """
 
-__all__ = ["build", "fmi", "plants"]
+__all__ = ["build", "fmi", "cart_pendulum", "quadcopter"]

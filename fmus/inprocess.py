@@ -12,7 +12,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
-from fmus.plants.integrate import Dynamics, rk4
+from fmus.integrate import Dynamics, rk4
 
 __all__ = ["ClosedLoopRun", "simulate_closed_loop"]
 

@@ -38,8 +38,8 @@ from operator import attrgetter
 from types import TracebackType
 from typing import Any, Callable, NamedTuple, Sequence
 
-from fmus.plants.integrate import Dynamics, rk4
-from fmus.plants.validation import FINITE, POSITIVE, check
+from fmus.integrate import Dynamics, rk4
+from fmus.validation import FINITE, POSITIVE, check
 
 __all__ = ["Var", "Kit", "Status", "HOST_CHANNEL", "resolve_kit", "log_error", "guard", "check_finite", "keep_state",
            "PlantAdapter"]
@@ -352,7 +352,7 @@ class PlantAdapter:
     It registers, in this order: the inputs (start 0), the states as outputs, the fields of
     the parameter dataclass (start: the dataclass defaults), the initial state ``<state>0``
     (start 0) and ``max_substep``. ``initialize`` builds the parameters and the initial state
-    (under :func:`guard`); ``step`` integrates with :func:`fmus.plants.integrate.rk4`,
+    (under :func:`guard`); ``step`` integrates with :func:`fmus.integrate.rk4`,
     the inputs held, and refuses a non-finite result (:func:`check_finite`). The outputs
     always equal the state at the last communication point (before ``initialize``: the
     initial-state parameters). The FMU state is kept whole (:func:`keep_state`).

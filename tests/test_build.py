@@ -104,12 +104,12 @@ def test_our_packages_travel_inside_privately_without_build_products(built):
     with zipfile.ZipFile(built("CartPendulum")) as archive:
         names = set(archive.namelist())
         script = archive.read(f"resources/{module}.py").decode()
-    assert {f"resources/{module}.py", f"resources/{ns}/fmus/plants/cart_pendulum.py", f"resources/{ns}/fmus/fmi.py",
+    assert {f"resources/{module}.py", f"resources/{ns}/fmus/cart_pendulum/physics.py", f"resources/{ns}/fmus/fmi.py",
             f"resources/{ns}/controllers/__init__.py", f"resources/{ns}/pythonfmu/fmi2slave.py"} <= names
     # Nothing the host could import by a public name: only the script module and the namespace.
     assert {n.split("/")[1] for n in names if n.startswith("resources/")} == {f"{module}.py", ns, "slavemodule.txt"}
     assert not [n for n in names if "__pycache__" in n or n.startswith((f"resources/{ns}/fmus/dist",
-                                                                          f"resources/{ns}/fmus/sources",
+                                                                          f"resources/{ns}/fmus/cart_pendulum/fmi2",
                                                                           f"resources/{ns}/controllers/design"))]
     assert not [n for n in names if n.endswith(".py")
                 and re.search(rb"^\s*(import|from) sympy\b", archive_bytes(built("CartPendulum"), n), re.M)]
@@ -138,20 +138,20 @@ def test_ensure_built_rebuilds_only_when_a_travelling_file_changes(tmp_path):
     fmu = build.ensure_built("CartPendulum", root=root)
     first = identity(fmu)
     assert identity(build.ensure_built("CartPendulum", root=root)) == first  # nothing changed: same file
-    (root / "fmus" / "sources" / "Quadcopter.py").write_text("# another FMU's source\n", encoding="utf-8")
+    (root / "fmus" / "quadcopter" / "fmi2" / "Quadcopter.py").write_text("# another FMU's source\n", encoding="utf-8")
     (root / "fmus" / "dist" / "notes.txt").write_text("build products do not count\n")
     (root / "controllers" / "design" / "__init__.py").write_text("# the designer does not travel\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) == first
-    plant = root / "fmus" / "plants" / "cart_pendulum.py"
+    plant = root / "fmus" / "cart_pendulum" / "physics.py"
     plant.write_text(plant.read_text() + "\n# edited\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) != first
     with zipfile.ZipFile(fmu) as archive:
-        assert archive.read(f"resources/{private(fmu)[1]}/fmus/plants/cart_pendulum.py").endswith(b"# edited\n")
+        assert archive.read(f"resources/{private(fmu)[1]}/fmus/cart_pendulum/physics.py").endswith(b"# edited\n")
     second = identity(fmu)
     (root / "controllers" / "__init__.py").write_text("# edited controllers\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) != second
     third = identity(fmu)
-    source = root / "fmus" / "sources" / "CartPendulum.py"
+    source = root / "fmus" / "cart_pendulum" / "fmi2" / "CartPendulum.py"
     source.write_text(source.read_text() + "\n# edited source\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) != third
 
@@ -243,6 +243,7 @@ PRIVATE_CASES = [
     ("from controllers import rbf as r  # x\n", "from NS.controllers import rbf as r  # x\n"),
     ("import fmus\n", "import NS.fmus as fmus\n"),
     ("import fmus.plants.integrate\n", "import NS.fmus.plants.integrate; from NS import fmus\n"),
+    ("import fmus.cart_pendulum.physics as p\n", "import NS.fmus.cart_pendulum.physics as p\n"),  # a plant's folder
     ("import os, fmus.fmi as f, pythonfmu\n", "import os, NS.fmus.fmi as f, NS.pythonfmu as pythonfmu\n"),
     ("from pythonfmu3 import (\n    Fmi3Slave,  # the base\n)\n",
      "from NS.pythonfmu3 import (\n    Fmi3Slave,  # the base\n)\n"),
@@ -279,7 +280,7 @@ def test_the_same_sources_give_the_same_bytes_and_a_guid_from_the_content(tmp_pa
         second = build.build("CartPendulum", tmp_path / "b", root=two, fmi_version=version)
         assert first.read_bytes() == second.read_bytes()
         guid = read_model_description(str(first)).guid
-        plant = two / "fmus" / "plants" / "cart_pendulum.py"
+        plant = two / "fmus" / "cart_pendulum" / "physics.py"
         plant.write_text(plant.read_text() + "\n# edited\n")
         edited = build.build("CartPendulum", tmp_path / "c", root=two, fmi_version=version)
         assert read_model_description(str(edited)).guid != guid

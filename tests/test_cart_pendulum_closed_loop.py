@@ -13,7 +13,7 @@ import pytest
 from controllers.cart_pendulum_params import cart_pendulum_law, parameters
 from controllers.fixed_time import FixedTimeGains, phi
 from fmus.inprocess import simulate_closed_loop
-from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 from orchestrator.engine import Simulator
 from orchestrator.errors import SimulationError
 from orchestrator.system import load_system

@@ -14,7 +14,7 @@ from controllers import GainError, Reference, Shape
 from controllers.fixed_time import PhiValue
 from controllers.cart_pendulum import CartPendulumModel, LQRController, lqr_gain, surface_terms
 from controllers.cart_pendulum_params import cart_pendulum_law
-from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 
 DELTA = 1e-6  # central-difference step [s]
 FD_RTOL = 1e-6  # relative error allowed for an O(DELTA^2) central difference

@@ -1,7 +1,7 @@
 """controllers.design on the cart-pendulum: the description file gives back the hand-derived model and laws.
 
 Routes compared: the designer's symbolic (3) against the paper's (42); the generated plant
-against fmus/plants/cart_pendulum.py (friction included); psi against (4l/3) artanh(sin theta);
+against fmus/cart_pendulum/physics.py (friction included); psi against (4l/3) artanh(sin theta);
 the generated NSTSMC, linear SMC and LQR against controllers/cart_pendulum.py along one
 closed-loop run; and, for tracking, the derivation property of the generated chain
 (Upsilon_2' - reaching = d z'', xi'' = Phi (Upsilon_1 - varpi) + E on the nominal model).
@@ -20,7 +20,7 @@ from controllers.cart_pendulum_params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
 from controllers.design.derivation import R
 from fmus.inprocess import simulate_closed_loop
-from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 from pathlib import Path
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples" / "cart_pendulum.toml"

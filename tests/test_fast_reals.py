@@ -1,7 +1,7 @@
 """The fast Real get/set of the project FMUs (fmus.slave.Kit.fast_reals) agree with pythonfmu's own.
 
-The slaves are the FMU classes of fmus/sources as plain Python objects: the methods the FMU's
-C layer calls are the same.
+The slaves are the FMU classes of the FMU scripts (fmus/<plant>/fmi2/) as plain Python objects:
+the methods the FMU's C layer calls are the same.
 """
 
 from __future__ import annotations
@@ -10,13 +10,11 @@ import importlib.util
 
 import pytest
 
-from fmus.build import ROOT, available
-
-SOURCES = ROOT / "fmus" / "sources"
+from fmus.build import available, script
 
 
 def slave_of(name: str):
-    spec = importlib.util.spec_from_file_location(name, SOURCES / f"{name}.py")
+    spec = importlib.util.spec_from_file_location(name, script(name))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return getattr(module, name)(instance_name=name)

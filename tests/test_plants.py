@@ -21,10 +21,10 @@ from fmpy import calloc, free
 from hypothesis import given, strategies as st
 from scipy.integrate import solve_ivp
 
-from fmus.plants import cart_pendulum as cp
-from fmus.plants import quadcopter as qc
-from fmus.plants.integrate import rk4, substeps
-from fmus.plants.validation import ParameterError
+from fmus.cart_pendulum import physics as cp
+from fmus.quadcopter import physics as qc
+from fmus.integrate import rk4, substeps
+from fmus.validation import ParameterError
 
 REF_RTOL = 1e-10  # solve_ivp reference tolerances
 REF_ATOL = 1e-12

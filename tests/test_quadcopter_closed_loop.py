@@ -12,7 +12,7 @@ from controllers.fixed_time import reaching_law
 from controllers.quadcopter import FlightReference, FlightShape
 from controllers.quadcopter_params import parameters, quadcopter_law
 from fmus.inprocess import simulate_closed_loop
-from fmus.plants.quadcopter import QuadcopterParams, dynamics
+from fmus.quadcopter.physics import QuadcopterParams, dynamics
 from orchestrator.engine import Simulator
 from orchestrator.metrics import tracking_metrics
 from orchestrator.errors import SimulationError

@@ -18,8 +18,8 @@ from controllers.fractional import GrunwaldLetnikov, gl_coefficients
 from controllers.quadcopter import (ENVELOPE, FlightReference, FlightShape, QuadcopterModel, RotorLimits,
                                     inverse_mixing, mixing, soft_clamp, tilt_jet)
 from controllers.quadcopter_params import parameters, quadcopter_law
-from fmus.plants import quadcopter as plant
-from fmus.plants.quadcopter import QuadcopterParams, dynamics
+from fmus.quadcopter import physics as plant
+from fmus.quadcopter.physics import QuadcopterParams, dynamics
 
 DELTA = 1e-6  # central-difference step [s]
 FD_RTOL = 1e-6  # relative error allowed for an O(DELTA^2) central difference (measured worst: 7e-8)

@@ -7,7 +7,7 @@ defaults and why: :mod:`controllers.quadcopter_params`.
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
 from fmus.fmi import Var, errors_reach_host
-from fmus.quadcopter_controller import QuadcopterAdapter
+from fmus.quadcopter.controller import QuadcopterAdapter
 
 __all__ = ["QuadcopterNSTSMC"]
 

@@ -2,7 +2,7 @@
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
-from fmus.cart_controller import SLIDING_OUTPUTS, cart_controller
+from fmus.cart_pendulum.controller import SLIDING_OUTPUTS, cart_controller
 from fmus.fmi import errors_reach_host
 
 __all__ = ["CartPendulumSMC"]

@@ -1,33 +1,33 @@
-"""FMI 3.0 build of the cart-pendulum NSTSMC controller FMU: the FMI 2.0 one's adapter (fmus/sources/)."""
+"""FMI 3.0 build of the cart-pendulum plant FMU (paper (42)): the FMI 2.0 one's adapter (fmus/sources/)."""
 
 from pythonfmu3 import DefaultExperiment, Fmi3Slave
 
-from fmus.cart_controller import SLIDING_OUTPUTS, cart_controller
+from fmus.cart_pendulum.plant import cart_plant
 from fmus.fmi3 import FMI3, independent_time
 
-__all__ = ["CartPendulumNSTSMC"]
+__all__ = ["CartPendulum"]
 
 
-class CartPendulumNSTSMC(Fmi3Slave):
-    """Fixed-time non-singular fast terminal SMC (47)-(52) with RBF estimator (29)-(39); x, v, theta, omega sampled in do_step, F held over the step."""
+class CartPendulum(Fmi3Slave):
+    """Uniform rod of half-length l on a cart; theta = 0 is upright; the rod may fall over."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         # pythonfmu3 reads these from the instance, which its __init__ has just set to None.
         self.author = "nstsmc-cosim"
-        self.description = "Fixed-time non-singular fast terminal SMC (47)-(52) with RBF estimator (29)-(39)"
+        self.description = "Cart-pendulum (42) with viscous friction and a matched force disturbance A sin(2 pi f t)"
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
         independent_time(self)
-        self._adapter = cart_controller(self, "nstsmc", SLIDING_OUTPUTS, FMI3)
+        self._plant = cart_plant(self, FMI3)
 
     def setup_experiment(self, start_time):
         self.time = start_time
 
     def exit_initialization_mode(self):
-        self._adapter.initialize()
+        self._plant.initialize()
 
     def do_step(self, current_time, step_size):
-        done = self._adapter.step(current_time, step_size)
+        done = self._plant.step(current_time, step_size)
         if done:
             self.time = current_time + step_size
         return done

@@ -2,23 +2,23 @@
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
-from fmus.cart_controller import SLIDING_OUTPUTS, cart_controller
+from fmus.cart_pendulum.controller import SLIDING_OUTPUTS, cart_controller
 from fmus.fmi import errors_reach_host
 
-__all__ = ["CartPendulumTwisting"]
+__all__ = ["CartPendulumNSTSMC"]
 
 
-class CartPendulumTwisting(Fmi2Slave):
-    """Twisting second-order SMC on the regular form (44), representative of Riachy et al. [21]; x, v, theta, omega sampled in do_step, F held over the step."""
+class CartPendulumNSTSMC(Fmi2Slave):
+    """Fixed-time non-singular fast terminal SMC (47)-(52) with RBF estimator (29)-(39); x, v, theta, omega sampled in do_step, F held over the step."""
 
     author = "nstsmc-cosim"
-    description = "Twisting second-order SMC on the regular form (44), representative of Riachy et al. [21]"
+    description = "Fixed-time non-singular fast terminal SMC (47)-(52) with RBF estimator (29)-(39)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         errors_reach_host(self, kwargs)
-        self._adapter = cart_controller(self, "twisting", SLIDING_OUTPUTS)
+        self._adapter = cart_controller(self, "nstsmc", SLIDING_OUTPUTS)
 
     def exit_initialization_mode(self):
         self._adapter.initialize()

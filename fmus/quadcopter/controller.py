@@ -22,7 +22,7 @@ from pythonfmu import Fmi2Slave
 from controllers.quadcopter import FlightLaw, FlightOutput
 from controllers.quadcopter_params import parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
-from fmus.quadcopter_plant import STATES
+from fmus.quadcopter.plant import STATES
 from fmus.fmi import Var, integer
 
 __all__ = ["COMMON_OUTPUTS", "QuadcopterAdapter"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from fmus.slave import PlantAdapter, Var
-from fmus.plants.quadcopter import QuadcopterParams, dynamics
+from fmus.quadcopter.physics import QuadcopterParams, dynamics
 
 __all__ = ["STATES", "quadcopter_plant"]
 
@@ -27,7 +27,7 @@ STATES = (
 
 
 def quadcopter_plant(slave: Any) -> PlantAdapter:
-    """The adapter of the quadcopter plant (rotor convention: :mod:`fmus.plants.quadcopter`).
+    """The adapter of the quadcopter plant (rotor convention: :mod:`fmus.quadcopter.physics`).
 
     Args:
         slave: the FMU object, in its ``__init__``.

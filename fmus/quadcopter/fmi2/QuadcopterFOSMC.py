@@ -7,7 +7,7 @@ advances in do_step and starts empty again on reset. Law: :mod:`controllers.quad
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
 from fmus.fmi import Var, errors_reach_host
-from fmus.quadcopter_controller import QuadcopterAdapter
+from fmus.quadcopter.controller import QuadcopterAdapter
 
 __all__ = ["QuadcopterFOSMC"]
 

@@ -2,7 +2,7 @@
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
-from fmus.cart_plant import cart_plant
+from fmus.cart_pendulum.plant import cart_plant
 from fmus.fmi import errors_reach_host
 
 __all__ = ["CartPendulum"]

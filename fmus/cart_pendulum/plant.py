@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
+from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 from fmus.slave import Kit, PlantAdapter, Var
 
 __all__ = ["STATES", "cart_plant"]

@@ -43,7 +43,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_fields
+from fmus.validation import FINITE, NON_NEGATIVE, POSITIVE, check_fields
 
 __all__ = ["QuadcopterParams", "dynamics", "mixing", "inverse_mixing"]
 

@@ -6,7 +6,7 @@ from functools import partial
 from typing import Any
 
 from controllers.cart_pendulum_params import cart_pendulum_law, parameters
-from fmus.cart_plant import STATES
+from fmus.cart_pendulum.plant import STATES
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, Var
 
