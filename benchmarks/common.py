@@ -29,8 +29,8 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from controllers.cart_pendulum_params import cart_pendulum_law
-from controllers.quadcopter_params import quadcopter_law
+from controllers.cart_pendulum.params import cart_pendulum_law
+from controllers.quadcopter.params import quadcopter_law
 from fmus.inprocess import ClosedLoopRun, simulate_closed_loop
 from fmus.cart_pendulum import physics as cart_pendulum
 from fmus.quadcopter import physics as quadcopter

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from common import interleaved, options, print_table, ratio
-from controllers.cart_pendulum_params import cart_pendulum_law
+from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
 from fmus.inprocess import simulate_closed_loop
 from fmus.cart_pendulum.physics import CartPendulumParams, dynamics

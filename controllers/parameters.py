@@ -6,8 +6,13 @@ import difflib
 from typing import Mapping, NamedTuple
 
 from .errors import GainError
+from .fixed_time import FixedTimeGains, ReachingGains
 
-__all__ = ["Parameter", "table_of", "resolve"]
+__all__ = ["Parameter", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
+           "reaching_gains"]
+
+_FIXED_TIME = ("alpha", "beta", "mu", "eta", "rho", "eps")  # FixedTimeGains' fields, in order
+_REACHING = ("alpha", "beta", "mu", "eta")  # ReachingGains' fields, in order
 
 
 class Parameter(NamedTuple):
@@ -39,3 +44,49 @@ def resolve(tables: Mapping[str, Mapping[str, Parameter]], kind: str,
             hint = f"; did you mean {', '.join(close)}" if close else ""
             raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
     return {name: values.get(name, par.default) for name, par in table.items()}
+
+
+def fixed_time_parameters(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
+    """The six parameters of one fixed-time function phi (8)-(9): ``alpha<suffix>`` .. ``eps<suffix>``.
+
+    Args:
+        suffix: appended to each name, e.g. ``"1"`` or ``"_z"``.
+        what: the level they shape, for the descriptions, e.g. ``"manifold varpi_1 (47)"``.
+        alpha: default of ``alpha<suffix>``; ``beta`` of ``beta<suffix>``. The exponents
+            default to mu = 1.2, eta = 0.6, rho = 0.05, eps = 1.5 (docs/paper.md).
+    """
+    return {
+        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)"),
+        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)"),
+        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)"),
+        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)"),
+        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)"),
+        f"eps{suffix}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2) (9)"),
+    }
+
+
+def reaching_parameters(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
+    """The four parameters of one reaching law (17): ``alpha_bar<suffix>`` .. ``eta_bar<suffix>``.
+
+    Args:
+        suffix: appended to each name, e.g. ``""`` or ``"_z"``.
+        what: the law, for the descriptions, e.g. ``"reaching law (51)"``.
+        alpha: default of ``alpha_bar<suffix>``; ``beta`` of ``beta_bar<suffix>``. The exponents
+            default to mu_bar = 1.2, eta_bar = 0.6.
+    """
+    return {
+        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0"),
+        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0"),
+        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1"),
+        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)"),
+    }
+
+
+def fixed_time_gains(values: Mapping[str, float | int | bool], suffix: str) -> FixedTimeGains:
+    """The gains of :func:`fixed_time_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
+    return FixedTimeGains(*(values[f"{g}{suffix}"] for g in _FIXED_TIME), name=suffix)
+
+
+def reaching_gains(values: Mapping[str, float | int | bool], suffix: str) -> ReachingGains:
+    """The gains of :func:`reaching_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
+    return ReachingGains(*(values[f"{g}_bar{suffix}"] for g in _REACHING), name=suffix)

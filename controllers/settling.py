@@ -390,12 +390,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m controllers.settling OUT.png``: the fixed-time study of the cart-pendulum's default gains.
 
     Draws the manifold (47) and the reaching law (51) of the default NSTSMC
-    (controllers/cart_pendulum_params.py) against their bounds, and prints the bounds and the
+    (controllers/cart_pendulum/params.py) against their bounds, and prints the bounds and the
     worst simulated time as a Markdown table.
     """
     import argparse
 
-    from .cart_pendulum_params import parameters
+    from .cart_pendulum.params import parameters
 
     parser = argparse.ArgumentParser(prog="python -m controllers.settling", description=main.__doc__.split("\n")[0])
     parser.add_argument("out", type=Path, help="PNG to write")

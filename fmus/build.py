@@ -4,35 +4,36 @@ FMI 2.0 FMUs are built with pythonfmu from every plant's ``fmi2/`` folder; FMI 3
 pythonfmu3 from its ``fmi3/`` folder into ``fmus/dist/fmi3/`` (same names, same adapters, a
 different :class:`fmus.slave.Kit`). FMUs that belong to no plant (a sensor, say) have their
 scripts in ``fmus/sources/`` (3.0: ``fmus/sources3/``). The builder discovers them all; there
-is no registry, and two scripts of one name are an error. The model description is completed
-so that ``fmpy validate`` reports nothing: UnitDefinitions for every unit used (units come from :class:`fmus.slave.Kit`),
-ModelStructure/InitialUnknowns (FMI 2.0); the DefaultExperiment is the slave class's
-``default_experiment``. Project FMUs must give every variable a description and every Real a
-unit, or the build fails, and declare canGetAndSetFMUstate (their adapters save and restore
-the whole instance).
+is no registry, and two scripts of one name are an error. The model description is completed so
+that ``fmpy validate`` reports nothing: UnitDefinitions for every unit used (units come from
+:class:`fmus.slave.Kit`), ModelStructure/InitialUnknowns (FMI 2.0); the DefaultExperiment is
+the slave class's ``default_experiment``. Project FMUs must give every variable a description
+and every Real a unit, or the build fails, and declare canGetAndSetFMUstate (their adapters
+save and restore the whole instance).
 
 This module discovers, keys, locks and assembles; its parts, one job each, are in
-:mod:`fmus.builder`: the private names (:mod:`fmus.builder.private`), the model description
-and the zip (:mod:`fmus.builder.archive`), the changes to pythonfmu's binary
+:mod:`fmus.builder`: the private names (:mod:`fmus.builder.private`), the model description and
+the zip (:mod:`fmus.builder.archive`), the changes to pythonfmu's binary
 (:mod:`fmus.builder.binary`).
 
-Private code. pythonfmu's binary puts the FMU's ``resources/`` first on the host's sys.path
-and imports the module named in ``resources/slavemodule.txt``; Python keeps every module once
-per process. So each FMU carries its Python under names of its own (:func:`private_names`,
-both from the build key): the script as ``<Name>_<tag>`` and our packages ``controllers/``,
+Private code. pythonfmu's binary puts the FMU's ``resources/`` first on the host's sys.path and
+imports the module named in ``resources/slavemodule.txt``; Python keeps every module once per
+process. So each FMU carries its Python under names of its own (:func:`private_names`, both
+from the build key): the script as ``<Name>_<tag>`` and our packages ``controllers/``,
 ``fmus/`` (without ``dist/``, the scripts and caches) and the pythonfmu (3.0: pythonfmu3)
 package as ``_nstsmc_<tag>.controllers``, ``.fmus``, ``.pythonfmu``, every absolute import of
 them rewritten (:func:`private_imports`). What no FMU imports stays out: the FMU scripts, the
 built FMUs, the plant designer (``controllers/design``, sympy) and the analysis code
-(``controllers/settling.py``: scipy, matplotlib; ``fmus/inprocess.py``: the in-process
-loop). The resources hold nothing else a host could import by name. Any number of FMUs, two builds of one FMU included, then run in one process, each on
-its own code, whatever the host imported before; fmpy deleting an FMU's extracted folder after
-``simulate_fmu`` leaves the modules that FMU imported usable for its next instantiation.
+(``controllers/settling.py``: scipy, matplotlib; ``fmus/inprocess.py``: the in-process loop).
+The resources hold nothing else a host could import by name. Any number of FMUs, two builds of
+one FMU included, then run in one process, each on its own code, whatever the host imported
+before; fmpy deleting an FMU's extracted folder after ``simulate_fmu`` leaves the modules that
+FMU imported usable for its next instantiation.
 
 Reproducible: the same sources, options and tool versions give the same bytes. Zip entries are
 sorted by name and carry one time stamp, ``SOURCE_DATE_EPOCH`` when set, else 1980-01-01, as
-does ``generationDateAndTime``; the GUID (3.0: instantiationToken) is a name-based UUID of
-the sha256 over every other byte of the FMU.
+does ``generationDateAndTime``; the GUID (3.0: instantiationToken) is a name-based UUID of the
+sha256 over every other byte of the FMU.
 
 What makes the FMUs work in hosts that are not Python, and exit cleanly (docs/fmu-hosts.md):
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.cart_pendulum_params import cart_pendulum_law, parameters
+from controllers.cart_pendulum.params import cart_pendulum_law, parameters
 from controllers.fixed_time import FixedTimeGains, phi
 from fmus.inprocess import simulate_closed_loop
 from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
@@ -119,7 +119,7 @@ def test_rbf_estimator_reduces_error_under_mismatch(nstsmc):
 
 
 def test_adapting_ghat_raises_the_peak_force(nstsmc, default_run):
-    # Why rbf_gamma_g defaults to 0 (controllers/cart_pendulum_params.py).
+    # Why rbf_gamma_g defaults to 0 (controllers/cart_pendulum/params.py).
     assert peak_force(nstsmc.run({"controller.rbf_gamma_g": 0.1})) >= GHAT_PEAK_RATIO * peak_force(default_run)
 
 
@@ -159,7 +159,7 @@ def test_derivation_along_the_cosimulation(built, reference):
     """Upsilon_2' - reaching law = D theta'' (the term (52) drops), and the lower levels obey (50), (47).
 
     Along a regulation run and along moving references fast enough that their part of
-    Upsilon_2', y*''''/g (controllers.cart_pendulum module doc), is far above the tolerance.
+    Upsilon_2', y*''''/g (controllers.cart_pendulum.law module doc), is far above the tolerance.
     """
     h = DERIVATION_STEP
     starts = DERIVATION_REFERENCES[reference]

@@ -13,7 +13,7 @@ import pytest
 from controllers import GainError, Reference, Shape
 from controllers.fixed_time import PhiValue
 from controllers.cart_pendulum import CartPendulumModel, LQRController, lqr_gain, surface_terms
-from controllers.cart_pendulum_params import cart_pendulum_law
+from controllers.cart_pendulum.params import cart_pendulum_law
 from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 
 DELTA = 1e-6  # central-difference step [s]

@@ -107,7 +107,7 @@ def test_nstsmc_is_first_into_the_millimetre_band_and_twisting_chatters(runs):
 @pytest.mark.parametrize("name", ["sine 0.3 m, 5 s", "sine 0.1 m, 3 s"])
 def test_what_the_feedforward_through_g_leaves_is_negligible(runs, name):
     # (49'): on Upsilon_1 = 0 the error loop is forced by E = (4l/3) omega^2 y*'' / (g cos theta)
-    # (controllers.cart_pendulum module doc), second order in the tracking rates.
+    # (controllers.cart_pendulum.law module doc), second order in the tracking rates.
     r, (reference, judged_from) = runs("nstsmc", name), REFERENCES[name]
     late = r.time >= judged_from
     accel = np.array([reference.derivatives(float(t))[2] for t in r.time])

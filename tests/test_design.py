@@ -2,7 +2,7 @@
 
 Routes compared: the designer's symbolic (3) against the paper's (42); the generated plant
 against fmus/cart_pendulum/physics.py (friction included); psi against (4l/3) artanh(sin theta);
-the generated NSTSMC, linear SMC and LQR against controllers/cart_pendulum.py along one
+the generated NSTSMC, linear SMC and LQR against controllers/cart_pendulum/law.py along one
 closed-loop run; and, for tracking, the derivation property of the generated chain
 (Upsilon_2' - reaching = d z'', xi'' = Phi (Upsilon_1 - varpi) + E on the nominal model).
 """
@@ -16,7 +16,7 @@ import sympy as sp
 
 from controllers import Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel, LQRController
-from controllers.cart_pendulum_params import cart_pendulum_law
+from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
 from controllers.design.derivation import R
 from fmus.inprocess import simulate_closed_loop

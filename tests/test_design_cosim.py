@@ -1,7 +1,7 @@
 """The cart-pendulum through the designer gives the hand-written controller FMUs' force (issue 17).
 
 Routes compared: the controller FMUs CartPendulumNSTSMC and CartPendulumSMC (the hand-written
-laws of controllers/cart_pendulum.py, RBF off: the generated law puts the centrifugal terms in
+laws of controllers/cart_pendulum/law.py, RBF off: the generated law puts the centrifugal terms in
 Fbar_n, the hand-written one in U, so with the estimator on the two would estimate different
 functions) closing the loop on the CartPendulum FMU through the orchestrator, against the
 law the designer generates from controllers/design/examples/cart_pendulum.toml with the same

@@ -157,7 +157,7 @@ def test_two_builds_of_one_controller_each_run_their_own_code(references, tmp_pa
     root = tmp_path / "variant"
     for package in ("controllers", "fmus"):
         shutil.copytree(build.ROOT / package, root / package, ignore=shutil.ignore_patterns("dist", "__pycache__"))
-    params = root / "controllers" / "cart_pendulum_params.py"
+    params = root / "controllers" / "cart_pendulum" / "params.py"
     text = params.read_text()
     gain = '"M_nom": Parameter(2.5, "kg"'  # one default of the controller's model
     assert text.count(gain) == 1

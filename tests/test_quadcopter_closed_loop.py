@@ -10,7 +10,7 @@ import pytest
 
 from controllers.fixed_time import reaching_law
 from controllers.quadcopter import FlightReference, FlightShape
-from controllers.quadcopter_params import parameters, quadcopter_law
+from controllers.quadcopter.params import parameters, quadcopter_law
 from fmus.inprocess import simulate_closed_loop
 from fmus.quadcopter.physics import QuadcopterParams, dynamics
 from orchestrator.engine import Simulator

@@ -2,7 +2,7 @@
 
 Derivatives along the closed-loop vector field are central differences with the rotor
 speeds held, exact up to O(DELTA^2): these tests check the derivation itself, channel by
-channel, including exactly what each law leaves out (controllers/quadcopter.py).
+channel, including exactly what each law leaves out (controllers/quadcopter/).
 """
 
 import math
@@ -17,7 +17,7 @@ from controllers.fixed_time import reaching_law
 from controllers.fractional import GrunwaldLetnikov, gl_coefficients
 from controllers.quadcopter import (ENVELOPE, FlightReference, FlightShape, QuadcopterModel, RotorLimits,
                                     inverse_mixing, mixing, soft_clamp, tilt_jet)
-from controllers.quadcopter_params import parameters, quadcopter_law
+from controllers.quadcopter.params import parameters, quadcopter_law
 from fmus.quadcopter import physics as plant
 from fmus.quadcopter.physics import QuadcopterParams, dynamics
 

@@ -13,7 +13,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from controllers.cart_pendulum import CartPendulumModel, LQRController
-from controllers.cart_pendulum_params import cart_pendulum_law
+from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.quadcopter import FlightReference
 from orchestrator.engine import Simulator
 from orchestrator.errors import SimulationError

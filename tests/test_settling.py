@@ -30,7 +30,7 @@ SIM_VS_QUAD_TOL = 1e-7  # DOP853 at rtol 1e-10; the kinks at |s| = 1, rho cost u
 EXP_TAIL_TOL = 1e-4  # decade time in the rho band vs ln(10)/slope: higher order O(band^(eps-1))
 SATURATION_FRACTION = 0.03  # last decade's spread / least upper bound; s^(1-mu) tail gives 0.022 at mu = 1.2
 
-# The project's default NSTSMC gains (controllers/cart_pendulum_params.py): manifold and reaching law.
+# The project's default NSTSMC gains (controllers/cart_pendulum/params.py): manifold and reaching law.
 MANIFOLD = FixedTimeGains(alpha=0.3, beta=0.3, mu=1.2, eta=0.6, rho=0.05, eps=1.5, name="1")
 REACHING = ReachingGains(alpha=3.0, beta=3.0, mu=1.2, eta=0.6)
 

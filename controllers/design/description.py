@@ -50,7 +50,7 @@ from typing import Any, Mapping
 
 import sympy as sp
 
-from ..cart_pendulum_params import parameters as cart_pendulum_table
+from ..cart_pendulum.params import parameters as cart_pendulum_table
 from ..errors import GainError
 from ..fixed_time import FixedTimeGains, ReachingGains
 from ..rbf import RBFSettings

@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import partial
 from typing import Any
 
-from controllers.cart_pendulum_params import cart_pendulum_law, parameters
+from controllers.cart_pendulum.params import cart_pendulum_law, parameters
 from fmus.cart_pendulum.plant import STATES
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, Var
@@ -37,7 +37,7 @@ LQR_OUTPUTS: tuple[Output, ...] = (
 
 
 def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit | None = None) -> ControllerAdapter:
-    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum_params`).
+    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum.params`).
 
     Args:
         slave: the FMU object, in its ``__init__``.

@@ -20,7 +20,7 @@ from typing import Sequence
 from pythonfmu import Fmi2Slave
 
 from controllers.quadcopter import FlightLaw, FlightOutput
-from controllers.quadcopter_params import parameters, quadcopter_law
+from controllers.quadcopter.params import parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.quadcopter.plant import STATES
 from fmus.fmi import Var, integer
@@ -46,7 +46,7 @@ def _hold(law: FlightLaw, out: FlightOutput, t: float) -> FlightOutput:
 
 
 class QuadcopterAdapter:
-    """The adapter of the quadcopter controller ``kind`` (of :mod:`controllers.quadcopter_params`).
+    """The adapter of the quadcopter controller ``kind`` (of :mod:`controllers.quadcopter.params`).
 
     Args:
         slave: the FMU object, in its ``__init__``.

@@ -1,4 +1,4 @@
-"""Cart-pendulum controller FMU; law: :mod:`controllers.cart_pendulum`, parameters: :mod:`controllers.cart_pendulum_params`."""
+"""Cart-pendulum controller FMU; law and parameters: :mod:`controllers.cart_pendulum` (.law, .params)."""
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 

@@ -1,7 +1,7 @@
 """Quadcopter fractional-order SMC FMU: the baseline representative of [31] (docs/paper.md).
 
 s = e' + lambda D^(alpha-1) e per channel; the Grunwald-Letnikov memory is FMU state: it
-advances in do_step and starts empty again on reset. Law: :mod:`controllers.quadcopter`.
+advances in do_step and starts empty again on reset. Law: :mod:`controllers.quadcopter.fosmc`.
 """
 
 from pythonfmu import DefaultExperiment, Fmi2Slave

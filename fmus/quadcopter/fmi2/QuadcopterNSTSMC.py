@@ -1,7 +1,7 @@
 """Quadcopter NSTSMC flight controller FMU (paper (58)-(68), RBF estimators (29)-(39)).
 
-Law, what it keeps and what it leaves out: :mod:`controllers.quadcopter`; parameters,
-defaults and why: :mod:`controllers.quadcopter_params`.
+Law, what it keeps and what it leaves out: :mod:`controllers.quadcopter.nstsmc`; parameters,
+defaults and why: :mod:`controllers.quadcopter.params`.
 """
 
 from pythonfmu import DefaultExperiment, Fmi2Slave

@@ -60,10 +60,10 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from .errors import require
-from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
-from .rbf import RBFEstimator, RBFSettings
-from .reference import Reference
+from ..errors import require
+from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
+from ..rbf import RBFEstimator, RBFSettings
+from ..reference import Reference
 
 __all__ = [
     "CartPendulumModel",

@@ -40,36 +40,19 @@ theta'', psi'' [rad/s^2], the matched channels, where Delta sits in (5) and (19)
 
 from __future__ import annotations
 
+from functools import partial
 
-from .errors import require
-from .parameters import Parameter, resolve, table_of
-from .fixed_time import FixedTimeGains, ReachingGains
-from .quadcopter import (AxisGains, CascadeHorizontal, FixedTimeChannel, FlightEstimators, FlightLaw,
-                         FlightReference, FractionalChannel, FractionalGains, NestedHorizontal, QuadcopterModel,
-                         RotorLimits, check_reference)
-from .rbf import RBFSettings
+from ..errors import require
+from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
+                          resolve, table_of)
+from ..rbf import RBFSettings
+from .fosmc import CascadeHorizontal, FractionalChannel, FractionalGains
+from .law import FlightEstimators, FlightLaw
+from .model import QuadcopterModel, RotorLimits
+from .nstsmc import AxisGains, FixedTimeChannel, NestedHorizontal
+from .reference import FlightReference, check_reference
 
 __all__ = ["KINDS", "parameters", "quadcopter_law"]
-
-
-def _manifold(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
-    return {
-        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0"),
-        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0"),
-        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1"),
-        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1)"),
-        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1)"),
-        f"eps{suffix}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2)"),
-    }
-
-
-def _reaching(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
-    return {
-        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0"),
-        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0"),
-        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1"),
-        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)"),
-    }
 
 
 def _fractional(channel: str, unit: str, lam: float, k: float, K: float, boundary: float) -> dict[str, Parameter]:
@@ -121,16 +104,16 @@ _RBF = {
 _TABLES: dict[str, dict[str, Parameter]] = {
     "nstsmc": {
         **_COMMON,
-        **_manifold("_z", "z manifold (58)", 4.0, 4.0),
-        **_reaching("_z", "z reaching law (59)", 8.0, 8.0),
-        **_manifold("_psi", "psi manifold (58)", 4.0, 4.0),
-        **_reaching("_psi", "psi reaching law (59)", 8.0, 8.0),
-        **_manifold("_x1", "x manifold varpi (62)", 0.5, 0.5),
-        **_manifold("_x2", "x attractor Upsilon_2 (65)", 2.0, 2.0),
-        **_reaching("_x", "x reaching law (66)", 5.0, 5.0),
-        **_manifold("_y1", "y manifold varpi (62)", 0.5, 0.5),
-        **_manifold("_y2", "y attractor Upsilon_2 (65)", 2.0, 2.0),
-        **_reaching("_y", "y reaching law (66)", 5.0, 5.0),
+        **fixed_time_parameters("_z", "z manifold (58)", 4.0, 4.0),
+        **reaching_parameters("_z", "z reaching law (59)", 8.0, 8.0),
+        **fixed_time_parameters("_psi", "psi manifold (58)", 4.0, 4.0),
+        **reaching_parameters("_psi", "psi reaching law (59)", 8.0, 8.0),
+        **fixed_time_parameters("_x1", "x manifold varpi (62)", 0.5, 0.5),
+        **fixed_time_parameters("_x2", "x attractor Upsilon_2 (65)", 2.0, 2.0),
+        **reaching_parameters("_x", "x reaching law (66)", 5.0, 5.0),
+        **fixed_time_parameters("_y1", "y manifold varpi (62)", 0.5, 0.5),
+        **fixed_time_parameters("_y2", "y attractor Upsilon_2 (65)", 2.0, 2.0),
+        **reaching_parameters("_y", "y reaching law (66)", 5.0, 5.0),
         **_RBF,
     },
     "fosmc": {
@@ -168,8 +151,7 @@ def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
     check_reference(reference, model.g, p["a_max"])
     rotors = RotorLimits(p["w_min"], p["w_max"])
     if kind == "nstsmc":
-        level = lambda n: FixedTimeGains(*(p[f"{g}{n}"] for g in ("alpha", "beta", "mu", "eta", "rho", "eps")), name=n)
-        reach = lambda n: ReachingGains(*(p[f"{g}_bar{n}"] for g in ("alpha", "beta", "mu", "eta")), name=n)
+        level, reach = partial(fixed_time_gains, p), partial(reaching_gains, p)
         horizontal = NestedHorizontal(model.g, AxisGains(level("_x1"), level("_x2"), reach("_x")),
                                       AxisGains(level("_y1"), level("_y2"), reach("_y")), p["a_max"])
         estimators = None

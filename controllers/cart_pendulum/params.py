@@ -34,27 +34,13 @@ the command that gives them.
 
 from __future__ import annotations
 
-
-from .cart_pendulum import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
-from .parameters import Parameter, resolve, table_of
-from .fixed_time import FixedTimeGains, ReachingGains
-from .rbf import RBFSettings
-from .reference import Reference
+from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
+                          resolve, table_of)
+from ..rbf import RBFSettings
+from ..reference import Reference
+from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
 __all__ = ["KINDS", "parameters", "cart_pendulum_law"]
-
-
-
-def _fixed_time_level(level: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
-    return {
-        f"alpha{level}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)"),
-        f"beta{level}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)"),
-        f"mu{level}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)"),
-        f"eta{level}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)"),
-        f"rho{level}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)"),
-        f"eps{level}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2) (9)"),
-    }
-
 
 _COMMON = {
     "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model"),
@@ -86,12 +72,9 @@ _RBF = {
 _TABLES: dict[str, dict[str, Parameter]] = {
     "nstsmc": {
         **_COMMON,
-        **_fixed_time_level("1", "manifold varpi_1 (47)", 0.3, 0.3),
-        **_fixed_time_level("2", "attractor Upsilon_2 (50)", 1.0, 1.0),
-        "alpha_bar": Parameter(3.0, "1", "reaching law (51): gain alpha_bar, > 0"),
-        "beta_bar": Parameter(3.0, "1", "reaching law (51): gain beta_bar, > 0"),
-        "mu_bar": Parameter(1.2, "1", "reaching law (51): exponent for |s| > 1, > 1"),
-        "eta_bar": Parameter(0.6, "1", "reaching law (51): exponent for |s| <= 1, in (0, 1)"),
+        **fixed_time_parameters("1", "manifold varpi_1 (47)", 0.3, 0.3),
+        **fixed_time_parameters("2", "attractor Upsilon_2 (50)", 1.0, 1.0),
+        **reaching_parameters("", "reaching law (51)", 3.0, 3.0),
         **_RBF,
     },
     "smc": {
@@ -138,7 +121,6 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
     f_max = p["F_max"]
     if kind == "nstsmc":
-        level = lambda n: FixedTimeGains(*(p[f"{g}{n}"] for g in ("alpha", "beta", "mu", "eta", "rho", "eps")), name=n)
         rbf = None
         if p["rbf_on"]:
             rbf = RBFSettings(
@@ -152,8 +134,8 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
                 g_low=p["rbf_g_low"],
                 g_high=p["rbf_g_high"],
             )
-        reaching = ReachingGains(p["alpha_bar"], p["beta_bar"], p["mu_bar"], p["eta_bar"])
-        return nstsmc(model, reference, level("1"), level("2"), reaching, rbf, f_max)
+        return nstsmc(model, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""), rbf,
+                      f_max)
     if kind == "smc":
         return linear_smc(model, reference, p["lambda1"], p["lambda2"], p["k"], p["q"], p["boundary"], f_max)
     if kind == "twisting":

@@ -1,0 +1,28 @@
+"""The cart-pendulum's controllers (paper section 4.1): the laws and their parameter tables.
+
+- :mod:`.law`: the NSTSMC (42)-(52) and its baselines (linear SMC, twisting, LQR);
+- :mod:`.params`: one parameter table per controller kind, and the law it builds.
+
+Pure numpy; the FMU side of this plant is :mod:`fmus.cart_pendulum`.
+"""
+
+from .law import (CartPendulumModel, LQRController, SlidingLaw, SlidingOutput, SurfaceTerms, linear_smc, lqr_gain,
+                  nstsmc, saturate, surface_terms, twisting)
+from .params import KINDS, cart_pendulum_law, parameters
+
+__all__ = [
+    "CartPendulumModel",
+    "SurfaceTerms",
+    "SlidingOutput",
+    "SlidingLaw",
+    "surface_terms",
+    "nstsmc",
+    "linear_smc",
+    "twisting",
+    "LQRController",
+    "lqr_gain",
+    "saturate",
+    "KINDS",
+    "parameters",
+    "cart_pendulum_law",
+]
