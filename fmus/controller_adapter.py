@@ -24,7 +24,7 @@ from operator import attrgetter
 from typing import Any, Callable, Mapping, Sequence
 
 from controllers.errors import ControllerError, require
-from fmus.slave import Kit, Var, guard, keep_state, log_error, resolve_kit
+from fmus.slave import Kit, Var, guard, keep_state, log_error
 
 __all__ = ["Output", "ControllerAdapter"]
 
@@ -43,16 +43,15 @@ class ControllerAdapter:
         table: the law's parameters: name -> object with ``default``, ``unit``, ``description``.
         inputs: the sampled inputs, in the order the law's state tuple uses.
         outputs: the outputs and how to read each off a step result.
-        kit: the FMI version's variable registration; None means FMI 2.0.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
         hold: with ``sample_period`` > 0, ``hold(law, result, t_k + h)`` gives the result the
             outputs show at t_k + h, at and between samples: the last sample's, with its
             functions of time (a reference) brought to t_k + h. None holds it unchanged.
     """
 
     def __init__(self, slave: Any, build: Callable[..., Any], table: Mapping[str, Any],
-                 inputs: Sequence[Var], outputs: Sequence[Output], kit: Kit | None = None,
+                 inputs: Sequence[Var], outputs: Sequence[Output], kit: Kit,
                  hold: Callable[[Any, Any, float], Any] | None = None) -> None:
-        kit = resolve_kit(kit)
         self._slave = slave
         self._build = build
         self._table = table

@@ -41,7 +41,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 from fmus.integrate import Dynamics, rk4
 from fmus.validation import FINITE, POSITIVE, check
 
-__all__ = ["Var", "Kit", "Status", "HOST_CHANNEL", "resolve_kit", "log_error", "guard", "check_finite", "keep_state",
+__all__ = ["Var", "Kit", "Status", "HOST_CHANNEL", "log_error", "guard", "check_finite", "keep_state",
            "PlantAdapter"]
 
 
@@ -226,15 +226,6 @@ class _FastReals:
             self._package_set(self._slave, vrs, values)
 
 
-def resolve_kit(kit: Kit | None) -> Kit:
-    """``kit``, or the FMI 2.0 kit :data:`fmus.fmi.FMI2` if None."""
-    if kit is not None:
-        return kit
-    from fmus.fmi import FMI2  # late: FMI 3.0 FMUs carry no pythonfmu
-
-    return FMI2
-
-
 HOST_CHANNEL = "_errors_to_host"
 """The slave attribute that holds a function delivering an error message to the host's logger
 whatever the host's logging settings (FMI 2.0: :func:`fmus.fmi.errors_reach_host`)."""
@@ -366,16 +357,15 @@ class PlantAdapter:
         states: the state variables, in the order ``dynamics`` uses.
         params: one entry per field of ``params_type``, any order.
         max_substep: default of the ``max_substep`` parameter [s].
-        kit: the FMI version's variable registration; None means FMI 2.0.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
     """
 
     def __init__(self, slave: Any, dynamics: Dynamics, params_type: type, *, inputs: Sequence[Var],
-                 states: Sequence[Var], params: Sequence[Var], max_substep: float, kit: Kit | None = None):
+                 states: Sequence[Var], params: Sequence[Var], max_substep: float, kit: Kit):
         defaults = {f.name: f.default for f in dataclasses.fields(params_type)}
         if {p.name for p in params} != defaults.keys():
             raise ValueError(f"params of {type(slave).__name__}: expected the fields {sorted(defaults)} of "
                              f"{params_type.__name__}, received {sorted(p.name for p in params)}")
-        kit = resolve_kit(kit)
         real = kit.real
         self._slave = slave
         self._dynamics = dynamics

@@ -36,13 +36,13 @@ LQR_OUTPUTS: tuple[Output, ...] = (
 )
 
 
-def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit | None = None) -> ControllerAdapter:
+def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit) -> ControllerAdapter:
     """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum.params`).
 
     Args:
         slave: the FMU object, in its ``__init__``.
         kind: the controller kind, e.g. ``"nstsmc"``.
         outputs: :data:`SLIDING_OUTPUTS` or :data:`LQR_OUTPUTS`.
-        kit: the FMI version's variable registration; None means FMI 2.0.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
     """
     return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit)

@@ -18,12 +18,12 @@ STATES = (
 """The plant's outputs, which are also every cart-pendulum controller's inputs."""
 
 
-def cart_plant(slave: Any, kit: Kit | None = None) -> PlantAdapter:
+def cart_plant(slave: Any, kit: Kit) -> PlantAdapter:
     """The adapter of the cart-pendulum plant: F in; x, v, theta, omega out; (42)'s parameters.
 
     Args:
         slave: the FMU object, in its ``__init__``.
-        kit: the FMI version's variable registration; None means FMI 2.0.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
     """
     return PlantAdapter(
         slave, dynamics, CartPendulumParams,

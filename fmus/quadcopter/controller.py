@@ -23,7 +23,7 @@ from controllers.quadcopter import FlightLaw, FlightOutput
 from controllers.quadcopter.params import parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.quadcopter.plant import STATES
-from fmus.fmi import Var, integer
+from fmus.fmi import FMI2, Var, integer
 
 __all__ = ["COMMON_OUTPUTS", "QuadcopterAdapter"]
 
@@ -57,7 +57,7 @@ class QuadcopterAdapter:
     def __init__(self, slave: Fmi2Slave, kind: str, outputs: Sequence[Output]) -> None:
         self._slave = slave
         self._adapter = ControllerAdapter(slave, partial(quadcopter_law, kind), parameters(kind), STATES,
-                                          (*COMMON_OUTPUTS, *outputs), hold=_hold)
+                                          (*COMMON_OUTPUTS, *outputs), FMI2, hold=_hold)
         integer(slave, "n_limited", "output", 0, "rotors held at w_min or w_max in the last step (0: no limit active)")
         integer(slave, "limit_steps", "output", 0, "steps so far in which a rotor limit was active")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.slave import PlantAdapter, Var
+from fmus.slave import Kit, PlantAdapter, Var
 from fmus.quadcopter.physics import QuadcopterParams, dynamics
 
 __all__ = ["STATES", "quadcopter_plant"]
@@ -26,11 +26,12 @@ STATES = (
 """The plant's outputs, which are also every quadcopter controller's inputs."""
 
 
-def quadcopter_plant(slave: Any) -> PlantAdapter:
+def quadcopter_plant(slave: Any, kit: Kit) -> PlantAdapter:
     """The adapter of the quadcopter plant (rotor convention: :mod:`fmus.quadcopter.physics`).
 
     Args:
         slave: the FMU object, in its ``__init__``.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``).
     """
     return PlantAdapter(
         slave, dynamics, QuadcopterParams,
@@ -54,4 +55,5 @@ def quadcopter_plant(slave: Any) -> PlantAdapter:
             Var("K_psi", "rad/s2", "disturbance amplitude on psi''"),
         ],
         max_substep=1e-3,
+        kit=kit,
     )

@@ -3,7 +3,7 @@
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
 from fmus.cart_pendulum.plant import cart_plant
-from fmus.fmi import errors_reach_host
+from fmus.fmi import FMI2, errors_reach_host
 
 __all__ = ["CartPendulum"]
 
@@ -18,7 +18,7 @@ class CartPendulum(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         errors_reach_host(self, kwargs)
-        self._plant = cart_plant(self)
+        self._plant = cart_plant(self, FMI2)
 
     def exit_initialization_mode(self):
         self._plant.initialize()

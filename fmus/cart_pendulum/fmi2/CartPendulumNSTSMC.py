@@ -3,7 +3,7 @@
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
 from fmus.cart_pendulum.controller import SLIDING_OUTPUTS, cart_controller
-from fmus.fmi import errors_reach_host
+from fmus.fmi import FMI2, errors_reach_host
 
 __all__ = ["CartPendulumNSTSMC"]
 
@@ -18,7 +18,7 @@ class CartPendulumNSTSMC(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         errors_reach_host(self, kwargs)
-        self._adapter = cart_controller(self, "nstsmc", SLIDING_OUTPUTS)
+        self._adapter = cart_controller(self, "nstsmc", SLIDING_OUTPUTS, FMI2)
 
     def exit_initialization_mode(self):
         self._adapter.initialize()

@@ -1,4 +1,4 @@
-"""FMI 3.0 build of the cart-pendulum NSTSMC controller FMU: the FMI 2.0 one's adapter (fmus/sources/)."""
+"""FMI 3.0 build of the cart-pendulum NSTSMC controller FMU: the FMI 2.0 one's adapter (../fmi2/)."""
 
 from pythonfmu3 import DefaultExperiment, Fmi3Slave
 

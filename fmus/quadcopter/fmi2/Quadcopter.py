@@ -5,7 +5,7 @@ The rotor convention is the one in :mod:`fmus.quadcopter.physics`.
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 
-from fmus.fmi import errors_reach_host
+from fmus.fmi import FMI2, errors_reach_host
 from fmus.quadcopter.plant import quadcopter_plant
 
 __all__ = ["Quadcopter"]
@@ -21,7 +21,7 @@ class Quadcopter(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         errors_reach_host(self, kwargs)
-        self._plant = quadcopter_plant(self)
+        self._plant = quadcopter_plant(self, FMI2)
 
     def exit_initialization_mode(self):
         self._plant.initialize()
