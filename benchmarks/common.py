@@ -44,7 +44,7 @@ __all__ = ["Timing", "Pure", "Instance", "LOOPS", "PURE", "options", "interleave
 LOOPS = ("cart_pendulum_nstsmc", "quadcopter_nstsmc")
 """The closed loops the issue measures (built-in systems, 1 ms step)."""
 
-_PLANT_DEFAULT_SUBSTEP = 1e-3  # the plant FMUs' default max_substep (fmus/sources)
+_PLANT_DEFAULT_SUBSTEP = 1e-3  # the plant FMUs' default max_substep (fmus/<plant>/plant.py)
 
 
 @dataclass(frozen=True)
