@@ -1,26 +1,21 @@
 """Flight control of the quadcopter (paper section 4.2, eqs (53)-(68)): what the NSTSMC and the FOSMC share.
 
 A flight law (:class:`FlightLaw`) is a z channel, a psi channel and a horizontal part
-(x-theta, y-phi), allocated to rotor speeds through the model (53) (:mod:`.model`). The
-NSTSMC's parts are in :mod:`.nstsmc`, the FOSMC baseline's in :mod:`.fosmc`; this module holds
-the interfaces they fill and the clamp both use.
+(x-theta, y-phi), allocated to rotor speeds through the model (53), whose equations, virtual
+inputs L_v, L_r and rotor convention are in :mod:`.model`. The NSTSMC's parts are in
+:mod:`.nstsmc`, the FOSMC baseline's in :mod:`.fosmc`; this module holds the interfaces they
+fill and the clamp both use.
 
-Model (53), in the controller's own copy of the rotor convention (:func:`.model.mixing`), with
-p, q, r the Euler-angle rates and L_v = Lx/Lz, L_r = Ly/Lz the virtual inputs:
+Omega_bar enters U2, U3 and depends on the rotor speeds they produce: solved by fixed-point
+passes from the last applied value (contraction ~ Jr |p| / (b l w) << 1) until the speeds used
+and the speeds produced agree to OMEGA_RTOL.
 
-    x'' = (b/m) Lx U1 = L_v (g + z''),   y'' = L_r (g + z''),   z'' = (b/m) Lz U1 - g
-    phi'' = Jx1 q Omega_bar + Jx2 q r + Jx3 U2,   theta'' = Jy1 p Omega_bar + Jy2 p r + Jy3 U3
-    psi'' = Jz2 p q + Jz3 U4
-
-Omega_bar enters U2, U3 and depends on the rotor speeds they produce: solved by
-fixed-point passes from the last applied value (contraction ~ Jr |p| / (b l w) << 1)
-until the speeds used and the speeds produced agree to OMEGA_RTOL.
-
-Envelope: the laws divide by Lz = cos(phi) cos(theta) and by that determinant, so they are
-non-singular for |phi|, |theta| < pi/2; :data:`ENVELOPE` (80 deg) is where the controller
-refuses to go on. The virtual inputs are clamped: the demanded horizontal acceleration
-a = x*'' - varpi of each axis passes through a C2 saturation S with |S| < a_max (identity for
-|a| <= a_max/2), so the commanded tilt obeys tan(tilt) <= sqrt(2) a_max / (g + z*'').
+Envelope: the laws divide by Lz = cos(phi) cos(theta) and by the determinant of the x-theta,
+y-phi system (:mod:`.nstsmc`), so they are non-singular for |phi|, |theta| < pi/2;
+:data:`ENVELOPE` (80 deg) is where the controller refuses to go on. The virtual inputs are
+clamped (:func:`soft_clamp`): the demanded horizontal acceleration a = x*'' - varpi of each
+axis passes through a C2 saturation S with |S| < a_max (identity for |a| <= a_max/2), so the
+commanded tilt obeys tan(tilt) <= sqrt(2) a_max / (g + z*'').
 
 RBF (Remark 7): Remark 7 replaces L_v, L_r by network estimates, but these are known
 functions of the measured attitude; what is uncertain (mass, inertias, Delta) sits in the
