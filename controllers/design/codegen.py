@@ -5,6 +5,9 @@ the paper's equation numbers in comments; it imports math (and, for the laws, nu
 ``controllers``), never sympy. The fixed-time pieces phi_1, phi_2 and the reaching law are
 called from :mod:`controllers.fixed_time`, as the hand-written laws do, so chi and its
 derivatives exist once.
+
+About 470 lines, one module: the plant and the law generators share the printer, the
+parameter class and the unpacking of the state and parameters.
 """
 
 from __future__ import annotations

@@ -40,6 +40,9 @@ Steps, each in the paper's terms (the report in :mod:`.report` prints every one)
    form divides by b + d and is singular on b + d = 0, reported as a diagnostic.
 7. Baselines: the linearisation at the equilibrium for an LQR, and a linear SMC with a
    boundary layer on the same chain (phi_1, phi_2 linear, a saturated reaching law).
+
+About 470 lines, one module: the steps above are one pipeline over one set of sympy symbols,
+in the paper's order; :func:`derive` runs them top to bottom.
 """
 
 from __future__ import annotations

@@ -37,6 +37,9 @@ Layout (every key is checked; an unknown key is an error listing the valid ones)
     [reference]                         # optional y* (default constant 0): offset, shape, amplitude, period, start
     [gains.nstsmc] / [gains.smc] / [gains.lqr]   # optional; defaults are the cart-pendulum's
     [gains.rbf]                         # optional: turns the RBF estimator on (spans of z and z', rates, ...)
+
+About 480 lines, one module: the layout above, the typed objects and their reader are one
+format, checked key by key where it is read, so that every error names its table.
 """
 
 from __future__ import annotations
