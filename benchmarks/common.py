@@ -29,11 +29,12 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from controllers.cart_pendulum_params import cart_pendulum_law
-from controllers.quadcopter_params import quadcopter_law
+from controllers.cart_pendulum.params import cart_pendulum_law
+from controllers.quadcopter.params import quadcopter_law
 from fmus.inprocess import ClosedLoopRun, simulate_closed_loop
-from fmus.plants import cart_pendulum, quadcopter
-from fmus.plants.integrate import Dynamics
+from fmus.cart_pendulum import physics as cart_pendulum
+from fmus.quadcopter import physics as quadcopter
+from fmus.integrate import Dynamics
 from orchestrator.sweep import SweepPlan, parse_sweep, prepare
 from orchestrator.system import StartValue, System, load_system
 
@@ -43,7 +44,7 @@ __all__ = ["Timing", "Pure", "Instance", "LOOPS", "PURE", "options", "interleave
 LOOPS = ("cart_pendulum_nstsmc", "quadcopter_nstsmc")
 """The closed loops the issue measures (built-in systems, 1 ms step)."""
 
-_PLANT_DEFAULT_SUBSTEP = 1e-3  # the plant FMUs' default max_substep (fmus/sources)
+_PLANT_DEFAULT_SUBSTEP = 1e-3  # the plant FMUs' default max_substep (fmus/<plant>/plant.py)
 
 
 @dataclass(frozen=True)

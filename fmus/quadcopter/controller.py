@@ -20,10 +20,10 @@ from typing import Sequence
 from pythonfmu import Fmi2Slave
 
 from controllers.quadcopter import FlightLaw, FlightOutput
-from controllers.quadcopter_params import parameters, quadcopter_law
+from controllers.quadcopter.params import parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
-from fmus.quadcopter_plant import STATES
-from fmus.fmi import Var, integer
+from fmus.quadcopter.plant import STATES
+from fmus.fmi import FMI2, Var, integer
 
 __all__ = ["COMMON_OUTPUTS", "QuadcopterAdapter"]
 
@@ -46,7 +46,7 @@ def _hold(law: FlightLaw, out: FlightOutput, t: float) -> FlightOutput:
 
 
 class QuadcopterAdapter:
-    """The adapter of the quadcopter controller ``kind`` (of :mod:`controllers.quadcopter_params`).
+    """The adapter of the quadcopter controller ``kind`` (of :mod:`controllers.quadcopter.params`).
 
     Args:
         slave: the FMU object, in its ``__init__``.
@@ -57,7 +57,7 @@ class QuadcopterAdapter:
     def __init__(self, slave: Fmi2Slave, kind: str, outputs: Sequence[Output]) -> None:
         self._slave = slave
         self._adapter = ControllerAdapter(slave, partial(quadcopter_law, kind), parameters(kind), STATES,
-                                          (*COMMON_OUTPUTS, *outputs), hold=_hold)
+                                          (*COMMON_OUTPUTS, *outputs), FMI2, hold=_hold)
         integer(slave, "n_limited", "output", 0, "rotors held at w_min or w_max in the last step (0: no limit active)")
         integer(slave, "limit_steps", "output", 0, "steps so far in which a rotor limit was active")
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 from functools import partial
 from typing import Any
 
-from controllers.cart_pendulum_params import cart_pendulum_law, parameters
-from fmus.cart_plant import STATES
+from controllers.cart_pendulum.params import cart_pendulum_law, parameters
+from fmus.cart_pendulum.plant import STATES
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, Var
 
@@ -36,13 +36,13 @@ LQR_OUTPUTS: tuple[Output, ...] = (
 )
 
 
-def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit | None = None) -> ControllerAdapter:
-    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum_params`).
+def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit) -> ControllerAdapter:
+    """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum.params`).
 
     Args:
         slave: the FMU object, in its ``__init__``.
         kind: the controller kind, e.g. ``"nstsmc"``.
         outputs: :data:`SLIDING_OUTPUTS` or :data:`LQR_OUTPUTS`.
-        kit: the FMI version's variable registration; None means FMI 2.0.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
     """
     return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit)

@@ -1,8 +1,8 @@
-"""FMI 3.0 build of the cart-pendulum NSTSMC controller FMU: the FMI 2.0 one's adapter (fmus/sources/)."""
+"""FMI 3.0 build of the cart-pendulum NSTSMC controller FMU: the FMI 2.0 one's adapter (../fmi2/)."""
 
 from pythonfmu3 import DefaultExperiment, Fmi3Slave
 
-from fmus.cart_controller import SLIDING_OUTPUTS, cart_controller
+from fmus.cart_pendulum.controller import SLIDING_OUTPUTS, cart_controller
 from fmus.fmi3 import FMI3, independent_time
 
 __all__ = ["CartPendulumNSTSMC"]

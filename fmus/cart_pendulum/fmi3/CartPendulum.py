@@ -1,8 +1,8 @@
-"""FMI 3.0 build of the cart-pendulum plant FMU (paper (42)): the FMI 2.0 one's adapter (fmus/sources/)."""
+"""FMI 3.0 build of the cart-pendulum plant FMU (paper (42)): the FMI 2.0 one's adapter (../fmi2/)."""
 
 from pythonfmu3 import DefaultExperiment, Fmi3Slave
 
-from fmus.cart_plant import cart_plant
+from fmus.cart_pendulum.plant import cart_plant
 from fmus.fmi3 import FMI3, independent_time
 
 __all__ = ["CartPendulum"]
