@@ -34,8 +34,9 @@ from controllers.quadcopter_params import quadcopter_law
 from fmus.inprocess import ClosedLoopRun, simulate_closed_loop
 from fmus.plants import cart_pendulum, quadcopter
 from fmus.plants.integrate import Dynamics
-from orchestrator.sweep import SweepPlan, parse_sweep, prepare
-from orchestrator.system import StartValue, System, load_system
+from orchestrator.study.sweep import SweepPlan, parse_sweep, prepare
+from orchestrator.system.loader import load_system
+from orchestrator.system.model import StartValue, System
 
 __all__ = ["Timing", "Pure", "Instance", "LOOPS", "PURE", "options", "interleaved", "rounds", "print_table", "ratio",
            "fit_exponent", "closed_loop", "with_start", "in_process", "sweep_axis", "sweep_values", "sweep_plan"]

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from common import PURE, Instance, closed_loop, in_process, options, print_table, ratio, with_start
-from orchestrator.system import System
+from orchestrator.system.model import System
 
 __all__ = ["CONTROLLERS", "main"]
 

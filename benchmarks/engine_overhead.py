@@ -18,8 +18,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from common import LOOPS, Instance, closed_loop, interleaved, options, print_table, ratio
-from orchestrator.engine import Simulator
-from orchestrator.system import System
+from orchestrator.engine.simulator import Simulator
+from orchestrator.system.model import System
 
 __all__ = ["HandLoop", "main"]
 

@@ -19,8 +19,8 @@ import numpy as np
 
 from common import LOOPS, PURE, closed_loop, in_process, interleaved, options, print_table, ratio
 from fmus.build import ROOT
-from orchestrator.engine import Simulator
-from orchestrator.system import System
+from orchestrator.engine.simulator import Simulator
+from orchestrator.system.model import System
 
 __all__ = ["AdapterLoop", "main"]
 

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from common import LOOPS, closed_loop, fit_exponent, interleaved, options, print_table, ratio
-from orchestrator.engine import Simulator
+from orchestrator.engine.simulator import Simulator
 
 __all__ = ["main"]
 

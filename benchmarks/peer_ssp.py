@@ -1,6 +1,6 @@
 """Peer: the orchestrator vs fmpy's ``simulate_ssp`` on the same exported SSP archive and step.
 
-Each closed loop is exported with ``orchestrator.ssp.export_ssp`` (as ``orchestrate
+Each closed loop is exported with ``orchestrator.system.ssp.export_ssp`` (as ``orchestrate
 export-ssp`` does) and run from that archive by both. fmpy's master is a Jacobi loop that
 records every connector at every step and extracts and instantiates the FMUs on every call,
 so the orchestrator runs the archive the same way: Jacobi, every output recorded at every
@@ -23,8 +23,8 @@ from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssv
 
 from common import LOOPS, PURE, closed_loop, interleaved, options, print_table, ratio
-from orchestrator.engine import Simulator, simulate
-from orchestrator.ssp import export_ssp, read_ssp
+from orchestrator.engine.simulator import Simulator, simulate
+from orchestrator.system.ssp import export_ssp, read_ssp
 
 __all__ = ["main"]
 

@@ -1,4 +1,6 @@
-"""Co-simulation of FMI 2.0 FMUs: systems from TOML, a fixed-step master, the CLI, the Python API.
+"""Co-simulation of FMI 2.0 and FMI 3.0 Co-Simulation FMUs: systems from TOML or SSP, a fixed-step master, the CLI, the Python API.
+
+The layers and what each may import: docs/design.md.
 
 The Python API (:mod:`orchestrator.api`: :func:`read_sweep`, :func:`read_tune`,
 :func:`read_results`, :func:`simulate`, docs/python-api.md) is imported on first use, so that
@@ -10,17 +12,13 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from .engine import LogMessage, Result, Simulator
-from .errors import ConfigError, OrchestratorError, OutputError, SimulationError
-from .system import (
-    Component,
-    Connection,
-    MasterSettings,
-    System,
-    builtin_systems,
-    check_system,
-    load_system,
-)
+from .engine.result import LogMessage, Result, SimulationError
+from .engine.simulator import Simulator
+from .errors import ConfigError, OrchestratorError, OutputError
+from .system.builtin import builtin_systems
+from .system.check import check_system
+from .system.loader import load_system
+from .system.model import Component, Connection, MasterSettings, System
 
 if TYPE_CHECKING:
     from .api import Results, Sweep, Tuning, read_results, read_sweep, read_tune, simulate

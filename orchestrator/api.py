@@ -13,7 +13,7 @@ Each call runs the code of its ``orchestrate`` command (:mod:`orchestrator.cli` 
 and tunings through this module) and reads or writes the same files. Errors are the CLI's:
 :class:`~orchestrator.errors.ConfigError` (a ``ValueError``) for a bad file, name, value or
 results folder, raised before anything runs or is written;
-:class:`~orchestrator.errors.SimulationError` for a one-off run that fails, carrying its
+:class:`~orchestrator.engine.result.SimulationError` for a one-off run that fails, carrying its
 partial result; :class:`~orchestrator.errors.OutputError` (an ``OSError``) when results
 cannot be written (a folder turned read-only, a full disk), keeping what was written. A sweep's failed runs raise nothing, as the CLI's exit status 1 stops
 nothing: they are the summary's rows with ``status == "failed"`` and the reason in ``error``.
@@ -23,8 +23,8 @@ Ctrl-C (the notebook's *Interrupt*) raises ``KeyboardInterrupt`` and keeps every
 Names follow pandas (``read_*`` reads a file into an object; tables are DataFrames with the
 files' columns) and fmpy (``fmpy.simulate_fmu``'s keywords ``start_values``, ``start_time``,
 ``stop_time``, ``step_size``, ``output_interval``). :func:`read_sweep` and :func:`read_tune`
-return runnable objects; :func:`orchestrator.sweep.load_sweep` and
-:func:`orchestrator.tune.load_tune` stay the lower-level loaders of the typed file contents.
+return runnable objects; :func:`orchestrator.study.sweep.load_sweep` and
+:func:`orchestrator.study.tune.load_tune` stay the lower-level loaders of the typed file contents.
 """
 
 from __future__ import annotations
@@ -40,13 +40,15 @@ from typing import Any, TextIO
 
 import pandas as pd
 
-from . import engine
-from .engine import Result
+from .engine import simulator
+from .engine.result import Result
 from .errors import ConfigError, counted
-from .results import RUNS, read_manifest, read_run, read_summary, run_stem
-from .sweep import SweepPlan, load_sweep, prepare
-from .system import StartValue, System, load_system
-from .tune import TunePlan, load_tune, prepare_tune
+from .results.folder import read_run, read_summary
+from .results.schema import CANDIDATES, RUNS, TUNE_RESULT, read_manifest, run_stem
+from .study.sweep import SweepPlan, load_sweep, prepare
+from .study.tune import TunePlan, load_tune, prepare_tune
+from .system.loader import load_system
+from .system.model import StartValue, System
 
 __all__ = ["Results", "Sweep", "Tuning", "read_results", "read_sweep", "read_tune", "simulate"]
 
@@ -151,7 +153,7 @@ class Results:
             ConfigError: the sweep has not finished, the folder is damaged or cannot be
                 written, or an unknown signal (with the closest names).
         """
-        from .report import write_report  # late: matplotlib is needed only here
+        from .results.report import write_report  # late: matplotlib is needed only here
 
         page = write_report(self.folder, _names(signals))
         images = _Images()
@@ -164,7 +166,7 @@ class Results:
         Raises:
             ConfigError: the folder is damaged (naming the damaged files) or cannot be written.
         """
-        from .export import export_mat
+        from .results.mat import export_mat
 
         return export_mat(self.folder)
 
@@ -175,7 +177,6 @@ class Results:
         Raises:
             ConfigError: the folder holds a sweep, not a tuning, or the tuning wrote no table yet.
         """
-        from .tuner import CANDIDATES
 
         return pd.read_parquet(self._tuning_file(CANDIDATES))
 
@@ -186,9 +187,8 @@ class Results:
         Raises:
             ConfigError: the folder holds a sweep, not a tuning, or the tuning has not finished.
         """
-        from .tuner import RESULT
 
-        return json.loads(self._tuning_file(RESULT).read_text(encoding="utf-8"))
+        return json.loads(self._tuning_file(TUNE_RESULT).read_text(encoding="utf-8"))
 
     def _tuning_file(self, name: str) -> Path:
         if not self.is_tuning:
@@ -217,7 +217,7 @@ class Sweep:
     Made by :func:`read_sweep`.
 
     Attributes:
-        plan: the checked plan (:class:`orchestrator.sweep.SweepPlan`).
+        plan: the checked plan (:class:`orchestrator.study.sweep.SweepPlan`).
     """
 
     def __init__(self, plan: SweepPlan) -> None:
@@ -263,7 +263,7 @@ class Sweep:
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept.
         """
-        from .runner import run_sweep  # late: the executors import Dask
+        from .run.sweep import run_sweep  # late: the executors import Dask
 
         with _progress(progress) as stream:
             run_sweep(self.plan, fresh=fresh, workers=workers, stream=stream)
@@ -276,7 +276,7 @@ class Tuning:
     Made by :func:`read_tune`.
 
     Attributes:
-        plan: the checked plan (:class:`orchestrator.tune.TunePlan`).
+        plan: the checked plan (:class:`orchestrator.study.tune.TunePlan`).
     """
 
     def __init__(self, plan: TunePlan) -> None:
@@ -318,7 +318,7 @@ class Tuning:
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept, and a re-run resumes.
         """
-        from .tuner import run_tune
+        from .run.tune import run_tune
 
         with _progress(progress) as stream:
             run_tune(self.plan, fresh=fresh, workers=workers, stream=stream)
@@ -370,7 +370,7 @@ def simulate(system: System | PathLike, start_values: Mapping[str, StartValue] |
 
     Args:
         system: a built-in system name (``"cart_pendulum_nstsmc"``), a system TOML file, an
-            SSP archive, or a :class:`~orchestrator.system.System`.
+            SSP archive, or a :class:`~orchestrator.system.model.System`.
         start_values: ``"instance.variable"`` -> value, set on top of the system's own start
             values (``--set``); checked against the FMUs' model descriptions.
         record: ``instance.variable``, ``instance.*`` or ``*`` (default: every output).
@@ -393,4 +393,4 @@ def simulate(system: System | PathLike, start_values: Mapping[str, StartValue] |
         system = system.with_settings(**settings) if settings else system
     else:
         system = load_system(system, settings)
-    return engine.simulate(system, start_values, _names(record))
+    return simulator.simulate(system, start_values, _names(record))

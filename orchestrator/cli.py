@@ -29,10 +29,12 @@ from pathlib import Path
 
 from fmus import build
 
-from .engine import Result, Simulator
-from .errors import ConfigError, OutputError, SimulationError, counted, unknown_name
+from .engine.result import Result, SimulationError
+from .engine.simulator import Simulator
+from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_file_target
-from .system import builtin_systems, load_system
+from .system.builtin import builtin_systems
+from .system.loader import load_system
 
 __all__ = ["COMMANDS", "main"]
 
@@ -164,14 +166,14 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .report import write_report
+    from .results.report import write_report
 
     print(write_report(Path(args.folder), args.signal))
     return 0
 
 
 def _export(args: argparse.Namespace) -> int:
-    from .export import export_mat
+    from .results.mat import export_mat
 
     written = export_mat(Path(args.folder))
     print(f"{len(written)} .mat files in {Path(args.folder) / 'mat'}")
@@ -180,7 +182,7 @@ def _export(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     from .api import read_sweep
-    from .runner import run_sweep
+    from .run.sweep import run_sweep
 
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
@@ -207,7 +209,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
-    from .tuner import run_tune
+    from .run.tune import run_tune
 
     plan = read_tune(args.file, args.out).plan
     try:
@@ -236,7 +238,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
-    from .ssp import export_source
+    from .study.sources import export_source
 
     check_file_target(Path(args.out), "OUT.ssp", "system.ssp")
     print(export_source(args.source, args.out))
@@ -244,7 +246,7 @@ def _export_ssp(args: argparse.Namespace) -> int:
 
 
 def _export_fmu(args: argparse.Namespace) -> int:
-    from .container import export_fmu
+    from .system.container import export_fmu
 
     check_file_target(Path(args.out), "OUT.fmu", "system.fmu")
     print(export_fmu(load_system(args.system), args.out))

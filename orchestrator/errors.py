@@ -1,22 +1,18 @@
 """Exceptions of the orchestrator (built on builtins, as python-control does).
 
 ``ConfigError`` is a ``ValueError``: the system, a file or a name is wrong and nothing ran.
-``SimulationError`` is a ``RuntimeError``: a run started and failed; it carries the partial
-result so that nothing computed before the failure is lost. ``OutputError`` is an
-``OSError``: results could not be written (a folder turned read-only, a full disk); what
-was written before stays as it was.
+``OutputError`` is an ``OSError``: results could not be written (a folder turned read-only,
+a full disk); what was written before stays as it was. ``SimulationError`` (a
+``RuntimeError``: a run started and failed) lives beside the result it carries, in
+:mod:`orchestrator.engine.result`, so that this module needs nothing above it.
 """
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from .engine import LogMessage, Result
-
-__all__ = ["OrchestratorError", "ConfigError", "OutputError", "SimulationError", "unknown_name", "counted"]
+__all__ = ["OrchestratorError", "ConfigError", "OutputError", "unknown_name", "counted"]
 
 
 class OrchestratorError(Exception):
@@ -29,32 +25,6 @@ class ConfigError(OrchestratorError, ValueError):
 
 class OutputError(OrchestratorError, OSError):
     """A result could not be written; the message names the file and why. Nothing written before is lost."""
-
-
-class SimulationError(OrchestratorError, RuntimeError):
-    """A run failed; ``result`` holds every output row recorded before the failure.
-
-    Attributes:
-        result: the partial result (``result.complete`` is False).
-        instance: the component that failed, or None when no single one is to blame.
-        time: the communication time t_k of the failing call (or of the bad value).
-        log: the FMUs' log messages captured during the run.
-    """
-
-    def __init__(
-        self,
-        message: str,
-        *,
-        result: Result,
-        instance: str | None,
-        time: float,
-        log: tuple[LogMessage, ...] = (),
-    ) -> None:
-        super().__init__(message)
-        self.result = result
-        self.instance = instance
-        self.time = time
-        self.log = log
 
 
 def unknown_name(kind: str, received: str, valid: Iterable[str], where: str = "") -> ConfigError:

@@ -25,7 +25,7 @@ import pytest
 import scipy.io
 
 import orchestrator as orc
-import orchestrator.results as results_folder
+import orchestrator.results.folder as results_folder
 from fmus.build import build_script
 from orchestrator import ConfigError, SimulationError
 from orchestrator.cli import main
@@ -379,7 +379,7 @@ def test_simulate_errors_are_the_cli_errors(tmp_path: Path) -> None:
 
 
 def test_worker_processes_do_not_load_the_api() -> None:
-    probe = ("import sys, orchestrator, orchestrator.worker; "
+    probe = ("import sys, orchestrator, orchestrator.run.worker; "
              "print(sorted({'pandas', 'pyarrow', 'orchestrator.api'} & sys.modules.keys()), "
              "{'read_sweep', 'simulate'} <= set(dir(orchestrator)))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)

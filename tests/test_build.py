@@ -352,8 +352,8 @@ def test_orchestrate_build_twice_from_a_clean_tree_gives_the_same_fmus_and_resul
 def test_building_while_the_same_build_runs_in_this_process_keeps_both_working(built, tmp_path):
     # The same sources give the same build key, so the same private module names: the build
     # must neither take the running FMU's modules for its own nor break them.
-    from orchestrator.engine import Simulator
-    from orchestrator.system import load_system
+    from orchestrator.engine.simulator import Simulator
+    from orchestrator.system.loader import load_system
 
     system = load_system("cart_pendulum_nstsmc").with_settings(stop_time=0.05)
     with Simulator(system) as simulator:

@@ -2,7 +2,7 @@
 
 Each module-scoped fixture runs a co-simulation once; several tests read it. Recorded rows:
 with Gauss-Seidel (controller, plant) the controller's outputs in row k+1 were computed from
-the plant's state in row k and held over [t_k, t_(k+1)] (orchestrator.engine docstring).
+the plant's state in row k and held over [t_k, t_(k+1)] (orchestrator.engine.simulator docstring).
 """
 
 import math
@@ -14,9 +14,9 @@ from controllers.cart_pendulum_params import cart_pendulum_law, parameters
 from controllers.fixed_time import FixedTimeGains, phi
 from fmus.inprocess import simulate_closed_loop
 from fmus.plants.cart_pendulum import CartPendulumParams, dynamics
-from orchestrator.engine import Simulator
-from orchestrator.errors import SimulationError
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.engine.result import SimulationError
+from orchestrator.system.loader import load_system
 from settling import settling_time
 
 SETTLE_TIME = 10.0  # [s], from (x0, theta0) = (0.5 m, 0.3 rad)

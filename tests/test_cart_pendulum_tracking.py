@@ -14,9 +14,9 @@ import pytest
 
 from controllers import Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel
-from orchestrator.engine import Simulator
-from orchestrator.metrics import effort_metrics, tracking_metrics
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.study.metrics import effort_metrics, tracking_metrics
+from orchestrator.system.loader import load_system
 
 STOP = 15.0  # [s]
 SINE_TRANSIENT = 8.0  # [s]: sine errors are judged from here on

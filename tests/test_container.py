@@ -16,10 +16,10 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from orchestrator.cli import main
-from orchestrator.container import export_fmu
-from orchestrator.engine import Simulator
+from orchestrator.system.container import export_fmu
+from orchestrator.engine.simulator import Simulator
 from orchestrator.errors import ConfigError
-from orchestrator.system import load_system
+from orchestrator.system.loader import load_system
 
 CONTAINER_ATOL = 0.0  # container vs orchestrator Jacobi: the same coupling and arithmetic (measured 0)
 STOP = 2.0  # [s]

@@ -17,8 +17,8 @@ import pytest
 
 from controllers import Reference, Shape
 from controllers.design import derive, import_generated, load, write_modules
-from orchestrator.engine import Simulator
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.system.loader import load_system
 from pathlib import Path
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples" / "cart_pendulum.toml"

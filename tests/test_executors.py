@@ -16,9 +16,10 @@ import numpy as np
 import psutil
 import pytest
 
-from orchestrator.executors import open_executor
-from orchestrator.sweep import SweepPlan, parse_sweep, prepare
-from orchestrator.worker import Outcome, Task
+from orchestrator.run.executors import open_executor
+from orchestrator.study.sweep import SweepPlan, parse_sweep, prepare
+from orchestrator.results.outcome import Outcome
+from orchestrator.run.worker import Task, WorkerInit
 
 RUNS = 6
 POLL = 0.01  # [s] between looks at the Dask workers' memory
@@ -40,11 +41,11 @@ def tasks(sweep: SweepPlan) -> list[Task]:
 
 
 def worker_processes() -> set[int]:
-    """Pids of this process's live descendants that run ``orchestrator.worker``."""
+    """Pids of this process's live descendants that run ``orchestrator.run.worker``."""
     pids = set()
     for child in psutil.Process().children(recursive=True):
         try:
-            if child.status() != psutil.STATUS_ZOMBIE and "orchestrator.worker" in " ".join(child.cmdline()):
+            if child.status() != psutil.STATUS_ZOMBIE and "orchestrator.run.worker" in " ".join(child.cmdline()):
                 pids.add(child.pid)
         except psutil.NoSuchProcess:
             pass
@@ -56,7 +57,7 @@ def test_an_outcome_taken_from_the_local_executor_is_not_kept_by_it(tmp_path: Pa
     # ends, or a sweep's memory grows with its run count.
     sweep = plan(tmp_path, "local")
     taken: list[weakref.ref[Outcome]] = []
-    with open_executor(sweep.spec.executor, sweep.worker_init(), 2) as executor:
+    with open_executor(sweep.spec.executor, WorkerInit.of_plan(sweep), 2) as executor:
         for outcome in executor.map(tasks(sweep)):
             assert outcome.ok, outcome.error
             assert outcome.time[-1] == pytest.approx(STOP_TIME)  # it carries the whole run's arrays
@@ -75,7 +76,7 @@ def test_a_dask_worker_frees_each_outcome_once_taken(tmp_path: Path) -> None:
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
                       dashboard_address=None) as cluster, Client(cluster) as client:
         sweep = plan(tmp_path, "dask", address=cluster.scheduler_address)
-        with open_executor(sweep.spec.executor, sweep.worker_init(), 2) as executor, \
+        with open_executor(sweep.spec.executor, WorkerInit.of_plan(sweep), 2) as executor, \
                 contextlib.closing(executor.map(tasks(sweep))) as batch:
             taken = [next(batch) for _ in range(RUNS)]  # every run taken, the batch not yet ended
             assert all(outcome.ok for outcome in taken)
@@ -89,7 +90,7 @@ def test_a_dask_worker_frees_each_outcome_once_taken(tmp_path: Path) -> None:
 def test_closing_the_local_executor_stops_every_worker_process(tmp_path: Path) -> None:
     sweep = plan(tmp_path, "local")
     before = worker_processes()
-    with open_executor(sweep.spec.executor, sweep.worker_init(), 2) as executor:
+    with open_executor(sweep.spec.executor, WorkerInit.of_plan(sweep), 2) as executor:
         assert sum(outcome.ok for outcome in executor.map(tasks(sweep))) == RUNS
         started = worker_processes() - before
         assert len(started) == 2, f"expected 2 worker processes for 2 workers, found {len(started)}"
@@ -99,7 +100,7 @@ def test_closing_the_local_executor_stops_every_worker_process(tmp_path: Path) -
 def test_a_batch_closed_early_leaves_the_executor_usable(tmp_path: Path) -> None:
     # Closing a batch early cancels its rest (map's contract); the executor, kept open, still runs every later task.
     sweep = plan(tmp_path, "local")
-    with open_executor(sweep.spec.executor, sweep.worker_init(), 2) as executor:
+    with open_executor(sweep.spec.executor, WorkerInit.of_plan(sweep), 2) as executor:
         batch = executor.map(tasks(sweep))
         next(batch)
         batch.close()

@@ -17,8 +17,8 @@ import pytest
 import scipy.io
 
 from orchestrator.cli import main
-from orchestrator.export import matlab_name
-from orchestrator.sweep import load_sweep, prepare
+from orchestrator.results.mat import matlab_name
+from orchestrator.study.sweep import load_sweep, prepare
 
 SWEEP = """
 name = "starts"

@@ -27,7 +27,7 @@ import pandas as pd
 import pytest
 
 from fmus.build import build_script
-from orchestrator import results
+from orchestrator.results import folder as results
 from orchestrator.cli import main
 
 SOURCES = Path(__file__).parent / "fmus"

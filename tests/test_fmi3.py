@@ -13,9 +13,11 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from fmus.build import available, ensure_built
-from orchestrator.engine import Simulator
-from orchestrator.errors import ConfigError, SimulationError
-from orchestrator.system import Component, System, load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
+from orchestrator.system.loader import load_system
+from orchestrator.system.model import Component, System
 
 VERSIONS_ATOL = 0.0  # FMI 3.0 vs FMI 2.0 closed loop: the same arithmetic in the same Python (measured 0)
 STOP = 2.0  # [s]

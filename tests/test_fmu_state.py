@@ -18,8 +18,9 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmus.build import available, ensure_built
-from orchestrator.engine import Simulator
-from orchestrator.system import Component, Connection, System, load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.system.loader import load_system
+from orchestrator.system.model import Component, Connection, System
 
 STEP = 1e-3  # [s]
 SAVE_AT = 300  # steps: t1 = 0.3 s

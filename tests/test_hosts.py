@@ -28,8 +28,8 @@ import pytest
 from fmpy import extract, read_model_description
 
 from fmus.build import build, ensure_built
-from orchestrator.engine import Simulator
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.system.loader import load_system
 
 HOST_ATOL = 0.0  # C host vs orchestrator, same Gauss-Seidel loop over the same FMUs: bit-identical (measured 0)
 STEPS = 2000  # 2 s at h = 1 ms: the transient of the default start (x0, theta0) = (0.5 m, 0.3 rad)

@@ -13,10 +13,10 @@ from controllers.quadcopter import FlightReference, FlightShape
 from controllers.quadcopter_params import parameters, quadcopter_law
 from fmus.inprocess import simulate_closed_loop
 from fmus.plants.quadcopter import QuadcopterParams, dynamics
-from orchestrator.engine import Simulator
-from orchestrator.metrics import tracking_metrics
-from orchestrator.errors import SimulationError
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.study.metrics import tracking_metrics
+from orchestrator.engine.result import SimulationError
+from orchestrator.system.loader import load_system
 
 STOP = 12.0  # [s]
 SETTLE = 10.0  # errors are judged after this time (issue: below 1 cm after 10 s)

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from orchestrator.report import _by
+from orchestrator.results.report import _by
 
 
 def test_bars_of_equal_values_are_drawn(tmp_path: Path) -> None:

@@ -14,9 +14,9 @@ from fmpy import read_model_description
 from matplotlib.container import ErrorbarContainer
 from matplotlib.figure import Figure
 
-from orchestrator import report
+from orchestrator.results import report
 from orchestrator.cli import main
-from orchestrator.results import read_run
+from orchestrator.results.folder import read_run
 
 BAND = 1e-2  # rad and m: the settling band of both tracked signals below
 

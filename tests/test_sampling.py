@@ -15,10 +15,10 @@ from scipy.optimize import brentq
 from controllers.cart_pendulum import CartPendulumModel, LQRController
 from controllers.cart_pendulum_params import cart_pendulum_law
 from controllers.quadcopter import FlightReference
-from orchestrator.engine import Simulator
-from orchestrator.errors import SimulationError
-from orchestrator.metrics import effort_metrics, tracking_metrics
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.engine.result import SimulationError
+from orchestrator.study.metrics import effort_metrics, tracking_metrics
+from orchestrator.system.loader import load_system
 from settling import settling_time
 
 H = 1e-3  # [s], the host's step

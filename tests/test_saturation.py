@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.engine import Simulator
-from orchestrator.metrics import tracking_metrics
-from orchestrator.system import load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.study.metrics import tracking_metrics
+from orchestrator.system.loader import load_system
 from settling import settling_time
 
 CART_STOP = 12.0  # [s]

@@ -24,10 +24,11 @@ from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssd, read_ssv
 
 from orchestrator.cli import main
-from orchestrator.engine import Simulator
+from orchestrator.engine.simulator import Simulator
 from orchestrator.errors import ConfigError
-from orchestrator.ssp import export_source, export_ssp, read_ssp
-from orchestrator.system import load_system
+from orchestrator.study.sources import export_source
+from orchestrator.system.ssp import export_ssp, read_ssp
+from orchestrator.system.loader import load_system
 
 SSP_ATOL = 0.0  # fmpy's master vs the orchestrator's Jacobi, same first sample: bit-identical (measured 0)
 SSP_FIRST_SAMPLE_ATOL = 5e-3  # [m, rad] with fmpy's zero first sample (measured 2.2e-3 over the first 2 s)

@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import ConfigError
-from orchestrator.metrics import EFFORT, TRACKING, MetricSpec, effort_metrics, metric_columns, score, tracking_metrics
+from orchestrator.study.metrics import (
+    EFFORT,
+    TRACKING,
+    MetricSpec,
+    effort_metrics,
+    metric_columns,
+    score,
+    tracking_metrics,
+)
 
 EXACT = 1e-15  # a handful of trapezoids on short decimals: round-off only
 QUADRATURE = 1e-6  # trapezoidal rule on 20001 samples of a smooth signal over 2 pi: O(h^2) ~ 1e-8 relative

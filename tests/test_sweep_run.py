@@ -29,9 +29,9 @@ import scipy.io
 
 from fmus.build import build_script
 from orchestrator.cli import main
-from orchestrator.results import read_manifest
-from orchestrator.runner import run_sweep
-from orchestrator.sweep import load_sweep, prepare
+from orchestrator.results.schema import read_manifest
+from orchestrator.run.sweep import run_sweep
+from orchestrator.study.sweep import load_sweep, prepare
 
 SOURCES = Path(__file__).parent / "fmus"
 ORCHESTRATE = [sys.executable, "-m", "orchestrator.cli"]  # for sweeps that a test kills
@@ -272,7 +272,7 @@ def worker_processes(parent: int) -> set[psutil.Process]:
     found = set()
     for child in psutil.Process(parent).children():
         with contextlib.suppress(psutil.Error):  # exited meanwhile, or not yet exec'd into a worker
-            if "orchestrator.worker" in " ".join(child.cmdline()):
+            if "orchestrator.run.worker" in " ".join(child.cmdline()):
                 found.add(child)
     return found
 

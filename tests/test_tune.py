@@ -27,8 +27,8 @@ from scipy.optimize import minimize_scalar
 
 from fmus.build import build_script
 from orchestrator.cli import main
-from orchestrator.results import read_manifest
-from orchestrator.tune import (
+from orchestrator.results.schema import read_manifest
+from orchestrator.study.tune import (
     Budget,
     Constraint,
     TunedParameter,

@@ -32,8 +32,10 @@ from fmpy.container_fmu.config import Component as ContainerComponent
 from fmpy.container_fmu.config import Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable, Unit, Unknown
 
-from .errors import ConfigError
-from .system import Model, System, check_system
+from ..errors import ConfigError
+from .check import check_system
+from .fmu import Model
+from .model import System
 
 __all__ = ["EXPOSED_TYPES", "export_fmu"]
 

@@ -31,7 +31,6 @@ import hashlib
 import os
 import shutil
 import tempfile
-import tomllib
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Mapping
@@ -42,10 +41,13 @@ from fmpy.ssp.ssd import Component as SsdComponent
 from fmpy.ssp.ssd import System as SsdSystem
 from fmpy.ssp.ssd import read_ssd
 
-from .errors import ConfigError
-from .system import StartValue, System, check_system, load_system, system_from_table
+from ..errors import ConfigError
+from .check import check_system
+from .model import StartValue, System
+from .toml import system_from_table
+from .values import EXPECTED, parse_text
 
-__all__ = ["ANNOTATION", "export_ssp", "export_source", "read_ssp"]
+__all__ = ["ANNOTATION", "export_ssp", "read_ssp", "with_start_values"]
 
 ANNOTATION = "org.nstsmc-cosim.simulation"
 """Annotation type of the master settings in the SSD's DefaultExperiment."""
@@ -202,45 +204,8 @@ def export_ssp(system: System, out: str | os.PathLike[str],
     return out
 
 
-def export_source(source: str, out: str | os.PathLike[str]) -> Path:
-    """Export a built-in system, a system file or a sweep file (``orchestrate export-ssp``).
-
-    A TOML file with a ``[components]`` table is a system file; any other TOML file is a sweep
-    file: its system with the sweep's fixed parameters is exported, and each run becomes
-    ``resources/runs/run_<id>.ssv``.
-
-    Raises:
-        ConfigError: an invalid system or sweep, or a sweep over several systems.
-    """
-    path = Path(source)
-    if path.suffix == ".toml" and path.is_file():
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read it as TOML: {exc}") from None
-        if "components" not in data:
-            return _export_sweep(path, out)
-    return export_ssp(load_system(source), out)
-
-
-def _export_sweep(path: Path, out: str | os.PathLike[str]) -> Path:
-    # Late: load_system imports this module for .ssp files, and the sweep layer is large.
-    from .sweep import load_sweep, prepare
-
-    with tempfile.TemporaryDirectory() as unused:  # export-ssp writes no results folder
-        plan = prepare(load_sweep(path), Path(unused) / "results")
-    if len(plan.systems) != 1:
-        raise ConfigError(f"{path}: export-ssp: expected a sweep over one system, received {len(plan.systems)} "
-                          f"({', '.join(plan.systems)}); export each system on its own")
-    (system,) = plan.systems.values()
-    fixed = {name: plan.runs[0].overrides[name] for name in plan.spec.parameters} if plan.runs else {}
-    base = _with_start_values(system, fixed)
-    width = len(str(max(len(plan.runs) - 1, 0)))
-    runs = {f"run_{run.id:0{width}d}": dict(run.overrides) for run in plan.runs}
-    return export_ssp(base, out, runs)
-
-
-def _with_start_values(system: System, values: Mapping[str, StartValue]) -> System:
+def with_start_values(system: System, values: Mapping[str, StartValue]) -> System:
+    """A copy of ``system`` with ``values`` (``instance.variable`` -> value) added to its components' start values."""
     components = []
     for component in system.components:
         start = dict(component.start)
@@ -281,16 +246,11 @@ def _refuse(condition: bool, archive: Path, what: str) -> None:
 
 
 def _value(kind: str | None, text: str | None, qualified: str, archive: Path) -> StartValue:
-    if kind == "Real":
-        return float(text)
-    if kind in ("Integer", "Enumeration"):
-        return int(text)
-    if kind == "Boolean":
-        return text.strip().lower() in ("true", "1")
-    if kind == "String":
-        return text or ""
-    raise ConfigError(f"{archive}: parameter {qualified}: expected a Real, Integer, Enumeration, Boolean or String "
-                      f"value, received {kind}")
+    value = None if kind not in EXPECTED else parse_text(kind, text or "")
+    if value is None:
+        raise ConfigError(f"{archive}: parameter {qualified}: expected a Real, Integer, Enumeration, Boolean or "
+                          f"String value, received {kind} {text!r}")
+    return value
 
 
 def _start_values(element: Any, archive: Path, prefix: str) -> dict[str, StartValue]:

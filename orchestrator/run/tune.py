@@ -1,7 +1,7 @@
 """Running a tuning (``orchestrate tune FILE``): differential evolution with the co-simulation in the loop.
 
 The search works in the unit cube, one coordinate per tuned parameter, mapped to its bounds
-linearly or logarithmically (:class:`~orchestrator.tune.TunedParameter`). scipy's
+linearly or logarithmically (:class:`~orchestrator.study.tune.TunedParameter`). scipy's
 ``differential_evolution`` gets a ``workers`` map that sends a whole generation, every
 candidate on every scenario, to the executor as one batch (local worker processes or Dask,
 :mod:`orchestrator.executors`); the objective function then only reads the scores. The
@@ -9,7 +9,7 @@ defaults, when inside the bounds, are a member of the initial population. An opt
 Nelder-Mead polish from the best candidate follows, one candidate at a time (its scenarios
 in parallel).
 
-Every run goes through the results folder (:class:`~orchestrator.results.ResultsFolder`) as
+Every run goes through the results folder (:class:`~orchestrator.results.folder.ResultsFolder`) as
 a sweep's run does, with the values ``candidate``, ``scenario``, the tuned parameters and the
 scenario's values. The search is a pure function of its seed and of the scores, and the
 scores of the runs, which are the same bit for bit wherever they run; so a re-run asks for
@@ -38,16 +38,15 @@ from typing import Any, TextIO
 import numpy as np
 import pandas as pd
 
-from .results import ResultsFolder, atomic_write
-from .runner import session_workers
-from .sweep import Run
-from .tune import Score, TunePlan, pareto_front, score_candidate
-from .worker import Task
+from ..results.folder import ResultsFolder, atomic_write
+from ..results.schema import CANDIDATES, CANDIDATES_CSV, TUNE_RESULT
+from ..study.sweep import Run
+from ..study.tune import Score, TunePlan, pareto_front, score_candidate
+from .sweep import session_workers
+from .worker import Task, WorkerInit
 
-__all__ = ["CANDIDATES", "RESULT", "Candidate", "TuneOutcome", "run_tune"]
+__all__ = ["Candidate", "TuneOutcome", "run_tune"]
 
-CANDIDATES = "candidates.parquet"
-RESULT = "tune.json"
 _SIMPLEX = 0.05  # edge of the polish's first simplex, in unit coordinates: 5 % of each parameter's range
 _UNBOUNDED = 1_000_000  # generations of a search that only a time budget stops
 _SAME = 1e-12  # unit points this close to the defaults' are the defaults (scipy's scaling rounds them)
@@ -241,7 +240,7 @@ class _Session:
         frame = self.table()
         out = self.plan.out
         atomic_write(out / CANDIDATES, lambda tmp: frame.to_parquet(tmp, index=False))
-        atomic_write(out / "candidates.csv", lambda tmp: frame.to_csv(tmp, index=False))
+        atomic_write(out / CANDIDATES_CSV, lambda tmp: frame.to_csv(tmp, index=False))
         return frame
 
 
@@ -303,7 +302,7 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
     """Run a tuning, re-using the runs recorded in its results folder, and write its results.
 
     Args:
-        plan: the prepared tuning (see :func:`orchestrator.tune.prepare_tune`).
+        plan: the prepared tuning (see :func:`orchestrator.study.tune.prepare_tune`).
         fresh: delete the folder's earlier results and start over.
         workers: number of worker processes; None means the file's ``[executor] workers``,
             else every core.
@@ -327,7 +326,7 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
     session_settings = asdict(replace(executor_settings, workers=workers))
     executors.check_reachable(executor_settings)  # before the folder: an unreachable cluster writes nothing
     with ResultsFolder(plan.base, fresh, session_settings, manifest) as folder, \
-            executors.open_executor(executor_settings, plan.base.worker_init(), workers) as executor:
+            executors.open_executor(executor_settings, WorkerInit.of_plan(plan.base), workers) as executor:
         session = _Session(plan, folder, executor, stream)
         default = session.evaluate_defaults()
         session.phase = "search"
@@ -353,7 +352,7 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
                 "candidate", *session.keys, *tune.pareto]].to_dict("records")} if tune.pareto else None,
         }
         text = json.dumps(result, indent=1, default=_plain)
-        atomic_write(plan.out / RESULT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        atomic_write(plan.out / TUNE_RESULT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
         seconds = time.monotonic() - session.start
     return TuneOutcome(plan.out, best, default, MappingProxyType(holdout), len(session.candidates), session.ran,
                        seconds, "; ".join(messages))

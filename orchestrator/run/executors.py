@@ -1,6 +1,6 @@
 """Executors: run a sweep's tasks in worker processes here, or on a Dask cluster.
 
-Both drive the same worker processes (:mod:`orchestrator.worker`), so a run gives the same
+Both drive the same worker processes (:mod:`orchestrator.run.worker`), so a run gives the same
 numbers bit for bit wherever it runs, and both apply the per-run time limit and turn a
 crashed worker process into a failed run. An executor is a session: opened once, it runs
 any number of batches of tasks (a sweep is one batch, a tuning one batch per generation),
@@ -38,11 +38,12 @@ import dask
 from dask.distributed import Client, LocalCluster, WorkerPlugin, get_worker
 from dask.distributed import as_completed as dask_completed
 
-from .errors import ConfigError, OrchestratorError
-from .worker import ChildPool, Outcome, Task, WorkerInit
+from ..errors import ConfigError, OrchestratorError
+from ..results.outcome import Outcome
+from .worker import ChildPool, Task, WorkerInit
 
 if TYPE_CHECKING:
-    from .sweep import ExecutorSettings
+    from ..study.sweep import ExecutorSettings
 
 __all__ = ["CONNECT_TIMEOUT", "LocalExecutor", "DaskExecutor", "check_reachable", "open_executor"]
 

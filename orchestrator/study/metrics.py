@@ -16,7 +16,7 @@ sum |u_(k+1) - u_k| (chattering; record at the step size to see all of it).
 A target may be another recorded signal (a reference output), compared sample by sample:
 e_i = y(t_i) - target(t_i). That is a comparison at the same instant because a recorded row
 holds every component's outputs at the same communication point t_i, read right after its
-step to t_i (orchestrator.engine); so a reference output must be the reference at that point,
+step to t_i (orchestrator.engine.simulator); so a reference output must be the reference at that point,
 as FMI defines an output after doStep(t, h): the project's controller FMUs output r(t_k + h)
 after doStep(t_k, h) (fmus/quadcopter_controller.py). Nothing here shifts a signal by a
 "coupling delay": how far a signal computed from a sample lags depends on the FMU that
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy import trapezoid
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 __all__ = ["TRACKING", "EFFORT", "DEFINITIONS", "MetricSpec", "tracking_metrics", "effort_metrics", "metric_columns",
            "metric_unit", "score"]

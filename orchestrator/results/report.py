@@ -51,11 +51,11 @@ from matplotlib.figure import Figure
 
 from fmpy import read_model_description
 
-from .errors import counted, unknown_name
-from .metrics import DEFINITIONS, metric_unit
-from .paths import check_folder_target
-from .results import REPORT_MARK, atomic_write, check_intact, read_run, read_summary
-from .tuner import CANDIDATES, RESULT
+from ..errors import counted, unknown_name
+from ..paths import check_folder_target
+from ..study.metrics import DEFINITIONS, metric_unit
+from .folder import atomic_write, check_intact, read_run, read_summary
+from .schema import CANDIDATES, PLOTS, REPORT, REPORT_MARK, TUNE_RESULT
 
 __all__ = ["MAX_LINES", "best_and_worst", "equal_axes", "read_units", "write_report"]
 
@@ -206,7 +206,7 @@ def _time_history(folder: Path, signal: str, ok: pd.DataFrame, axes: Sequence[st
     ax.set_title(signal + (f" ({failed} failed runs not shown)" if failed else ""))
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="best")
-    path = folder / "plots" / f"time_{_file_name(signal)}.png"
+    path = folder / PLOTS / f"time_{_file_name(signal)}.png"
     _save(figure, path)
     return path
 
@@ -247,7 +247,7 @@ def _against(folder: Path, axis: str | Sequence[str], ok: pd.DataFrame, axes: Se
         _metric_axis(ax, metric, ok[metric], units)
     if panels and panels[0].get_legend_handles_labels()[0]:
         panels[0].legend(fontsize=7)
-    path = folder / "plots" / f"metrics_vs_{_file_name(axis)}.png"
+    path = folder / PLOTS / f"metrics_vs_{_file_name(axis)}.png"
     _save(figure, path)
     return path
 
@@ -271,7 +271,7 @@ def _by(folder: Path, axis: str, ok: pd.DataFrame, metrics: Sequence[str], units
         ax.set_xticks(positions, names, rotation=30, ha="right", fontsize=7)
         ax.set_xlabel(axis, fontsize=8)
         _metric_axis(ax, metric, ok[metric], units or {})
-    path = folder / "plots" / f"metrics_by_{_file_name(axis)}.png"
+    path = folder / PLOTS / f"metrics_by_{_file_name(axis)}.png"
     _save(figure, path)
     return path
 
@@ -290,7 +290,7 @@ def _heat_map(folder: Path, metric: str, frame: pd.DataFrame, rows: str, columns
         ax.set_ylabel(_with_unit(rows, units.get(rows)))
         ax.set_title(f"{metric}" + (f" ({name})" if name else ""), fontsize=9)
         figure.colorbar(image, ax=ax, label=_column_unit(metric, units) or "")
-    path = folder / "plots" / f"heatmap_{_file_name(metric)}.png"
+    path = folder / PLOTS / f"heatmap_{_file_name(metric)}.png"
     _save(figure, path)
     return path
 
@@ -309,7 +309,7 @@ def _tune_history(folder: Path, signal: str, summary: pd.DataFrame, best: int, u
         ax.set_ylabel(_with_unit(signal, units.get(signal)), fontsize=8)
         ax.grid(True, alpha=0.3)
     panels[0].legend(fontsize=7)
-    path = folder / "plots" / f"tune_{_file_name(signal)}.png"
+    path = folder / PLOTS / f"tune_{_file_name(signal)}.png"
     _save(figure, path)
     return path
 
@@ -331,7 +331,7 @@ def _convergence(folder: Path, candidates: pd.DataFrame, default: float) -> Path
     ax.set_ylabel("objective")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    path = folder / "plots" / "tune_convergence.png"
+    path = folder / PLOTS / "tune_convergence.png"
     _save(figure, path)
     return path
 
@@ -355,7 +355,7 @@ def _pareto(folder: Path, candidates: pd.DataFrame, metrics: Sequence[str], best
         ax.set_ylabel(y, fontsize=8)
         ax.grid(True, alpha=0.3)
     panels[0].legend(fontsize=7)
-    path = folder / "plots" / "tune_pareto.png"
+    path = folder / PLOTS / "tune_pareto.png"
     _save(figure, path)
     return path
 
@@ -586,7 +586,7 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
     folder = Path(folder)
     manifest = check_intact(folder)
     summary = read_summary(folder)
-    check_folder_target(folder / "plots", "the report's folder", "make a copy of the results folder elsewhere")
+    check_folder_target(folder / PLOTS, "the report's folder", "make a copy of the results folder elsewhere")
     axes = list(manifest["axes"])
     metrics = [c for c in manifest["metric_columns"] if c in summary.columns]
     recorded = [c for c in read_run(folder, int(summary["run"].iloc[0])).columns if c != "time"]
@@ -596,19 +596,19 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
                 raise unknown_name("signal", signal, recorded, f"in {folder}")
     else:
         signals = list(dict.fromkeys(m["signal"] for m in manifest["metrics"])) or recorded[:4]
-    (folder / "plots").mkdir(exist_ok=True)
+    (folder / PLOTS).mkdir(exist_ok=True)
     if "tune" in manifest:
         page = _tune_page(folder, manifest, summary, signals, metrics)
     else:
         page = _sweep_page(folder, manifest, summary, signals, axes, metrics)
-    path = folder / "report.html"
+    path = folder / REPORT
     atomic_write(path, lambda tmp: tmp.write_text(page, encoding="utf-8"))
     return path
 
 
 def _tune_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Sequence[str],
                metrics: Sequence[str]) -> str:
-    result = json.loads((folder / RESULT).read_text(encoding="utf-8"))
+    result = json.loads((folder / TUNE_RESULT).read_text(encoding="utf-8"))
     candidates = pd.read_parquet(folder / CANDIDATES)
     best = result["best"]["candidate"]
     tuned = [p["key"] for p in manifest["tune"]["parameters"]]

@@ -38,7 +38,7 @@ read is checked for NaN/inf at every step; a recorded Integer or Boolean that is
 connected is read only on the steps that end on the output grid, the only values of it that
 are recorded (it cannot be NaN, so nothing else needs it). Nothing here knows which FMU it runs.
 
-FMI 3.0 FMUs run the same way (Float64 is Real, Int32 Integer: ``orchestrator.system``):
+FMI 3.0 FMUs run the same way (Float64 is Real, Int32 Integer: ``orchestrator.system.fmu``):
 enterInitializationMode takes the experiment's times, and thin wrappers give fmi3Get/Set*
 and fmi3DoStep the FMI 2.0 signatures the loops call (FMI 2.0 FMUs go without them). Their
 log messages come through a logMessage callback per instance.
@@ -54,7 +54,6 @@ import sys
 import weakref
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Callable, NamedTuple
@@ -77,15 +76,19 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3True
 from fmpy.logging import addLoggerProxy
-from fmpy.model_description import ScalarVariable
 
-from .errors import ConfigError, OrchestratorError, SimulationError, unknown_name
-from .system import TRANSFER_TYPES, Component, StartValue, System, check_start, check_system
+from ..errors import ConfigError, OrchestratorError, unknown_name
+from ..system.check import check_system
+from ..system.fmu import Model
+from ..system.model import Component, StartValue, System
+from ..system.values import check_start
+from .layout import KIND_ORDER, layout, resolve_record
+from .result import LogMessage, Result, SimulationError
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["LogMessage", "Result", "Simulator", "simulate"]
+__all__ = ["Simulator", "simulate"]
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _LOG_LIMIT = 1000  # messages kept per run: enough context, bounded memory for chatty FMUs
@@ -97,70 +100,36 @@ _KINDS = {
     "Enumeration": ("Integer", fmi2Integer, np.int32),
     "Boolean": ("Boolean", fmi2Boolean, np.int32),
 }
-_KIND_ORDER = ("Real", "Integer", "Boolean")
 _FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 _Slave = FMU2Slave | FMU3Slave
 
 
-class LogMessage(NamedTuple):
-    """A message an FMU sent through the logger callback."""
+class _Set(NamedTuple):
+    """One set call of a component's inputs of one kind, before its doStep.
 
-    instance: str
-    status: str
-    category: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"[{self.instance} {self.status}] {self.message}"
-
-
-@dataclass(frozen=True)
-class Result:
-    """Recorded signals of one run.
-
-    Attributes:
-        time: the output grid t0 + (j*n)*h.
-        signals: one array per recorded ``instance.variable``, aligned with ``time``.
-        complete: False for the partial result of a failed run.
-        log: the FMUs' log messages of the run.
+    ``values``, ``idx`` and ``buffer`` are None when the sources are a contiguous slice of
+    the value buffer, which ``pointer`` then points into; otherwise ``idx`` gathers them from
+    ``values`` into ``buffer`` first.
     """
 
-    time: np.ndarray
-    signals: Mapping[str, np.ndarray]
-    complete: bool = True
-    log: tuple[LogMessage, ...] = ()
+    values: np.ndarray | None
+    idx: np.ndarray | None
+    buffer: np.ndarray | None
+    setter: Any
+    vr: Any
+    n: int
+    pointer: Any
+    function: str
 
-    def __getitem__(self, name: str) -> np.ndarray:
-        try:
-            return self.signals[name]
-        except KeyError:
-            raise KeyError(str(unknown_name("signal", name, self.signals))) from None
 
-    def __contains__(self, name: object) -> bool:
-        return name in self.signals
+class _Get(NamedTuple):
+    """One get call of a component's values of one kind, after its doStep, into the value buffer at ``pointer``."""
 
-    @property
-    def names(self) -> tuple[str, ...]:
-        """The recorded signal names, in recording order."""
-        return tuple(self.signals)
-
-    def final(self) -> dict[str, float | int | bool]:
-        """The last recorded value of every signal (empty if nothing was recorded)."""
-        if not len(self.time):
-            return {}
-        return {name: values[-1].item() for name, values in self.signals.items()}
-
-    def to_frame(self) -> pd.DataFrame:
-        """``time`` and every signal as DataFrame columns, laid out as a sweep's ``runs/run-*.parquet``."""
-        import pandas as pd  # late: worker processes never need it
-
-        return pd.DataFrame({"time": self.time, **self.signals})
-
-    def to_csv(self, path: str | Path) -> None:
-        """Write ``time`` and every signal as CSV columns (booleans as 0/1), full precision."""
-        columns = [self.time, *(np.asarray(v, dtype=np.float64) for v in self.signals.values())]
-        table = np.column_stack(columns) if len(self.time) else np.empty((0, len(columns)))
-        np.savetxt(path, table, fmt="%.17g", delimiter=",", header=",".join(("time", *self.signals)), comments="")
+    getter: Any
+    vr: Any
+    n: int
+    pointer: Any
+    function: str
 
 
 class _Failure(Exception):
@@ -282,7 +251,11 @@ class Simulator:
     """Runs one system many times: extracts and instantiates each FMU once, resets between runs.
 
     Args:
-        system: the system to run; it is checked against its FMUs first.
+        system: the system to run; it is checked against its FMUs first, unless ``models``
+            is given.
+        models: the models of ``system``, by instance, when a caller has checked it already
+            (:func:`orchestrator.system.check.check_system`; a worker process trusts its
+            parent's check); None checks ``system`` here.
         record: what to record: ``instance.variable`` names (any causality), ``instance.*``
             (every output of an instance) or ``*`` (every output). None means ``["*"]``.
             String variables cannot be recorded.
@@ -291,14 +264,17 @@ class Simulator:
         ConfigError: a name, causality or type in ``system`` or ``record`` is invalid.
     """
 
-    def __init__(self, system: System, record: Sequence[str] | None = None) -> None:
+    def __init__(self, system: System, record: Sequence[str] | None = None, *,
+                 models: Mapping[str, Model] | None = None) -> None:
         self.system = system
-        self._models = check_system(system)
+        self._models = check_system(system) if models is None else dict(models)
         self._start = {
             c.name: {name: check_start(self._models[c.name], c.name, name, value) for name, value in c.start.items()}
             for c in system.components}
-        recorded = self._resolve_record(["*"] if record is None else record)
-        self._plan(recorded)
+        recorded = resolve_record(self._models, [c.name for c in system.components], ["*"] if record is None else record)
+        self._layout = layout(system, self._models, recorded)
+        self._values = {kind: np.zeros(len(names), dtype=_KINDS[kind][2]) for kind, names in self._layout.names.items()}
+        self._record_plan = [(kind, np.array(idx, dtype=np.intp)) for kind, idx in self._layout.records]
         self._log: deque[LogMessage] = deque(maxlen=_LOG_LIMIT)
         self._fmus: dict[str, _Slave] = {}
         self._fmi3 = {c.name: self._models[c.name].description.fmiVersion == "3.0" for c in system.components}
@@ -323,93 +299,6 @@ class Simulator:
         self._build_sequences()
 
     # -- setup ---------------------------------------------------------------------------
-
-    def _resolve_record(self, record: Sequence[str]) -> list[tuple[str, ScalarVariable]]:
-        if isinstance(record, str):
-            raise ConfigError(f"record: expected a list of names, received the string {record!r}")
-        chosen: dict[str, tuple[str, ScalarVariable]] = {}
-        instances = [c.name for c in self.system.components]
-        for entry in record:
-            if not isinstance(entry, str):
-                raise ConfigError(f"record: expected 'instance.variable' names, received {entry!r}")
-            if entry == "*" or entry.endswith(".*"):
-                selected = instances if entry == "*" else [entry[:-2]]
-                for instance in selected:
-                    if instance not in self._models:
-                        raise unknown_name("instance", instance, instances, "in record")
-                    for variable in self._models[instance].variables.values():
-                        if variable.causality == "output" and variable.type in TRANSFER_TYPES:
-                            chosen.setdefault(f"{instance}.{variable.name}", (instance, variable))
-                continue
-            instance, dot, name = entry.partition(".")
-            if not dot or not name:
-                raise ConfigError(f"record: expected 'instance.variable', 'instance.*' or '*', received {entry!r}")
-            if instance not in self._models:
-                raise unknown_name("instance", instance, instances, "in record")
-            variable = self._models[instance].variable(instance, name, "in record")
-            if variable.type not in TRANSFER_TYPES:
-                raise ConfigError(f"record: cannot record {entry} of type {variable.type}; "
-                                  f"expected one of {', '.join(TRANSFER_TYPES)}")
-            chosen.setdefault(entry, (instance, variable))
-        return list(chosen.values())
-
-    def _plan(self, recorded: list[tuple[str, ScalarVariable]]) -> None:
-        """Lay out the value buffers and the index arrays that move values between them."""
-        system = self.system
-        # Connected outputs come first, in connection order, so that an input set fed by one
-        # source in the same order is a contiguous slice that set calls can read in place.
-        reads: dict[str, dict[str, list[ScalarVariable]]] = {
-            c.name: {kind: [] for kind in _KIND_ORDER} for c in system.components}
-        seen: set[tuple[str, str]] = set()
-        sources = [(c.source_instance, self._models[c.source_instance].variables[c.source_variable])
-                   for c in system.connections]
-        for instance, variable in sources + recorded:
-            if (instance, variable.name) not in seen:
-                seen.add((instance, variable.name))
-                reads[instance][_KINDS[variable.type][0]].append(variable)
-
-        connected = {(instance, variable.name) for instance, variable in sources}
-
-        self._values: dict[str, np.ndarray] = {}
-        self._names: dict[str, list[str]] = {}
-        position: dict[tuple[str, str], int] = {}
-        # (kind, value references, offset, count, count read at every step): the connected
-        # variables come first, so the ones read at every step are a prefix.
-        self._read_plan: dict[str, list[tuple[str, list[int], int, int, int]]] = {
-            c.name: [] for c in system.components}
-        for kind in _KIND_ORDER:
-            names: list[str] = []
-            for component in system.components:
-                variables = reads[component.name][kind]
-                every = len(variables) if kind == "Real" else \
-                    sum((component.name, v.name) in connected for v in variables)
-                if variables:
-                    self._read_plan[component.name].append(
-                        (kind, [v.valueReference for v in variables], len(names), len(variables), every))
-                for variable in variables:
-                    position[(component.name, variable.name)] = len(names)
-                    names.append(f"{component.name}.{variable.name}")
-            self._names[kind] = names
-            self._values[kind] = np.zeros(len(names), dtype=_KINDS[kind][2])
-
-        # Per destination and kind: value references of the inputs and where their sources are.
-        self._write_plan: dict[str, list[tuple[str, list[int], np.ndarray]]] = {c.name: [] for c in system.components}
-        for component in system.components:
-            for kind in _KIND_ORDER:
-                vrs, idx = [], []
-                for c in system.connections:
-                    target = self._models[c.target_instance].variables[c.target_variable]
-                    if c.target_instance == component.name and _KINDS[target.type][0] == kind:
-                        vrs.append(target.valueReference)
-                        idx.append(position[(c.source_instance, c.source_variable)])
-                if vrs:
-                    self._write_plan[component.name].append((kind, vrs, np.array(idx, dtype=np.intp)))
-
-        self._record_plan = []
-        for kind in _KIND_ORDER:
-            idx = [position[(instance, v.name)] for instance, v in recorded if _KINDS[v.type][0] == kind]
-            self._record_plan.append((kind, np.array(idx, dtype=np.intp)))
-        self._recorded = [(f"{instance}.{v.name}", _KINDS[v.type][0], v.type == "Boolean") for instance, v in recorded]
 
     @staticmethod
     def _make_callbacks(token: int) -> fmi2CallbackFunctions:
@@ -470,26 +359,28 @@ class Simulator:
                     return _fmi3_access(fmu, direction, kind), f"fmi3{direction}{_FMI3_TYPE[kind]}"
                 return getattr(fmu.dll, f"fmi2{direction}{kind}"), f"fmi2{direction}{kind}"
 
-            ops = []
-            for kind, vrs, idx in self._write_plan[name]:
+            ops: list[_Set] = []
+            for kind, vrs, sources in self._layout.writes[name]:
                 values, ctype = self._values[kind], _KINDS[kind][1]
                 setter, function = access("Set", kind)
                 vr = (fmi2ValueReference * len(vrs))(*vrs)
+                idx = np.array(sources, dtype=np.intp)
                 if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-                    ops.append((None, None, None, setter, vr, len(vrs), _pointer(values, int(idx[0]), ctype), function))
+                    ops.append(_Set(None, None, None, setter, vr, len(vrs), _pointer(values, int(idx[0]), ctype),
+                                    function))
                 else:
                     buffer = np.zeros(len(vrs), dtype=values.dtype)
-                    ops.append((values, idx, buffer, setter, vr, len(vrs), _pointer(buffer, 0, ctype), function))
+                    ops.append(_Set(values, idx, buffer, setter, vr, len(vrs), _pointer(buffer, 0, ctype), function))
             writes[name] = tuple(ops)
             for when in ("step", "grid"):
-                ops = []
-                for kind, vrs, offset, n, every in self._read_plan[name]:
+                gets: list[_Get] = []
+                for kind, vrs, offset, n, every in self._layout.reads[name]:
                     count = every if when == "step" else n
                     if count:
                         getter, function = access("Get", kind)
-                        ops.append((getter, (fmi2ValueReference * count)(*vrs[:count]), count,
-                                    _pointer(self._values[kind], offset, _KINDS[kind][1]), function))
-                reads[when][name] = tuple(ops)
+                        gets.append(_Get(getter, (fmi2ValueReference * count)(*vrs[:count]), count,
+                                         _pointer(self._values[kind], offset, _KINDS[kind][1]), function))
+                reads[when][name] = tuple(gets)
             do_steps[name] = _fmi3_do_step(fmu) if fmi3 else fmu.dll.fmi2DoStep
             self._step_function[name] = "fmi3DoStep" if fmi3 else "fmi2DoStep"
         order = self.system.order
@@ -553,7 +444,7 @@ class Simulator:
         instances = list(self._models)
         for qualified, value in overrides.items():
             instance, dot, name = qualified.partition(".") if isinstance(qualified, str) else ("", "", "")
-            if not dot or not name:
+            if not dot or not name:  # an empty instance is an unknown one, named so below
                 raise ConfigError(f"override: expected 'instance.variable', received {qualified!r}")
             if instance not in self._models:
                 raise unknown_name("instance", instance, instances, f"in override {qualified!r}")
@@ -671,7 +562,7 @@ class Simulator:
             return
         settings = self.system.settings
         # Earliest in execution order first: that component is the likely origin.
-        found = sorted(((self._names["Real"][i], real[i].item()) for i in bad),
+        found = sorted(((self._layout.names["Real"][i], real[i].item()) for i in bad),
                        key=lambda item: self._rank[item[0].partition(".")[0]])
         row, rest = divmod(k, settings.output_every)
         if rest == 0:  # the bad values fall on the output grid: keep them in the result
@@ -689,9 +580,9 @@ class Simulator:
             raise _Failure.of_call(exc.function, exc.status, instance, self.system.settings.end_time, rows) from None
 
     def _result(self, time: np.ndarray, records: dict[str, np.ndarray], rows: int, complete: bool) -> Result:
-        columns = {kind: 0 for kind in _KIND_ORDER}
+        columns = {kind: 0 for kind in KIND_ORDER}
         signals = {}
-        for name, kind, boolean in self._recorded:
+        for name, kind, boolean in self._layout.recorded:
             column = records[kind][:rows, columns[kind]]
             columns[kind] += 1
             signals[name] = column.astype(bool) if boolean else column

@@ -28,8 +28,9 @@ import numpy as np
 import pandas as pd
 import scipy.io
 
-from .paths import check_folder_target
-from .results import RUNS, SUMMARY, atomic_write, check_intact, read_run, read_summary, run_stem
+from ..paths import check_folder_target
+from .folder import atomic_write, check_intact, read_run, read_summary
+from .schema import MAT, RUNS, SUMMARY, run_stem
 
 __all__ = ["matlab_name", "export_mat"]
 
@@ -77,7 +78,7 @@ def export_mat(folder: str | Path) -> list[Path]:
     """
     folder = Path(folder)
     manifest = check_intact(folder)
-    out = folder / "mat"
+    out = folder / MAT
     check_folder_target(out, "the export's folder", "make a copy of the results folder elsewhere")
     out.mkdir(exist_ok=True)
     written = []

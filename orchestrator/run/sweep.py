@@ -19,10 +19,11 @@ from typing import TextIO
 import pandas as pd
 from tqdm.auto import tqdm
 
-from .errors import ConfigError
-from .results import ResultsFolder
-from .sweep import ExecutorSettings, SweepPlan
-from .worker import Outcome, Task
+from ..errors import ConfigError
+from ..results.folder import ResultsFolder
+from ..results.outcome import Outcome
+from ..study.sweep import ExecutorSettings, SweepPlan
+from .worker import Task, WorkerInit
 
 __all__ = ["SweepOutcome", "default_workers", "session_workers", "run_sweep"]
 
@@ -114,7 +115,7 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
     """Run every unfinished run of ``plan`` and write the results folder.
 
     Args:
-        plan: the prepared sweep (see :func:`orchestrator.sweep.prepare`).
+        plan: the prepared sweep (see :func:`orchestrator.study.sweep.prepare`).
         fresh: delete the folder's earlier results of this sweep and start over.
         workers: number of worker processes; None means the file's ``[executor] workers``,
             else every core.
@@ -139,7 +140,8 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
         start = time.monotonic()
         try:
             if pending:
-                with executors.open_executor(settings, plan.worker_init(), min(workers, len(pending))) as executor:
+                with executors.open_executor(settings, WorkerInit.of_plan(plan),
+                                             min(workers, len(pending))) as executor:
                     for outcome in executor.map(tasks):
                         folder.add(outcome)
                         progress.update(outcome)

@@ -17,29 +17,26 @@ import re
 import tomllib
 import typing
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .errors import ConfigError, unknown_name
+from ..engine.layout import resolve_record
+from ..errors import ConfigError, unknown_name
+from ..paths import check_folder_target
+from ..results.schema import MANIFEST
+from ..system.builtin import builtin_systems
+from ..system.check import models_of
+from ..system.fmu import Model
+from ..system.loader import load_system
+from ..system.model import SETTING_KEYS, StartValue, System, split_name
+from ..system.serial import system_data
+from ..system.toml import system_from_table
+from ..system.values import check_start
+from ..tables import as_table, build, check_keys, qualified, read_text, typed
 from .expand import Axis, SweepSettings, Value, expand
 from .metrics import MetricSpec
-from .paths import check_folder_target
-from .tables import as_table, build, check_keys, qualified, read_text, typed
-from .system import (
-    TRANSFER_TYPES,
-    MasterSettings,
-    Model,
-    StartValue,
-    System,
-    builtin_systems,
-    check_start,
-    check_system,
-    load_system,
-    system_from_table,
-)
-from .worker import WorkerInit
 
 __all__ = [
     "SYSTEM_AXIS",
@@ -63,8 +60,6 @@ EXECUTORS = ("local", "dask")
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 _ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss)://)?"  # Dask's protocols over TCP; none means tcp
                       r"(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-]*):(?P<port>[0-9]{1,5})")
-_SETTING_KEYS = tuple(f.name for f in fields(MasterSettings) if f.init)
-_EXPECTED = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer", "Boolean": "true or false"}
 
 
 @dataclass(frozen=True)
@@ -177,11 +172,6 @@ class SweepPlan:
     fingerprint: str
     axes: tuple[str, ...]
 
-    def worker_init(self) -> WorkerInit:
-        """What a worker process needs to run this plan's runs on this machine."""
-        return WorkerInit({label: _recipe(system, self.fmus) for label, system in self.systems.items()},
-                          {sha: str(path.resolve()) for path, sha in self.fmus.items()}, self.record)
-
 
 # -- typed loading ---------------------------------------------------------------------------
 
@@ -245,7 +235,7 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
         raise ConfigError(f"system: expected a built-in system name, a .toml path or a [system] table, "
                           f"received {system!r} ({type(system).__name__})")
     simulation = as_table(data.get("simulation", {}), "[simulation]")
-    check_keys(simulation, _SETTING_KEYS, "in [simulation]")
+    check_keys(simulation, SETTING_KEYS, "in [simulation]")
     parameters = _scalars(as_table(data.get("parameters", {}), "[parameters]"), "[parameters]")
     record = typed(data.get("record", ["*"]), tuple[str, ...], "record")
 
@@ -343,7 +333,7 @@ def find_variable(models: Mapping[str, Model], key: str, where: str) -> tuple[st
     Raises:
         ConfigError: an unknown instance or variable, with the closest names.
     """
-    instance, _, name = key.partition(".")
+    instance, name = split_name(key, where)
     if instance not in models:
         raise unknown_name("instance", instance, models, f"in {where}")
     models[instance].variable(instance, name, f"in {where}")
@@ -352,56 +342,26 @@ def find_variable(models: Mapping[str, Model], key: str, where: str) -> tuple[st
 
 def _converter(models: Mapping[str, Model], key: str, where: str) -> typing.Callable[[Value], StartValue]:
     instance, model, name = find_variable(models, key, where)
-    variable = model.variables[name]
 
     def convert(value: Value) -> StartValue:
-        # Strings are not parsed here as they are from the command line: a string in a
-        # sweep file is a String value, never a number in disguise.
-        if isinstance(value, str) and variable.type != "String":
-            raise ConfigError(f"{where}: {key} is {variable.type}; expected {_EXPECTED[variable.type]}, "
-                              f"received the string {value!r}")
         try:
-            return check_start(model, instance, name, value, where)[1]
+            return check_start(model, instance, name, value, where, strings="refuse")
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
 
     return convert
 
 
-def _check_record(models: Mapping[str, Model], entry: str, where: str) -> None:
-    # The engine checks again when it builds a Simulator; this names the problem before any run.
-    if entry == "*":
-        return
-    instance, dot, name = entry.partition(".")
-    if not dot or not name:
-        raise ConfigError(f"{where}: expected 'instance.variable', 'instance.*' or '*', received {entry!r}")
-    if instance not in models:
-        raise unknown_name("instance", instance, models, f"in {where}")
-    if name != "*":
-        variable = models[instance].variable(instance, name, f"in {where}")
-        if variable.type not in TRANSFER_TYPES:
-            raise ConfigError(f"{where}: cannot record {entry} of type {variable.type}; "
-                              f"expected one of {', '.join(TRANSFER_TYPES)}")
-
-
 def _check_out(out: Path) -> None:
     check_folder_target(out, "results folder", "give --out DIR")
-    if out.is_dir() and any(out.iterdir()) and not (out / "manifest.json").is_file():
-        raise ConfigError(f"results folder {out} is not empty and holds no manifest.json, so it is not a sweep's "
+    if out.is_dir() and any(out.iterdir()) and not (out / MANIFEST).is_file():
+        raise ConfigError(f"results folder {out} is not empty and holds no {MANIFEST}, so it is not a sweep's "
                           f"results folder; expected an empty or new folder (give --out DIR)")
 
 
 def _fingerprint(plan: dict[str, Any]) -> str:
     text = json.dumps(plan, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _recipe(system: System, fmus: Mapping[Path, str]) -> dict[str, Any]:
-    return {
-        "components": [[c.name, fmus[c.fmu], dict(c.start)] for c in system.components],
-        "connections": [[c.source, c.target] for c in system.connections],
-        "settings": {key: getattr(system.settings, key) for key in _SETTING_KEYS},
-    }
 
 
 def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None,
@@ -447,14 +407,13 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str) -> S
             system = _system(label, spec)
         except ConfigError as exc:
             raise ConfigError(f"{where}{exc}") from None
-        models = check_system(system)
+        models = models_of(system)  # _system checked it
         of = f" (system {key!r})" if len(labels) > 1 else ""
         converters[key] = {
             name: _converter(models, name, f"{table} {name!r}{of}")
             for table, names in (("[parameters]", spec.parameters), (axes_table, axis_of))
             for name in names if name != SYSTEM_AXIS}
-        for entry in spec.record:
-            _check_record(models, entry, f"record{of}")
+        resolve_record(models, [c.name for c in system.components], spec.record, f"record{of}")
         for metric in spec.metrics:
             place = f"[metrics] {metric.signal!r}{of}"
             for signal in [metric.signal, *([metric.target] if isinstance(metric.target, str) else [])]:
@@ -474,7 +433,7 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str) -> S
     paths = dict.fromkeys(c.fmu for system in systems.values() for c in system.components)
     fmus = {path: sha256_file(path) for path in paths}
     fingerprint = _fingerprint({
-        "systems": {label: _recipe(system, fmus) for label, system in systems.items()},
+        "systems": {label: system_data(system, fmus) for label, system in systems.items()},
         "runs": [[r.system, dict(r.overrides)] for r in runs],
         "record": list(record),
         "metrics": [[m.signal, m.target, m.band, m.effort] for m in spec.metrics],

@@ -1,7 +1,7 @@
 """Worker processes: where the runs of a sweep execute, and how they are supervised.
 
 A worker process is a plain ``python`` child (:func:`serve`) that builds one
-:class:`~orchestrator.engine.Simulator` per system the first time it needs it and reuses it,
+:class:`~orchestrator.engine.simulator.Simulator` per system the first time it needs it and reuses it,
 reset per run, for every later run. Its parent (the sweep, or a Dask worker) drives it over
 two pipes and waits for each run with the per-run time limit: a child that exceeds it is
 killed, and one that dies (say, an FMU that crashes the process) shows as the end of its
@@ -14,7 +14,8 @@ dying worker breaks the whole pool without saying which task killed it.
 Pipe protocol, each message an 8-byte length and a pickle: the parent sends a
 :class:`WorkerInit`, then per run a :class:`Task`; the child answers ``("started", run)``
 (the time limit counts from here) and ``("done", Outcome)``. This module imports only the
-engine, so a child starts in a fraction of a second.
+engine and the system layer (never pandas, pyarrow, Dask, the FMU builder or pythonfmu:
+tests/test_layers.py), so a child starts in a fraction of a second.
 """
 
 from __future__ import annotations
@@ -32,23 +33,28 @@ import tempfile
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from ..engine.result import SimulationError
+from ..engine.simulator import Simulator
+from ..errors import OrchestratorError
+from ..results.outcome import Outcome
+from ..system.check import models_of
+from ..system.model import StartValue, System
+from ..system.serial import system_data, system_from_data
 
-from .engine import Simulator
-from .errors import OrchestratorError, SimulationError
-from .system import Component, Connection, MasterSettings, StartValue, System
+if TYPE_CHECKING:
+    from ..study.sweep import SweepPlan
 
-__all__ = ["Task", "Outcome", "WorkerInit", "ChildPool", "serve"]
+__all__ = ["Task", "WorkerInit", "ChildPool", "serve"]
 
 _HEADER = struct.Struct(">Q")
 _START_ATTEMPTS = 2  # a child that dies before it takes a run is replaced once, not blamed on the run
 _OUTPUT_TAIL = 600  # characters of a dead child's output quoted in the failure reason
 _EXIT_WAIT = 1.0  # [s] a child given the end of its input has this long to exit before it is killed
-_CHILD = "import sys; from orchestrator.worker import serve; serve(int(sys.argv[1]), int(sys.argv[2]))"
+_CHILD = "import sys; from orchestrator.run.worker import serve; serve(int(sys.argv[1]), int(sys.argv[2]))"
 
 
 @dataclass(frozen=True)
@@ -61,33 +67,14 @@ class Task:
 
 
 @dataclass(frozen=True)
-class Outcome:
-    """What a run produced.
-
-    Attributes:
-        run: the run id.
-        ok: True if the run completed.
-        error: why it failed ('' if ok).
-        wall_time: seconds spent in ``Simulator.run`` (NaN when it never started).
-        time: the recorded times (partial for a failed run, possibly empty).
-        signals: the recorded signals, aligned with ``time``.
-    """
-
-    run: int
-    ok: bool
-    error: str = ""
-    wall_time: float = float("nan")
-    time: np.ndarray = field(default_factory=lambda: np.empty(0))
-    signals: Mapping[str, np.ndarray] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
 class WorkerInit:
     """What a worker process needs: the systems as plain data and where their FMU files are.
 
+    The parent checked every system against its FMUs (:func:`orchestrator.study.sweep.prepare`),
+    so the child rebuilds them and trusts that check (:meth:`simulator`).
+
     Attributes:
-        systems: label -> ``{"components": [[name, sha256, start], ...], "connections":
-            [[from, to], ...], "settings": {MasterSettings keyword arguments}}``.
+        systems: label -> :func:`orchestrator.system.serial.system_data` of the system.
         fmus: sha256 -> path of the FMU file on this machine.
         record: what every run records.
     """
@@ -96,15 +83,20 @@ class WorkerInit:
     fmus: dict[str, str]
     record: tuple[str, ...]
 
+    @classmethod
+    def of_plan(cls, plan: SweepPlan) -> WorkerInit:
+        """What a worker process needs to run ``plan``'s runs on this machine."""
+        return cls({label: system_data(system, plan.fmus) for label, system in plan.systems.items()},
+                   {sha: str(path.resolve()) for path, sha in plan.fmus.items()}, plan.record)
+
     def system(self, label: str) -> System:
         """Rebuild the system ``label`` with this machine's FMU paths."""
-        recipe = self.systems[label]
-        return System(
-            tuple(Component(name, Path(self.fmus[sha]), start) for name, sha, start in recipe["components"]),
-            tuple(Connection(source, target) for source, target in recipe["connections"]),
-            MasterSettings(**recipe["settings"]),
-            label,
-        )
+        return system_from_data(self.systems[label], self.fmus, label)
+
+    def simulator(self, label: str) -> Simulator:
+        """A Simulator of the system ``label``, trusting the parent's check of it."""
+        system = self.system(label)
+        return Simulator(system, self.record, models=models_of(system))
 
 
 # -- inside the worker process -------------------------------------------------------------
@@ -140,7 +132,7 @@ def _execute(simulators: dict[str, Simulator | str], init: WorkerInit, task: Tas
     simulator = simulators.get(task.system)
     if simulator is None:
         try:
-            simulator = Simulator(init.system(task.system), init.record)
+            simulator = init.simulator(task.system)
         except OrchestratorError as exc:  # every run of this system would fail alike: say so once, reuse
             simulator = f"the system could not be instantiated: {exc}"
         simulators[task.system] = simulator

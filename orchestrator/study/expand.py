@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, unknown_name
+from ..errors import ConfigError, unknown_name
 
 __all__ = ["MODES", "GRID_KINDS", "SAMPLED_KINDS", "MAX_RUNS", "Value", "Axis", "SweepSettings", "expand"]
 

@@ -6,7 +6,7 @@ search and within which bounds, the objective (a weighted sum of metric columns 
 keys of ``[sweep]``) are the runs that score one candidate, its held-out scenarios
 (``[tune.holdout]``) the runs that compare the defaults and the tuned values afterwards.
 Loading reads no FMU; preparing checks every name against the FMUs' model descriptions and
-writes nothing. :mod:`orchestrator.tuner` runs the search.
+writes nothing. :mod:`orchestrator.run.tune` runs the search.
 
 Scoring a candidate on its scenarios (one run each): J_s = sum of weight * metric on
 scenario s; the objective is max_s J_s (``aggregate = "worst"``) or the mean. A scenario
@@ -30,12 +30,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, unknown_name
+from ..errors import ConfigError, unknown_name
+from ..system.check import models_of
+from ..system.values import check_start
+from ..tables import as_table, build, check_keys, qualified, typed
 from .expand import SweepSettings
 from .metrics import metric_columns
 from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare, read_axes, read_toml
-from .system import check_start, check_system
-from .tables import as_table, build, check_keys, qualified, typed
 
 __all__ = [
     "SCALES",
@@ -405,7 +406,7 @@ def load_tune(path: str | Path) -> TuneSpec:
 def _defaults(spec: TuneSpec, plan: SweepPlan) -> dict[str, float]:
     """Check the tuned parameters against the FMUs; return their values without tuning."""
     (system,) = plan.systems.values()
-    models = check_system(system)
+    models = models_of(system)  # prepare checked it
     defaults = {}
     for parameter in spec.tune.parameters:
         where = f"[tune.parameters] {parameter.key!r}"

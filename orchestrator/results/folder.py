@@ -1,6 +1,6 @@
 """The results folder of a sweep: per-run files, summary, manifest, lock and resume.
 
-Layout of ``results/<name>/``::
+Layout of ``results/<name>/`` (the names: :mod:`.schema`)::
 
     manifest.json            the sweep as run: file text, expanded table, systems, FMU sha256,
                              versions, seed, sessions with start/end times, counts, status
@@ -9,7 +9,7 @@ Layout of ``results/<name>/``::
     runs/run-000012.parquet  time series of run 12: ``time`` and every recorded signal
     runs/run-000012.json     run 12's record: status, error, wall time, metrics
     .lock                    held (flock) by the sweep writing into the folder
-    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.tune`)
+    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.run.tune`)
 
 Every file is written under a temporary name, flushed to disk and renamed, so a kill leaves
 either the old file or the new one, never half of one. A run's record is written after its
@@ -45,42 +45,40 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import ConfigError, OutputError
-from .metrics import metric_columns, score
-from .sweep import Run, SweepPlan
-from .worker import Outcome
+from ..errors import ConfigError, OutputError
+from ..study.metrics import metric_columns, score
+from ..study.sweep import Run, SweepPlan
+from ..system.serial import system_description
+from .outcome import Outcome
+from .schema import (
+    CANDIDATES,
+    LOCK,
+    MANIFEST,
+    MANIFEST_FORMAT,
+    OURS_IN,
+    OURS_TOP,
+    REPORT_MARK,
+    RUNS,
+    SUMMARY,
+    SUMMARY_CSV,
+    TUNE_RESULT,
+    read_manifest,
+    run_stem,
+)
 
 __all__ = [
-    "MANIFEST",
-    "SUMMARY",
-    "RUNS",
-    "REPORT_MARK",
     "atomic_write",
-    "run_stem",
     "check_folder",
     "check_intact",
     "ResultsFolder",
     "read_summary",
-    "read_manifest",
     "read_run",
 ]
 
-MANIFEST = "manifest.json"
-SUMMARY = "summary.parquet"
-RUNS = "runs"
-REPORT_MARK = '<meta name="generator" content="orchestrate report">'
-"""What report.html carries so that a results folder's own report is told from someone else's."""
 # How a report written before REPORT_MARK began and went on: ours too, for --fresh.
 _EARLIER_REPORT = (b'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>',
                    b"</title><style>body{font-family:sans-serif;margin:2em} img{max-width:100%;display:block;")
-_LOCK = ".lock"
 _TEMP = ".tmp-"
-# Everything a sweep, a tuning, the report and the export write: all that --fresh may delete.
-_OURS_TOP = (MANIFEST, SUMMARY, "summary.csv", "candidates.parquet", "candidates.csv", "tune.json", "report.html",
-             _LOCK)
-_OURS_IN = {RUNS: re.compile(r"run-\d{6}\.(json|parquet)"),
-            "plots": re.compile(r"(time|metrics_vs|metrics_by|heatmap|tune)_.+\.png"),
-            "mat": re.compile(r"(run-\d{6}|summary)\.mat")}
 _TEMPORARY = re.compile(rf"\..+{re.escape(_TEMP)}\d+-\d+")
 _SHOWN = 5  # foreign entries named in a message
 _PACKAGES = ("nstsmc-cosim", "numpy", "scipy", "fmpy", "pythonfmu", "pandas", "pyarrow", "dask", "distributed")
@@ -123,31 +121,6 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
 
 def _write_json(path: Path, data: Any) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1), encoding="utf-8"))
-
-
-def run_stem(run: int) -> str:
-    """File name stem of a run's files, e.g. ``run-000012``."""
-    return f"run-{run:06d}"
-
-
-def read_manifest(folder: Path) -> dict[str, Any]:
-    """The manifest of a results folder.
-
-    Raises:
-        ConfigError: no readable manifest.json: not a sweep's results folder.
-    """
-    try:
-        manifest = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"{folder}: no readable {MANIFEST} ({exc}); expected a sweep's results folder") from None
-    if not _is_our_manifest(manifest):
-        raise ConfigError(f"{folder}: its {MANIFEST} was not written by a sweep (expected a JSON object with format 1 "
-                          f"and a fingerprint); expected a sweep's results folder")
-    return manifest
-
-
-def _is_our_manifest(manifest: object) -> bool:
-    return isinstance(manifest, dict) and manifest.get("format") == 1 and isinstance(manifest.get("fingerprint"), str)
 
 
 def read_summary(folder: Path) -> pd.DataFrame:
@@ -205,7 +178,7 @@ def check_intact(folder: Path) -> dict[str, Any]:
     finished = (folder / SUMMARY).is_file()
     checks = [(SUMMARY, _unreadable)] if finished else []
     if finished and "tune" in manifest:
-        checks += [("candidates.parquet", _unreadable), ("tune.json", _unreadable_json)]
+        checks += [(CANDIDATES, _unreadable), (TUNE_RESULT, _unreadable_json)]
     damaged = {name: why for name, check in checks if (why := check(folder / name))}
     table = manifest["table"]
     intact = 0
@@ -241,10 +214,9 @@ def read_run(folder: Path, run: int) -> pd.DataFrame:
 def _our_manifest(folder: Path) -> dict[str, Any] | None:
     """The folder's manifest if a sweep of ours wrote it (format 1, a fingerprint), else None."""
     try:
-        manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return read_manifest(folder)
+    except ConfigError:
         return None
-    return manifest if _is_our_manifest(manifest) else None
 
 
 def _is_ours(path: Path, pattern: re.Pattern[str] | None) -> bool:
@@ -259,14 +231,14 @@ def _is_ours(path: Path, pattern: re.Pattern[str] | None) -> bool:
             head = handle.read(4096)
         start, style = _EARLIER_REPORT
         return REPORT_MARK.encode() in head or (head.startswith(start) and style in head)
-    return path.name in _OURS_TOP
+    return path.name in OURS_TOP
 
 
 def _entries(folder: Path) -> list[tuple[Path, bool]]:
     """Every entry of a results folder, files inside our subfolders included, with whether we wrote it."""
     found = []
     for entry in sorted(folder.iterdir()):
-        pattern = _OURS_IN.get(entry.name)
+        pattern = OURS_IN.get(entry.name)
         if pattern is not None and entry.is_dir() and not entry.is_symlink():
             found += [(sub, _is_ours(sub, pattern)) for sub in sorted(entry.iterdir())]
         else:
@@ -308,9 +280,9 @@ def check_folder(plan: SweepPlan, fresh: bool) -> None:
 def _delete_ours(folder: Path) -> None:
     """What --fresh deletes: every file a sweep of ours wrote (not the lock), then our emptied subfolders."""
     for path, ours in _entries(folder):
-        if ours and path.name != _LOCK:
+        if ours and path.name != LOCK:
             path.unlink()
-    for name in _OURS_IN:
+    for name in OURS_IN:
         with contextlib.suppress(OSError):  # absent, or not empty (then it is not ours to remove)
             (folder / name).rmdir()
 
@@ -367,7 +339,7 @@ class ResultsFolder:
                     stale.unlink()
             self.records = self._finished(self.plan.runs)
             if len(self.records) < len(self.plan.runs):
-                for name in (SUMMARY, "summary.csv"):
+                for name in (SUMMARY, SUMMARY_CSV):
                     (self.out / name).unlink(missing_ok=True)
             self._start_manifest()
         except OSError as exc:
@@ -390,7 +362,7 @@ class ResultsFolder:
             self._release()
 
     def _acquire(self) -> None:
-        fd = os.open(self.out / _LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -462,7 +434,7 @@ class ResultsFolder:
         plan, spec = self.plan, self.plan.spec
         earlier = read_manifest(self.out) if (self.out / MANIFEST).exists() else {}
         self._manifest = {
-            "format": 1,
+            "format": MANIFEST_FORMAT,
             "name": spec.name,
             "description": spec.description,
             "fingerprint": plan.fingerprint,
@@ -478,15 +450,7 @@ class ResultsFolder:
                         for m in spec.metrics],
             "metric_columns": self._columns,
             "table": self._table(),
-            "systems": {label: {
-                "components": [{"name": c.name, "fmu": str(c.fmu), "sha256": plan.fmus[c.fmu], "start": dict(c.start)}
-                               for c in system.components],
-                "connections": [[c.source, c.target] for c in system.connections],
-                "settings": {"start_time": system.settings.start_time, "stop_time": system.settings.stop_time,
-                             "step_size": system.settings.step_size,
-                             "output_interval": system.settings.output_interval or system.settings.step_size,
-                             "coupling": system.settings.coupling, "order": list(system.order)},
-            } for label, system in plan.systems.items()},
+            "systems": {label: system_description(system, plan.fmus) for label, system in plan.systems.items()},
             "fmus": {str(path): sha for path, sha in plan.fmus.items()},
             "versions": _versions(),
             "started": earlier.get("started", _now()),
@@ -557,5 +521,5 @@ class ResultsFolder:
         """Write summary.parquet and summary.csv (every run must be finished)."""
         frame = self.summary()
         atomic_write(self.out / SUMMARY, lambda tmp: frame.to_parquet(tmp, index=False))
-        atomic_write(self.out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
+        atomic_write(self.out / SUMMARY_CSV, lambda tmp: frame.to_csv(tmp, index=False))
         return frame

@@ -1,0 +1,54 @@
+"""Exporting what ``orchestrate export-ssp`` is given: a built-in system, a system file or a sweep file.
+
+A sweep file needs the study layer (its system with the fixed parameters, one parameter set
+per run), so this sits here, above the SSP format it writes (:mod:`orchestrator.system.ssp`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import tomllib
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..system.loader import load_system
+from ..system.ssp import export_ssp, with_start_values
+from .sweep import load_sweep, prepare
+
+__all__ = ["export_source"]
+
+
+def export_source(source: str, out: str | os.PathLike[str]) -> Path:
+    """Export a built-in system, a system file or a sweep file (``orchestrate export-ssp``).
+
+    A TOML file with a ``[components]`` table is a system file; any other TOML file is a sweep
+    file: its system with the sweep's fixed parameters is exported, and each run becomes
+    ``resources/runs/run_<id>.ssv``.
+
+    Raises:
+        ConfigError: an invalid system or sweep, or a sweep over several systems.
+    """
+    path = Path(source)
+    if path.suffix == ".toml" and path.is_file():
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"{path}: cannot read it as TOML: {exc}") from None
+        if "components" not in data:
+            return _export_sweep(path, out)
+    return export_ssp(load_system(source), out)
+
+
+def _export_sweep(path: Path, out: str | os.PathLike[str]) -> Path:
+    with tempfile.TemporaryDirectory() as unused:  # export-ssp writes no results folder
+        plan = prepare(load_sweep(path), Path(unused) / "results")
+    if len(plan.systems) != 1:
+        raise ConfigError(f"{path}: export-ssp: expected a sweep over one system, received {len(plan.systems)} "
+                          f"({', '.join(plan.systems)}); export each system on its own")
+    (system,) = plan.systems.values()
+    fixed = {name: plan.runs[0].overrides[name] for name in plan.spec.parameters} if plan.runs else {}
+    base = with_start_values(system, fixed)
+    width = len(str(max(len(plan.runs) - 1, 0)))
+    runs = {f"run_{run.id:0{width}d}": dict(run.overrides) for run in plan.runs}
+    return export_ssp(base, out, runs)
