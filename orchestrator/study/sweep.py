@@ -345,7 +345,7 @@ def _converter(models: Mapping[str, Model], key: str, where: str) -> typing.Call
 
     def convert(value: Value) -> StartValue:
         try:
-            return check_start(model, instance, name, value, where, strings="refuse")
+            return check_start(model, instance, name, value, where, strings="refuse")[1]
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
 
