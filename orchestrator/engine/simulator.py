@@ -149,6 +149,27 @@ class _Failure(Exception):
         return cls(instance, time, f"{function} returned {_STATUS[status]}{during}", rows)
 
 
+# The one place that makes the set and get calls of a step and checks their statuses, for
+# both couplings and for the t0 read: a function call per component and step costs about
+# 0.1 us, against the 100 us of a step (benchmarks/engine_overhead.py).
+def _set_inputs(instance: str, component: Any, writes: tuple[_Set, ...], t: float, row: int) -> None:
+    """Set a component's inputs from the value buffer; raise _Failure if a call fails."""
+    for values, idx, buffer, setter, vr, n, pointer, function in writes:
+        if idx is not None:
+            np.take(values, idx, out=buffer)
+        status = setter(component, vr, n, pointer)
+        if status > fmi2Warning:
+            raise _Failure.of_call(function, status, instance, t, row)
+
+
+def _get_values(instance: str, component: Any, reads: tuple[_Get, ...], t: float, row: int, during: str = "") -> None:
+    """Read a component's values into the value buffer; raise _Failure if a call fails."""
+    for getter, vr, n, pointer, function in reads:
+        status = getter(component, vr, n, pointer)
+        if status > fmi2Warning:
+            raise _Failure.of_call(function, status, instance, t, row, during)
+
+
 def _dispatch(environment: int | None, instance: bytes | None, status: int, category: bytes | None,
               message: bytes | None) -> None:
     log = _LOGS.get(environment)
@@ -479,10 +500,7 @@ class Simulator:
                     getattr(fmu, setter)(vrs, values)
                 fmu.exitInitializationMode()
             for instance, component, reads in self._read_all["grid"]:
-                for getter, vr, n, pointer, function in reads:
-                    status = getter(component, vr, n, pointer)
-                    if status > fmi2Warning:
-                        raise _Failure.of_call(function, status, instance, t0, 0, " during initialization")
+                _get_values(instance, component, reads, t0, 0, " during initialization")
         except FMICallException as exc:
             raise _Failure.of_call(exc.function, exc.status, instance, t0, 0, " during initialization") from None
         finally:
@@ -496,26 +514,20 @@ class Simulator:
         t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
         step_function = self._step_function
         inside, grid = self._gauss_seidel["step"], self._gauss_seidel["grid"]
-        view, take, isfinite = self._real_view, np.take, math.isfinite
+        view, take, isfinite, set_inputs, get_values = self._real_view, np.take, math.isfinite, _set_inputs, _get_values
         for row in range(1, settings.n_outputs):
             first = (row - 1) * every
             last = first + every - 1
             for k in range(first, last + 1):
                 t = t0 + k * h
                 for instance, do_step, component, writes, reads in grid if k == last else inside:
-                    for values, idx, buffer, setter, vr, n, pointer, function in writes:
-                        if idx is not None:
-                            take(values, idx, out=buffer)
-                        status = setter(component, vr, n, pointer)
-                        if status > fmi2Warning:
-                            raise of_call(function, status, instance, t, row)
+                    if writes:
+                        set_inputs(instance, component, writes, t, row)
                     status = do_step(component, t, h, fmi2True)
                     if status > fmi2Warning:
                         raise of_call(step_function[instance], status, instance, t, row)
-                    for getter, vr, n, pointer, function in reads:
-                        status = getter(component, vr, n, pointer)
-                        if status > fmi2Warning:
-                            raise of_call(function, status, instance, t, row)
+                    if reads:
+                        get_values(instance, component, reads, t, row)
                 if not isfinite(sum(view)):
                     self._check_finite(k + 1, targets)
             for values, idx, out in targets:
@@ -527,28 +539,20 @@ class Simulator:
         step_function = self._step_function
         set_all, step_all = self._jacobi_writes, self._jacobi_steps
         inside, grid = self._read_all["step"], self._read_all["grid"]
-        take, isfinite, view = np.take, math.isfinite, self._real_view
+        take, isfinite, view, set_inputs, get_values = np.take, math.isfinite, self._real_view, _set_inputs, _get_values
         for row in range(1, settings.n_outputs):
             first = (row - 1) * every
             last = first + every - 1
             for k in range(first, last + 1):
                 t = t0 + k * h
                 for instance, component, writes in set_all:
-                    for values, idx, buffer, setter, vr, n, pointer, function in writes:
-                        if idx is not None:
-                            take(values, idx, out=buffer)
-                        status = setter(component, vr, n, pointer)
-                        if status > fmi2Warning:
-                            raise of_call(function, status, instance, t, row)
+                    set_inputs(instance, component, writes, t, row)
                 for instance, do_step, component in step_all:
                     status = do_step(component, t, h, fmi2True)
                     if status > fmi2Warning:
                         raise of_call(step_function[instance], status, instance, t, row)
                 for instance, component, reads in grid if k == last else inside:
-                    for getter, vr, n, pointer, function in reads:
-                        status = getter(component, vr, n, pointer)
-                        if status > fmi2Warning:
-                            raise of_call(function, status, instance, t, row)
+                    get_values(instance, component, reads, t, row)
                 if not isfinite(sum(view)):
                     self._check_finite(k + 1, targets)
             for values, idx, out in targets:
