@@ -112,7 +112,7 @@ def test_find_cycle_names_a_circle_and_accepts_a_tree() -> None:
 
 def test_import_graph_counts_late_and_type_checking_imports() -> None:
     graph = import_graph(("orchestrator",))
-    assert "orchestrator.run.executors" in graph["orchestrator.run.sweep"]  # imported inside run_sweep
+    assert "orchestrator.run.executors" in graph["orchestrator.run.session"]  # imported inside open_session
     assert "orchestrator.study.sweep" in graph["orchestrator.run.worker"]  # under TYPE_CHECKING only
 
 

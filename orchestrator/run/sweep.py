@@ -9,23 +9,20 @@ ipywidgets installed), one plain line per finished run otherwise.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
 import pandas as pd
 from tqdm.auto import tqdm
 
-from ..errors import ConfigError
-from ..results.folder import ResultsFolder
 from ..results.outcome import Outcome
-from ..study.sweep import ExecutorSettings, SweepPlan
-from .worker import Task, WorkerInit
+from ..study.sweep import SweepPlan
+from .session import open_session, task
 
-__all__ = ["SweepOutcome", "default_workers", "session_workers", "run_sweep"]
+__all__ = ["SweepOutcome", "run_sweep"]
 
 _REASON = 300  # characters of a failure reason shown in the progress output (the record has all of it)
 _NOTEBOOK = any(base.__module__ == "tqdm.notebook" for base in tqdm.__mro__)  # tqdm.auto chose the Jupyter widget
@@ -52,22 +49,6 @@ class SweepOutcome:
     ran: int
     seconds: float
     summary: pd.DataFrame | None
-
-
-def default_workers() -> int:
-    """The number of cores this process may use."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
-def session_workers(settings: ExecutorSettings, workers: int | None) -> int:
-    """The workers of a session: ``workers`` (``--workers``), else the file's ``[executor] workers``, else every core.
-
-    Raises:
-        ConfigError: ``workers`` < 1.
-    """
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers: expected an integer >= 1, received {workers}")
-    return workers or settings.workers or default_workers()
 
 
 def _bar(stream: TextIO) -> bool:
@@ -126,24 +107,18 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
         KeyboardInterrupt: interrupted; every run finished so far is kept.
     """
     stream = sys.stderr if stream is None else stream
-    settings = plan.spec.executor
-    workers = session_workers(settings, workers)
-    from . import executors  # imports Dask: only once the plan is known to be runnable
-
-    executors.check_reachable(settings)  # before the folder: an unreachable cluster writes nothing
-    with ResultsFolder(plan, fresh, asdict(replace(settings, workers=workers))) as folder:
+    with open_session(plan, plan.spec.executor, workers, fresh=fresh) as session:
+        folder = session.folder
         pending = folder.pending
         # Made as the workers take them (the local executor reads lazily), not held for the whole sweep.
-        tasks = (Task(run.id, run.system, dict(run.overrides)) for run in (plan.runs[i] for i in pending))
+        tasks = (task(plan.runs[i]) for i in pending)
         counts = folder.counts()
         progress = _Progress(plan.spec.name, len(plan.runs), counts["ok"], counts["failed"], stream)
         start = time.monotonic()
         try:
             if pending:
-                with executors.open_executor(settings, WorkerInit.of_plan(plan),
-                                             min(workers, len(pending))) as executor:
-                    for outcome in executor.map(tasks):
-                        folder.add(outcome)
+                with session.executor(min(session.workers, len(pending))) as executor:
+                    for outcome in session.record(executor, tasks):
                         progress.update(outcome)
         finally:
             progress.close()

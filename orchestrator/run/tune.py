@@ -4,7 +4,7 @@ The search works in the unit cube, one coordinate per tuned parameter, mapped to
 linearly or logarithmically (:class:`~orchestrator.study.tune.TunedParameter`). scipy's
 ``differential_evolution`` gets a ``workers`` map that sends a whole generation, every
 candidate on every scenario, to the executor as one batch (local worker processes or Dask,
-:mod:`orchestrator.executors`); the objective function then only reads the scores. The
+:mod:`orchestrator.run.executors`); the objective function then only reads the scores. The
 defaults, when inside the bounds, are a member of the initial population. An optional
 Nelder-Mead polish from the best candidate follows, one candidate at a time (its scenarios
 in parallel).
@@ -30,7 +30,7 @@ import math
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, TextIO
@@ -38,12 +38,11 @@ from typing import Any, TextIO
 import numpy as np
 import pandas as pd
 
-from ..results.folder import ResultsFolder, atomic_write
+from ..results.folder import atomic_write
 from ..results.schema import CANDIDATES, CANDIDATES_CSV, TUNE_RESULT
 from ..study.sweep import Run
 from ..study.tune import Score, TunePlan, pareto_front, score_candidate
-from .sweep import session_workers
-from .worker import Task, WorkerInit
+from .session import Session, open_session, task
 
 __all__ = ["Candidate", "TuneOutcome", "run_tune"]
 
@@ -123,10 +122,10 @@ def _score_json(score: Score) -> dict[str, Any]:
             "metrics": {k: _finite(v) for k, v in score.metrics.items()}}
 
 
-class _Session:
-    """One tuning session: candidates evaluated through the results folder and the executor."""
+class _Search:
+    """One tuning's search: candidates evaluated through the session's results folder and executor."""
 
-    def __init__(self, plan: TunePlan, folder: ResultsFolder, executor: Any, stream: TextIO) -> None:
+    def __init__(self, plan: TunePlan, session: Session, executor: Any, stream: TextIO) -> None:
         self.plan = plan
         self.settings = plan.spec.tune
         self.keys = tuple(p.key for p in self.settings.parameters)
@@ -134,7 +133,8 @@ class _Session:
         self.phase = "default"
         self.ran = 0
         self.start = time.monotonic()
-        self._folder = folder
+        self._session = session
+        self._folder = session.folder
         self._executor = executor
         self._stream = stream
         self._by_point: dict[tuple[float, ...], Candidate] = {}
@@ -165,9 +165,9 @@ class _Session:
     def _execute(self, runs: list[Run]) -> None:
         """Add ``runs`` to the folder and run the unrecorded ones as one batch: each then has a record."""
         pending = set(self._folder.extend(runs))
-        tasks = [Task(run.id, run.system, dict(run.overrides)) for run in runs if run.id in pending]
-        for outcome in self._executor.map(tasks):
-            self._folder.add(outcome)
+        tasks = [task(run) for run in runs if run.id in pending]
+        for _ in self._session.record(self._executor, tasks):
+            pass
         self.ran += len(tasks)
         self._batches += 1
 
@@ -244,7 +244,7 @@ class _Session:
         return frame
 
 
-def _search(session: _Session) -> str:
+def _search(session: _Search) -> str:
     """Differential evolution from the seed; return scipy's message."""
     from scipy.optimize import differential_evolution  # imported when needed: it costs about a second
 
@@ -272,7 +272,7 @@ def _search(session: _Session) -> str:
     return str(result.message)
 
 
-def _polish(session: _Session) -> str:
+def _polish(session: _Search) -> str:
     """Nelder-Mead from the best candidate, within ``polish`` new evaluations; say how it ended."""
     from scipy.optimize import minimize
 
@@ -314,20 +314,15 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
     """
     stream = sys.stderr if stream is None else stream
     spec = plan.spec
-    executor_settings = spec.sweep.executor
-    workers = session_workers(executor_settings, workers)
-    from . import executors  # imports Dask: only once the plan is known to be runnable
-
     tune = spec.tune
     manifest = {"mode": "tune", "samples": None, "seed": tune.seed, "tune": {
         **tune.describe(), "defaults": dict(plan.defaults),
         "scenarios": [{"scenario": f"tune-{j}", **run.values} for j, run in enumerate(plan.scenarios)],
         "holdout": [{"scenario": f"holdout-{j}", **run.values} for j, run in enumerate(plan.holdout)]}}
-    session_settings = asdict(replace(executor_settings, workers=workers))
-    executors.check_reachable(executor_settings)  # before the folder: an unreachable cluster writes nothing
-    with ResultsFolder(plan.base, fresh, session_settings, manifest) as folder, \
-            executors.open_executor(executor_settings, WorkerInit.of_plan(plan.base), workers) as executor:
-        session = _Session(plan, folder, executor, stream)
+    with open_session(plan.base, spec.sweep.executor, workers, fresh=fresh, manifest=manifest) as opened, \
+            opened.executor() as executor:
+        folder = opened.folder
+        session = _Search(plan, opened, executor, stream)
         default = session.evaluate_defaults()
         session.phase = "search"
         messages = [_search(session)]
