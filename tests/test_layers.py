@@ -18,9 +18,10 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("orchestrator",)
 """The packages whose import graphs must be free of circles (each on its own, and all together)."""
 
-# docs/design.md, "Layers": lowest first. A module may import its own layer and the layers
-# below it, never one above; orchestrator.results.schema is a leaf that the study layer may
-# import (prepare recognises a results folder by its manifest's name before anything is written).
+# docs/design.md, "The orchestrator's layers": lowest first. A module may import its own layer
+# and the layers below it, never one above; orchestrator.results.schema is a leaf that the study
+# layer may import (prepare recognises a results folder by its manifest's name before anything
+# is written), so it imports the base layer and the leaf writer results.atomic only.
 LAYERS = (
     ("base", ("orchestrator.errors", "orchestrator.tables", "orchestrator.paths")),
     ("system", ("orchestrator.system", "orchestrator.systems")),
@@ -31,6 +32,7 @@ LAYERS = (
     ("front", ("orchestrator.api", "orchestrator.cli", "orchestrator")),
 )
 EXCEPTIONS = {("study", "orchestrator.results.schema")}
+LEAVES = {"orchestrator.results.schema": {"orchestrator.results.atomic"}, "orchestrator.results.atomic": set()}
 
 
 def _module_name(path: Path) -> str:
@@ -132,6 +134,13 @@ def test_every_import_points_down_the_layers() -> None:
             elif _layer(target) > rank and (LAYERS[rank][0], target) not in EXCEPTIONS:
                 wrong.append(f"{module} ({LAYERS[rank][0]}) -> {target} ({LAYERS[_layer(target)][0]})")
     assert not wrong, "imports pointing up the layers:\n" + "\n".join(sorted(wrong))
+
+
+def test_the_leaves_a_lower_layer_may_import_import_only_the_base() -> None:
+    graph = import_graph(("orchestrator",))
+    for leaf, allowed in LEAVES.items():
+        beyond = {t for t in graph[leaf] if _layer(t) != 0 and t not in allowed}
+        assert not beyond, f"{leaf} imports {sorted(beyond)}; expected only the base layer and {sorted(allowed)}"
 
 
 def test_a_worker_process_loads_no_builder_no_pythonfmu_and_no_analysis_stack() -> None:

@@ -42,6 +42,10 @@ FMI 3.0 FMUs run the same way (Float64 is Real, Int32 Integer: ``orchestrator.sy
 enterInitializationMode takes the experiment's times, and thin wrappers give fmi3Get/Set*
 and fmi3DoStep the FMI 2.0 signatures the loops call (FMI 2.0 FMUs go without them). Their
 log messages come through a logMessage callback per instance.
+
+Length: one class, because its step loops, the ctypes arrays they unpack and the lifetime of
+the FMU instances and their extracted files must change together; the layout (what goes
+where) is apart in :mod:`.layout`, the results in :mod:`.result`.
 """
 
 from __future__ import annotations

@@ -21,6 +21,10 @@ not know its runs in advance: it adds them as its search asks for them
 (:meth:`ResultsFolder.extend`), in an order that its seed fixes, so a re-run finds the same
 runs under the same ids. Folders are only ever created below the results folder, under
 names made here from run ids.
+
+Length: the lock, the records, the manifest's counts and resume are one protocol (what marks
+a run finished, read back the same way on resume and at a session's end); the names and the
+manifest's format are apart in :mod:`.schema`.
 """
 
 from __future__ import annotations
@@ -33,8 +37,7 @@ import math
 import os
 import platform
 import re
-import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
@@ -54,7 +57,7 @@ from .schema import (
     CANDIDATES,
     LOCK,
     MANIFEST,
-    MANIFEST_FORMAT,
+    Manifest,
     OURS_IN,
     OURS_TOP,
     REPORT_MARK,
@@ -62,12 +65,14 @@ from .schema import (
     SUMMARY,
     SUMMARY_CSV,
     TUNE_RESULT,
-    read_manifest,
+    load_manifest,
     run_stem,
+    write_manifest,
 )
+from .atomic import TEMP as _TEMP
+from .atomic import atomic_write
 
 __all__ = [
-    "atomic_write",
     "check_folder",
     "check_intact",
     "ResultsFolder",
@@ -78,7 +83,6 @@ __all__ = [
 # How a report written before REPORT_MARK began and went on: ours too, for --fresh.
 _EARLIER_REPORT = (b'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>',
                    b"</title><style>body{font-family:sans-serif;margin:2em} img{max-width:100%;display:block;")
-_TEMP = ".tmp-"
 _TEMPORARY = re.compile(rf"\..+{re.escape(_TEMP)}\d+-\d+")
 _SHOWN = 5  # foreign entries named in a message
 _PACKAGES = ("nstsmc-cosim", "numpy", "scipy", "fmpy", "pythonfmu", "pandas", "pyarrow", "dask", "distributed")
@@ -86,37 +90,6 @@ _PACKAGES = ("nstsmc-cosim", "numpy", "scipy", "fmpy", "pythonfmu", "pandas", "p
 
 def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="milliseconds")
-
-
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write ``path`` through ``write(temporary_path)``, flush it to disk, then rename it into place.
-
-    Raises:
-        OutputError: the file could not be written (the old one, if any, is left as it was).
-    """
-    tmp = path.with_name(f".{path.name}{_TEMP}{os.getpid()}-{threading.get_ident()}")
-    try:
-        try:
-            open(tmp, "wb").close()  # Python's own error names the cause plainly, where pyarrow's wraps it
-            write(tmp)
-            with open(tmp, "rb+") as handle:
-                os.fsync(handle.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):  # in a folder turned read-only even this can fail
-                tmp.unlink(missing_ok=True)
-            raise
-        _fsync_dir(path.parent)
-    except OSError as exc:
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -162,7 +135,7 @@ def _unreadable_json(path: Path) -> str:
     return ""
 
 
-def check_intact(folder: Path) -> dict[str, Any]:
+def check_intact(folder: Path) -> Manifest:
     """The manifest of a results folder whose files all read back, for the report and the export.
 
     A finished sweep (one with a summary) must have every run's record and time series (and
@@ -174,13 +147,13 @@ def check_intact(folder: Path) -> dict[str, Any]:
             what is intact and how to repair the folder.
     """
     folder = Path(folder)
-    manifest = read_manifest(folder)
+    manifest = load_manifest(folder)
     finished = (folder / SUMMARY).is_file()
     checks = [(SUMMARY, _unreadable)] if finished else []
-    if finished and "tune" in manifest:
+    if finished and manifest.is_tuning:
         checks += [(CANDIDATES, _unreadable), (TUNE_RESULT, _unreadable_json)]
     damaged = {name: why for name, check in checks if (why := check(folder / name))}
-    table = manifest["table"]
+    table = manifest.table
     intact = 0
     for entry in table:
         stem = f"{RUNS}/{run_stem(entry['run'])}"
@@ -198,10 +171,10 @@ def check_intact(folder: Path) -> dict[str, Any]:
         (first, why), *rest = damaged.items()
         more = f" and {len(rest)} more damaged file{'s' if len(rest) > 1 else ''}" if rest else ""
         summary = "".join(f", {name}" for name, _ in checks if name not in damaged)
-        command = "orchestrate tune" if "tune" in manifest else "orchestrate"
+        command = "orchestrate tune" if manifest.is_tuning else "orchestrate"
         raise ConfigError(f"results folder {folder} is damaged: {first} is {why}{more}; intact: {MANIFEST}{summary} "
                           f"and {intact} of {len(table)} runs (record and time series); expected intact files: run "
-                          f"{command} {manifest.get('sweep_file', 'FILE')} --out {folder} again to redo the damaged "
+                          f"{command} {manifest.sweep_file} --out {folder} again to redo the damaged "
                           f"runs and rewrite the summary")
     return manifest
 
@@ -211,10 +184,10 @@ def read_run(folder: Path, run: int) -> pd.DataFrame:
     return pd.read_parquet(Path(folder) / RUNS / f"{run_stem(run)}.parquet")
 
 
-def _our_manifest(folder: Path) -> dict[str, Any] | None:
+def _our_manifest(folder: Path) -> Manifest | None:
     """The folder's manifest if a sweep of ours wrote it (format 1, a fingerprint), else None."""
     try:
-        return read_manifest(folder)
+        return load_manifest(folder)
     except ConfigError:
         return None
 
@@ -270,7 +243,7 @@ def check_folder(plan: SweepPlan, fresh: bool) -> None:
     if fresh and foreign:
         raise ConfigError(f"--fresh deletes only what a sweep wrote, but results folder {plan.out} also holds "
                           f"{foreign}; expected a folder with a sweep's files only: move those away, or give --out DIR")
-    if not fresh and manifest["fingerprint"] != plan.fingerprint:
+    if not fresh and manifest.fingerprint != plan.fingerprint:
         start_over = f"give --out DIR (--fresh is refused here: the folder also holds {foreign})" if foreign \
             else "give --fresh to start over, or --out DIR"
         raise ConfigError(f"results folder {plan.out} holds a different sweep (the file, its FMUs or its expansion "
@@ -305,7 +278,8 @@ class ResultsFolder:
         plan: the prepared sweep.
         fresh: delete earlier results of this folder and start over.
         executor: how this session runs (recorded in the manifest).
-        manifest: entries added to (or replacing) the manifest's, e.g. a tuning's settings.
+        manifest: :class:`~orchestrator.results.schema.Manifest` fields that replace the
+            sweep's, e.g. a tuning's mode and settings.
     """
 
     def __init__(self, plan: SweepPlan, fresh: bool, executor: Mapping[str, Any],
@@ -316,7 +290,7 @@ class ResultsFolder:
         self._executor = dict(executor)
         self._extra = dict(manifest or {})
         self._lock: int | None = None
-        self._manifest: dict[str, Any] = {}
+        self._manifest = Manifest()
         self.records: dict[int, dict[str, Any]] = {}
         self._columns = metric_columns(plan.spec.metrics)
 
@@ -432,35 +406,34 @@ class ResultsFolder:
 
     def _start_manifest(self) -> None:
         plan, spec = self.plan, self.plan.spec
-        earlier = read_manifest(self.out) if (self.out / MANIFEST).exists() else {}
-        self._manifest = {
-            "format": MANIFEST_FORMAT,
-            "name": spec.name,
-            "description": spec.description,
-            "fingerprint": plan.fingerprint,
-            "sweep_file": str(spec.path),
-            "sweep_text": spec.text,
-            "mode": spec.sweep.mode,
-            "samples": spec.sweep.samples,
-            "seed": spec.sweep.seed,
-            "axes": list(plan.axes),
-            "fixed_parameters": dict(spec.parameters),
-            "record": list(plan.record),
-            "metrics": [{"signal": m.signal, "target": m.target, "band": m.band, "effort": m.effort}
-                        for m in spec.metrics],
-            "metric_columns": self._columns,
-            "table": self._table(),
-            "systems": {label: system_description(system, plan.fmus) for label, system in plan.systems.items()},
-            "fmus": {str(path): sha for path, sha in plan.fmus.items()},
-            "versions": _versions(),
-            "started": earlier.get("started", _now()),
-            "finished": None,
-            "sessions": [*earlier.get("sessions", []), {"started": _now(), "finished": None,
-                                                         "executor": self._executor}],
-            "status": "running",
-            "counts": self.counts(),
-        } | self._extra
-        _write_json(self.out / MANIFEST, self._manifest)
+        earlier = load_manifest(self.out) if (self.out / MANIFEST).exists() else Manifest()
+        started = _now()
+        self._manifest = replace(Manifest(
+            name=spec.name,
+            description=spec.description,
+            fingerprint=plan.fingerprint,
+            sweep_file=str(spec.path),
+            sweep_text=spec.text,
+            mode=spec.sweep.mode,
+            samples=spec.sweep.samples,
+            seed=spec.sweep.seed,
+            axes=list(plan.axes),
+            fixed_parameters=dict(spec.parameters),
+            record=list(plan.record),
+            metrics=[{"signal": m.signal, "target": m.target, "band": m.band, "effort": m.effort}
+                     for m in spec.metrics],
+            metric_columns=self._columns,
+            table=self._table(),
+            systems={label: system_description(system, plan.fmus) for label, system in plan.systems.items()},
+            fmus={str(path): sha for path, sha in plan.fmus.items()},
+            versions=_versions(),
+            started=started if earlier.started is None else earlier.started,
+            finished=None,
+            sessions=[*earlier.sessions, {"started": _now(), "finished": None, "executor": self._executor}],
+            status="running",
+            counts=self.counts(),
+        ), **self._extra)
+        write_manifest(self.out, self._manifest)
 
     def _table(self) -> list[dict[str, Any]]:
         return [{"run": r.id, "system": r.system, **r.values} for r in self.plan.runs]
@@ -472,10 +445,11 @@ class ResultsFolder:
         counts = self.counts()
         complete = counts["missing"] == 0 and not interrupted  # a tuning has no missing runs until it is done
         now = _now()
-        self._manifest["sessions"][-1]["finished"] = now
-        self._manifest.update(counts=counts, status="complete" if complete else "interrupted" if interrupted
-                              else "incomplete", finished=now if complete else None, table=self._table())
-        _write_json(self.out / MANIFEST, self._manifest)
+        sessions = [*self._manifest.sessions[:-1], {**self._manifest.sessions[-1], "finished": now}]
+        self._manifest = replace(self._manifest, sessions=sessions, counts=counts, table=self._table(),
+                                 status="complete" if complete else "interrupted" if interrupted else "incomplete",
+                                 finished=now if complete else None)
+        write_manifest(self.out, self._manifest)
 
     # -- runs --------------------------------------------------------------------------------
 

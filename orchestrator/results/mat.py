@@ -29,8 +29,9 @@ import pandas as pd
 import scipy.io
 
 from ..paths import check_folder_target
-from .folder import atomic_write, check_intact, read_run, read_summary
-from .schema import MAT, RUNS, SUMMARY, run_stem
+from .atomic import atomic_write
+from .folder import check_intact, read_run, read_summary
+from .schema import MAT, RUNS, SUMMARY, Manifest, run_stem
 
 __all__ = ["matlab_name", "export_mat"]
 
@@ -49,11 +50,11 @@ def _by_instance(flat: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return nested
 
 
-def _start_values(manifest: Mapping[str, Any], record: Mapping[str, Any]) -> dict[str, Any]:
+def _start_values(manifest: Manifest, record: Mapping[str, Any]) -> dict[str, Any]:
     """Every start value of a run, ``instance.variable`` -> value, in the order the engine applies them."""
-    system = manifest["systems"][record["system"]]
+    system = manifest.systems[record["system"]]
     values = {f"{c['name']}.{name}": value for c in system["components"] for name, value in c["start"].items()}
-    values |= manifest["fixed_parameters"]
+    values |= manifest.fixed_parameters
     values |= {key: value for key, value in record["values"].items() if "." in key}  # not system, candidate, scenario
     return {key: value if isinstance(value, bool | str) else float(value) for key, value in values.items()}
 
@@ -82,7 +83,7 @@ def export_mat(folder: str | Path) -> list[Path]:
     check_folder_target(out, "the export's folder", "make a copy of the results folder elsewhere")
     out.mkdir(exist_ok=True)
     written = []
-    for entry in manifest["table"]:
+    for entry in manifest.table:
         stem = run_stem(entry["run"])
         try:
             record = json.loads((folder / RUNS / f"{stem}.json").read_text(encoding="utf-8"))

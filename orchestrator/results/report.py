@@ -33,6 +33,10 @@ bars over all of its runs:
 
 and report.html tables of the defaults against the tuned values, on the tuning and on the
 held-out scenarios, and of every candidate.
+
+Length: the plots and the HTML page of one folder are read by one reader, section by
+section in page order; each function draws or writes one piece, so splitting the module
+would split the page, not a concern.
 """
 
 from __future__ import annotations
@@ -41,8 +45,9 @@ import html
 import json
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -54,8 +59,9 @@ from fmpy import read_model_description
 from ..errors import counted, unknown_name
 from ..paths import check_folder_target
 from ..study.metrics import DEFINITIONS, metric_unit
-from .folder import atomic_write, check_intact, read_run, read_summary
-from .schema import CANDIDATES, PLOTS, REPORT, REPORT_MARK, TUNE_RESULT
+from .atomic import atomic_write
+from .folder import check_intact, read_run, read_summary
+from .schema import CANDIDATES, PLOTS, REPORT, REPORT_MARK, TUNE_RESULT, Manifest
 
 __all__ = ["MAX_LINES", "best_and_worst", "equal_axes", "read_units", "write_report"]
 
@@ -103,16 +109,20 @@ def _groups(frame: pd.DataFrame, keys: Sequence[str]) -> list[tuple[str, pd.Data
     return [(_describe(keys, key if isinstance(key, tuple) else (key,)), part) for key, part in grouped]
 
 
-def read_units(manifest: dict) -> tuple[dict[str, str], list[str]]:
+def read_units(manifest: Manifest | Mapping[str, Any]) -> tuple[dict[str, str], list[str]]:
     """The unit of every variable of the folder's systems, by ``instance.variable``, from the FMUs' model descriptions.
+
+    ``manifest`` is the folder's manifest, typed or as its JSON object.
 
     Returns:
         the units, and the FMU files that could not be read (moved or deleted since the sweep):
         their variables have no unit in the report.
     """
+    if not isinstance(manifest, Manifest):
+        manifest = Manifest.from_json(manifest)
     units: dict[str, str] = {}
     unreadable: list[str] = []
-    for system in manifest["systems"].values():
+    for system in manifest.systems.values():
         for component in system["components"]:
             try:
                 description = read_model_description(component["fmu"])
@@ -364,9 +374,9 @@ def _number(value: float | None) -> str:
     return "infeasible" if value is None else f"{value:.6g}"
 
 
-def _comparison(manifest: dict, result: dict) -> str:
+def _comparison(manifest: Manifest, result: dict) -> str:
     """The defaults against the tuned values: objectives, each scenario's J_s, the parameters."""
-    tune = manifest["tune"]
+    tune = manifest.tune
     rows = [("", "defaults", f"tuned (candidate {result['best']['candidate']})")]
     groups = [("tuning", result["default"], result["best"], tune["scenarios"])]
     if result["holdout"]:
@@ -410,10 +420,10 @@ def _values(column: pd.Series) -> str:
     return f"{len(distinct)} values from {_value(min(distinct))} to {_value(max(distinct))}"
 
 
-def _what_was_run(manifest: dict, summary: pd.DataFrame, units: dict[str, str]) -> str:
+def _what_was_run(manifest: Manifest, summary: pd.DataFrame, units: dict[str, str]) -> str:
     """Each system's instances and connections, its settings, and the fixed and swept values."""
     parts = []
-    fixed, axes = manifest["fixed_parameters"], manifest["axes"]
+    fixed, axes = manifest.fixed_parameters, manifest.axes
 
     def start(instance: str, name: str, value: object) -> str:
         key = f"{instance}.{name}"
@@ -424,11 +434,11 @@ def _what_was_run(manifest: dict, summary: pd.DataFrame, units: dict[str, str]) 
     # Systems of the same instances, connections and settings (e.g. one plant under several
     # controllers) share one description, a column per system.
     alike: dict[str, list[str]] = {}
-    for label, system in manifest["systems"].items():
+    for label, system in manifest.systems.items():
         shape = json.dumps([[c["name"] for c in system["components"]], system["connections"], system["settings"]])
         alike.setdefault(shape, []).append(label)
     for labels in alike.values():
-        systems = [manifest["systems"][label] for label in labels]
+        systems = [manifest.systems[label] for label in labels]
         settings = systems[0]["settings"]
         parts.append(f"<h3>{'System' if len(labels) == 1 else 'Systems'} {html.escape(', '.join(labels))}</h3>")
         parts.append(f"<p>{html.escape(settings['coupling'])} coupling, order {html.escape(' → '.join(settings['order']))}, "
@@ -445,7 +455,7 @@ def _what_was_run(manifest: dict, summary: pd.DataFrame, units: dict[str, str]) 
     if given:
         parts.append("<h3>Fixed values</h3>" + _table(["parameter", "value", "unit"], given))
     if swept:
-        parts.append(f"<h3>Swept values ({html.escape(manifest['mode'])})</h3>"
+        parts.append(f"<h3>Swept values ({html.escape(manifest.mode)})</h3>"
                      + _table(["axis", "values", "unit"], swept))
     return "".join(parts)
 
@@ -471,9 +481,9 @@ def best_and_worst(ok: pd.DataFrame, column: str) -> tuple[list[int], list[int]]
     return ([int(r) for r in ok["run"][rank == finite.min()]], [int(r) for r in ok["run"][rank == finite.max()]])
 
 
-def _metrics_table(manifest: dict, ok: pd.DataFrame, metrics: Sequence[str], units: dict[str, str]) -> str:
+def _metrics_table(manifest: Manifest, ok: pd.DataFrame, metrics: Sequence[str], units: dict[str, str]) -> str:
     """Per metric column: unit, definition, target and band, the best and the worst run; notes on zero settling."""
-    specs = {m["signal"]: m for m in manifest["metrics"]}
+    specs = {m["signal"]: m for m in manifest.metrics}
     rows, notes = [], []
     for column in metrics:
         signal, metric = column.rsplit(".", 1)
@@ -536,18 +546,18 @@ def _runs_table(summary: pd.DataFrame, metrics: Sequence[str], units: dict[str, 
     return legend + _table(header, rows)
 
 
-def _html(manifest: dict, summary: pd.DataFrame, sections: list[tuple[str, list[Path]]], folder: Path,
+def _html(manifest: Manifest, summary: pd.DataFrame, sections: list[tuple[str, list[Path]]], folder: Path,
           tables: Sequence[tuple[str, str]] = (), runs: str | None = None,
           first: Sequence[tuple[str, str]] = ()) -> str:
     counts = summary["status"].value_counts().to_dict()
     facts = [f"{len(summary)} runs: {counts.get('ok', 0)} ok, {counts.get('failed', 0)} failed",
-             f"mode {manifest['mode']}" + (f", {manifest['samples']} samples, seed {manifest['seed']}"
-                                           if manifest.get("samples") else ""),
-             "systems: " + ", ".join(manifest["systems"]),
-             f"started {manifest['started']}, finished {manifest.get('finished')}"]
-    parts = [f"<h1>{html.escape(manifest['name'])}</h1>"]
-    if manifest.get("description"):
-        parts.append(f"<p>{html.escape(manifest['description'])}</p>")
+             f"mode {manifest.mode}" + (f", {manifest.samples} samples, seed {manifest.seed}"
+                                           if manifest.samples else ""),
+             "systems: " + ", ".join(manifest.systems),
+             f"started {manifest.started}, finished {manifest.finished}"]
+    parts = [f"<h1>{html.escape(manifest.name)}</h1>"]
+    if manifest.description:
+        parts.append(f"<p>{html.escape(manifest.description)}</p>")
     parts.append("<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in facts) + "</ul>")
     for title, table in first:
         parts.append(f"<h2>{html.escape(title)}</h2>")
@@ -567,7 +577,7 @@ def _html(manifest: dict, summary: pd.DataFrame, sections: list[tuple[str, list[
              "table{border-collapse:collapse;font-size:12px;margin:0.5em 0} td,th{border:1px solid #ccc;padding:2px 6px}"
              ".best{background:#c8f0c8} .worst{background:#f6c6c6} .note{background:#fff6d5;padding:4px}")
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\">{REPORT_MARK}"
-            f"<title>{html.escape(manifest['name'])}</title><style>{style}</style></head><body>\n"
+            f"<title>{html.escape(manifest.name)}</title><style>{style}</style></head><body>\n"
             + "\n".join(parts) + "\n</body></html>\n")
 
 
@@ -587,17 +597,17 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
     manifest = check_intact(folder)
     summary = read_summary(folder)
     check_folder_target(folder / PLOTS, "the report's folder", "make a copy of the results folder elsewhere")
-    axes = list(manifest["axes"])
-    metrics = [c for c in manifest["metric_columns"] if c in summary.columns]
+    axes = list(manifest.axes)
+    metrics = [c for c in manifest.metric_columns if c in summary.columns]
     recorded = [c for c in read_run(folder, int(summary["run"].iloc[0])).columns if c != "time"]
     if signals:
         for signal in signals:
             if signal not in recorded:
                 raise unknown_name("signal", signal, recorded, f"in {folder}")
     else:
-        signals = list(dict.fromkeys(m["signal"] for m in manifest["metrics"])) or recorded[:4]
+        signals = list(dict.fromkeys(m["signal"] for m in manifest.metrics)) or recorded[:4]
     (folder / PLOTS).mkdir(exist_ok=True)
-    if "tune" in manifest:
+    if manifest.is_tuning:
         page = _tune_page(folder, manifest, summary, signals, metrics)
     else:
         page = _sweep_page(folder, manifest, summary, signals, axes, metrics)
@@ -606,18 +616,18 @@ def write_report(folder: str | Path, signals: Sequence[str] | None = None) -> Pa
     return path
 
 
-def _tune_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Sequence[str],
+def _tune_page(folder: Path, manifest: Manifest, summary: pd.DataFrame, signals: Sequence[str],
                metrics: Sequence[str]) -> str:
     result = json.loads((folder / TUNE_RESULT).read_text(encoding="utf-8"))
     candidates = pd.read_parquet(folder / CANDIDATES)
     best = result["best"]["candidate"]
-    tuned = [p["key"] for p in manifest["tune"]["parameters"]]
+    tuned = [p["key"] for p in manifest.tune["parameters"]]
     ok = summary[summary["status"] == "ok"]
     units, _ = read_units(manifest)
     histories = [_tune_history(folder, s, ok, best, units) for s in signals]
     search = [_convergence(folder, candidates, result["default"]["objective"] or math.nan)]
-    if manifest["tune"]["pareto"]:
-        search.append(_pareto(folder, candidates, manifest["tune"]["pareto"], best))
+    if manifest.tune["pareto"]:
+        search.append(_pareto(folder, candidates, manifest.tune["pareto"], best))
     against = [_against(folder, key, ok, tuned, metrics, ["scenario"], units) for key in tuned] if len(ok) else []
     table = candidates.to_html(index=False, na_rep="NaN", float_format=lambda v: f"{v:.6g}", border=0)
     return _html(manifest, summary, [("Defaults and tuned values", histories), ("Search", search),
@@ -625,7 +635,7 @@ def _tune_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Seq
                  [("Defaults against tuned values", _comparison(manifest, result)), ("Candidates", table)])
 
 
-def _sweep_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Sequence[str], axes: Sequence[str],
+def _sweep_page(folder: Path, manifest: Manifest, summary: pd.DataFrame, signals: Sequence[str], axes: Sequence[str],
                 metrics: Sequence[str]) -> str:
     ok = summary[summary["status"] == "ok"]
     types = pd.api.types
@@ -633,7 +643,7 @@ def _sweep_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Se
     categorical = [a for a in axes if a not in numeric]
     failed = len(summary) - len(ok)
     units, unreadable = read_units(manifest)
-    bands = {s: [m for m in manifest["metrics"] if m["signal"] == s and m.get("band")] for s in signals}
+    bands = {s: [m for m in manifest.metrics if m["signal"] == s and m.get("band")] for s in signals}
     histories = [_time_history(folder, s, ok, axes, categorical, failed, bands[s], units)
                  for s in signals] if len(ok) else []
     # Axes swept together (equal in every run) get one plot, labelled with all of their names.
@@ -643,7 +653,7 @@ def _sweep_page(folder: Path, manifest: dict, summary: pd.DataFrame, signals: Se
     by = [(f"Metrics by {a}", [_by(folder, a, ok, metrics, units)]) for a in categorical] if metrics and len(ok) else []
     headline = [c for c in metrics if c.rsplit(".", 1)[1] in _HEADLINE]
     heat = [_heat_map(folder, m, summary, numeric[0], numeric[1], categorical, units) for m in headline] \
-        if len(together) == 2 and len(numeric) == 2 and manifest["mode"] == "grid" else []
+        if len(together) == 2 and len(numeric) == 2 and manifest.mode == "grid" else []
     run = _what_was_run(manifest, summary, units)
     if unreadable:
         run += "<p>" + html.escape("units unknown: could not read " + ", ".join(unreadable)) + "</p>"

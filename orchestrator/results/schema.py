@@ -1,24 +1,30 @@
-"""The names of a results folder's files and the manifest's one reader: what every reader and writer agrees on.
+"""The results folder's format: every file name, and the manifest as a typed object with one reader and one writer.
 
-A leaf (standard library and :mod:`orchestrator.errors` only), so that the sweep's
-preparation can recognise a results folder before anything is written
+A leaf (standard library, :mod:`orchestrator.errors` and the atomic writer), so that the
+sweep's preparation can recognise a results folder before anything is written
 (:func:`orchestrator.study.sweep.prepare`), and the results layer, the runs, the report and
-the export all name the same files.
+the export all name the same files. :class:`Manifest` is manifest.json: :func:`load_manifest`
+reads it, :func:`write_manifest` writes it; :func:`read_manifest` is the same reading as
+the JSON object (what the Python API shows as ``Results.manifest``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from .atomic import atomic_write
 
 __all__ = [
     "MANIFEST", "SUMMARY", "SUMMARY_CSV", "RUNS", "CANDIDATES", "CANDIDATES_CSV", "TUNE_RESULT", "REPORT",
     "REPORT_MARK", "PLOTS", "MAT", "LOCK", "OURS_TOP", "OURS_IN", "MANIFEST_FORMAT",
-    "run_stem", "is_our_manifest", "read_manifest",
+    "run_stem", "is_our_manifest", "Manifest", "load_manifest", "read_manifest", "write_manifest",
 ]
 
 MANIFEST = "manifest.json"
@@ -70,3 +76,92 @@ def read_manifest(folder: Path) -> dict[str, Any]:
         raise ConfigError(f"{folder}: its {MANIFEST} was not written by a sweep (expected a JSON object with format 1 "
                           f"and a fingerprint); expected a sweep's results folder")
     return manifest
+
+
+@dataclass(frozen=True, kw_only=True)
+class Manifest:
+    """manifest.json: the sweep (or tuning) as run. Fields in the order the file has them.
+
+    Attributes:
+        format: the manifest format, :data:`MANIFEST_FORMAT`.
+        name, description: the sweep's.
+        fingerprint: sha256 of everything that determines the results (a resume needs the same).
+        sweep_file, sweep_text: the file, and its text as run.
+        mode, samples, seed: the expansion (a tuning: ``"tune"``, None, its seed).
+        axes: the summary's value columns.
+        fixed_parameters: ``[parameters]``, as written.
+        record: what every run records.
+        metrics: per ``[metrics]`` entry, ``signal``, ``target``, ``band``, ``effort``.
+        metric_columns: the summary's metric columns.
+        table: per run, ``run``, ``system`` and its values.
+        systems: per label, :func:`orchestrator.system.serial.system_description`.
+        fmus: FMU path -> sha256.
+        versions: Python, platform and package versions.
+        started, finished: the first session's start, the finishing session's end (None until then).
+        sessions: per session, ``started``, ``finished``, ``executor``.
+        status: ``running``, ``complete``, ``incomplete`` or ``interrupted``.
+        counts: finished runs by status (``ok``, ``failed``) and ``missing``.
+        tune: a tuning's settings, defaults and scenarios; None for a sweep (and absent from the file).
+    """
+
+    format: int = MANIFEST_FORMAT
+    name: str = ""
+    description: str = ""
+    fingerprint: str = ""
+    sweep_file: str = "FILE"
+    sweep_text: str = ""
+    mode: str = ""
+    samples: int | None = None
+    seed: int | None = None
+    axes: list[str] = field(default_factory=list)
+    fixed_parameters: dict[str, Any] = field(default_factory=dict)
+    record: list[str] = field(default_factory=list)
+    metrics: list[dict[str, Any]] = field(default_factory=list)
+    metric_columns: list[str] = field(default_factory=list)
+    table: list[dict[str, Any]] = field(default_factory=list)
+    systems: dict[str, dict[str, Any]] = field(default_factory=dict)
+    fmus: dict[str, str] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=dict)
+    started: str | None = None
+    finished: str | None = None
+    sessions: list[dict[str, Any]] = field(default_factory=list)
+    status: str = ""
+    counts: dict[str, int] = field(default_factory=dict)
+    tune: dict[str, Any] | None = None
+
+    @property
+    def is_tuning(self) -> bool:
+        """Whether a tuning wrote the folder."""
+        return self.tune is not None
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of manifest.json (``tune`` only for a tuning)."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if self.tune is None:
+            del data["tune"]
+        return data
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Manifest:
+        """The manifest of a parsed manifest.json (keys it lacks take their defaults)."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{key: value for key, value in data.items() if key in known})
+
+
+def load_manifest(folder: Path) -> Manifest:
+    """The manifest of a results folder, typed.
+
+    Raises:
+        ConfigError: no readable manifest.json: not a sweep's results folder.
+    """
+    return Manifest.from_json(read_manifest(folder))
+
+
+def write_manifest(folder: Path, manifest: Manifest) -> None:
+    """Write ``folder``'s manifest.json (atomically: the old one or the new one, never half).
+
+    Raises:
+        OutputError: it could not be written.
+    """
+    text = json.dumps(manifest.to_json(), indent=1)
+    atomic_write(Path(folder) / MANIFEST, lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -38,7 +38,7 @@ from typing import Any, TextIO
 import numpy as np
 import pandas as pd
 
-from ..results.folder import atomic_write
+from ..results.atomic import atomic_write
 from ..results.schema import CANDIDATES, CANDIDATES_CSV, TUNE_RESULT
 from ..study.sweep import Run
 from ..study.tune import Score, TunePlan, pareto_front, score_candidate

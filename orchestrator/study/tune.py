@@ -15,6 +15,10 @@ signal that did not settle); a candidate is feasible when no scenario fails and 
 constraint holds on every scenario. The search minimizes the score: the objective of a
 feasible candidate, else ``penalty * (1 + failed scenarios) + the constraints' excess``, so
 that infeasible candidates rank by how far they are from feasible.
+
+Length: the file's typed tables, their check against the FMUs and the scoring they define
+belong together (a scoring rule and the key that sets it change as one); the search that
+uses them is :mod:`orchestrator.run.tune`.
 """
 
 from __future__ import annotations
