@@ -47,6 +47,7 @@ from .results.folder import read_run, read_summary
 from .results.schema import CANDIDATES, RUNS, TUNE_RESULT, read_manifest, run_stem
 from .study.sweep import SweepPlan, load_sweep, prepare
 from .study.tune import TunePlan, load_tune, prepare_tune
+from .system.check import models_of
 from .system.loader import load_system
 from .system.model import StartValue, System
 
@@ -389,8 +390,8 @@ def simulate(system: System | PathLike, start_values: Mapping[str, StartValue] |
     settings = {key: value for key, value in {"start_time": start_time, "stop_time": stop_time,
                                               "step_size": step_size, "output_interval": output_interval}.items()
                 if value is not None}
-    if isinstance(system, System):
-        system = system.with_settings(**settings) if settings else system
-    else:
-        system = load_system(system, settings)
-    return simulator.simulate(system, start_values, _names(record))
+    if isinstance(system, System):  # checked by the Simulator
+        return simulator.simulate(system.with_settings(**settings) if settings else system, start_values,
+                                  _names(record))
+    system = load_system(system, settings)
+    return simulator.simulate(system, start_values, _names(record), models=models_of(system))  # checked on loading

@@ -34,6 +34,7 @@ from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_file_target
 from .system.builtin import builtin_systems
+from .system.check import models_of
 from .system.loader import load_system
 
 __all__ = ["COMMANDS", "main"]
@@ -150,7 +151,7 @@ def _run(args: argparse.Namespace) -> int:
     system = load_system(args.system, {key: value for key, value in given.items() if value is not None})
     overrides = _overrides(args.set)
     start = time.perf_counter()
-    with Simulator(system, args.record) as simulator:
+    with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
         try:
             result = simulator.run(overrides)
         except SimulationError as exc:

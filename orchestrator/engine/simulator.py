@@ -84,7 +84,7 @@ from fmpy.logging import addLoggerProxy
 from ..errors import ConfigError, OrchestratorError, unknown_name
 from ..system.check import check_system
 from ..system.fmu import Model
-from ..system.model import Component, StartValue, System
+from ..system.model import Component, StartValue, System, split_name
 from ..system.values import check_start
 from .layout import KIND_ORDER, layout, resolve_record
 from .result import LogMessage, Result, SimulationError
@@ -571,13 +571,13 @@ class Simulator:
         settings = self.system.settings
         # Earliest in execution order first: that component is the likely origin.
         found = sorted(((self._layout.names["Real"][i], real[i].item()) for i in bad),
-                       key=lambda item: self._rank[item[0].partition(".")[0]])
+                       key=lambda item: self._rank[split_name(item[0], "value")[0]])
         row, rest = divmod(k, settings.output_every)
         if rest == 0:  # the bad values fall on the output grid: keep them in the result
             for values, idx, out in targets:
                 np.take(values, idx, out=out[row])
         detail = "non-finite value " + ", ".join(f"{name} = {value!r}" for name, value in found)
-        raise _Failure(found[0][0].partition(".")[0], settings.start_time + k * settings.step_size, detail, row + 1)
+        raise _Failure(split_name(found[0][0], "value")[0], settings.start_time + k * settings.step_size, detail, row + 1)
 
     def _terminate(self, rows: int) -> None:
         instance = None
@@ -618,7 +618,7 @@ class Simulator:
 
 
 def simulate(system: System, overrides: Mapping[str, StartValue] | None = None,
-             record: Sequence[str] | None = None) -> Result:
+             record: Sequence[str] | None = None, *, models: Mapping[str, Model] | None = None) -> Result:
     """Run ``system`` once (a one-shot Simulator); see :class:`Simulator`."""
-    with Simulator(system, record) as simulator:
+    with Simulator(system, record, models=models) as simulator:
         return simulator.run(overrides)

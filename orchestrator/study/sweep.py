@@ -314,6 +314,8 @@ def _system(label: str | Mapping[str, Any], spec: SweepSpec) -> System:
     try:
         return _load(label, base, dict(spec.simulation))
     except ConfigError as exc:
+        if not spec.simulation:  # nothing of the sweep's applied: the system alone is to blame
+            raise
         error = exc
     try:
         own = _load(label, base, None)

@@ -43,7 +43,7 @@ from fmpy.ssp.ssd import read_ssd
 
 from ..errors import ConfigError
 from .check import check_system
-from .model import StartValue, System
+from .model import StartValue, System, split_name
 from .toml import system_from_table
 from .values import EXPECTED, parse_text
 
@@ -101,7 +101,7 @@ def _typed_starts(system: System, models: Mapping[str, Any], overrides: Mapping[
     values.update(overrides)
     typed = {}
     for qualified, value in values.items():
-        instance, _, name = qualified.partition(".")
+        instance, name = split_name(qualified, "start value")
         variable = models[instance].variable(instance, name, "in the start values")
         typed[qualified] = (variable.type, value)
     return typed
@@ -133,7 +133,7 @@ def _ssd(system: System, models: Mapping[str, Any], files: Mapping[Path, str],
         ends[connection.source_instance][connection.source_variable] = None
         ends[connection.target_instance][connection.target_variable] = None
     for qualified in parameters:
-        instance, _, name = qualified.partition(".")
+        instance, name = split_name(qualified, "start value")
         ends[instance][name] = None
     for component in system.components:
         element = ET.SubElement(elements, _q("ssd", "Component"), name=component.name, type=_FMU_TYPE,
@@ -145,7 +145,8 @@ def _ssd(system: System, models: Mapping[str, Any], files: Mapping[Path, str],
                 else "parameter"
             connector = ET.SubElement(connectors, _q("ssd", "Connector"), name=name, kind=kind)
             ET.SubElement(connector, _q("ssc", _SSV_TYPES.get(variable.type, "Real")))
-        own = {q.partition(".")[2]: typed for q, typed in parameters.items() if q.partition(".")[0] == component.name}
+        own = {name: typed for (instance, name), typed in
+               ((split_name(q, "start value"), typed) for q, typed in parameters.items()) if instance == component.name}
         if own:
             # The component's start values, named relative to it, in the binding on the component:
             # the one place every SSP host applies (libcosim ignores bindings on the system).
@@ -209,7 +210,8 @@ def with_start_values(system: System, values: Mapping[str, StartValue]) -> Syste
     components = []
     for component in system.components:
         start = dict(component.start)
-        start.update({q.partition(".")[2]: v for q, v in values.items() if q.partition(".")[0] == component.name})
+        start.update({name: v for (instance, name), v in ((split_name(q, "start value"), v) for q, v in values.items())
+                      if instance == component.name})
         components.append(dataclasses.replace(component, start=start))
     return dataclasses.replace(system, components=tuple(components))
 
