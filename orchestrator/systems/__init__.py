@@ -1,3 +1,3 @@
-"""Built-in systems: TOML files addressed by name (see :func:`orchestrator.system.load_system`)."""
+"""Built-in systems: TOML files addressed by name (found only through :func:`orchestrator.system.builtin.builtin_folder`)."""
 
 __all__: list[str] = []
