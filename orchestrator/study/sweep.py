@@ -367,7 +367,7 @@ def _fingerprint(plan: dict[str, Any]) -> str:
 
 
 def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None,
-            axes_table: str = "[sweep.axes]") -> SweepPlan:
+            axes_table: str = "[sweep.axes]", checked: Mapping[str, System] | None = None) -> SweepPlan:
     """Check a loaded sweep against its FMUs and expand it; write nothing.
 
     Args:
@@ -377,18 +377,21 @@ def prepare(spec: SweepSpec, out: Path | None = None, *, cwd: Path | None = None
             current directory).
         axes_table: where the file gives the axes, for messages (a tuning's scenarios are
             in ``[tune.scenarios.axes]``).
+        checked: systems of this spec loaded and checked already, by label (a tuning's
+            held-out scenarios reuse its scenarios' systems); the others are loaded here.
 
     Raises:
         ConfigError: an unknown system, instance or variable (with the closest names), a value
             of the wrong type, an unsafe FMU archive, or a results folder that cannot be used.
     """
     try:
-        return _prepare(spec, out, Path.cwd() if cwd is None else cwd, axes_table)
+        return _prepare(spec, out, Path.cwd() if cwd is None else cwd, axes_table, checked or {})
     except ConfigError as exc:
         raise ConfigError(f"{spec.path}: {exc}") from None
 
 
-def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str) -> SweepPlan:
+def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str,
+             checked: Mapping[str, System]) -> SweepPlan:
     if out is None:
         root = (cwd / "results").resolve()
         out = root / spec.name
@@ -406,10 +409,10 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str) -> S
         key = label if isinstance(label, str) else "system"
         where = f"system {key!r}: " if isinstance(label, str) else "[system]: "
         try:
-            system = _system(label, spec)
+            system = checked[key] if key in checked else _system(label, spec)
         except ConfigError as exc:
             raise ConfigError(f"{where}{exc}") from None
-        models = models_of(system)  # _system checked it
+        models = models_of(system)  # checked on loading
         of = f" (system {key!r})" if len(labels) > 1 else ""
         converters[key] = {
             name: _converter(models, name, f"{table} {name!r}{of}")

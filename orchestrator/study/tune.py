@@ -452,7 +452,8 @@ def prepare_tune(spec: TuneSpec, out: Path | None = None, *, cwd: Path | None = 
     """
     plan = prepare(spec.sweep, out, cwd=cwd, axes_table="[tune.scenarios.axes]")
     holdout = () if spec.tune.holdout is None else prepare(
-        replace(spec.sweep, sweep=spec.tune.holdout), plan.out, axes_table="[tune.holdout.axes]").runs
+        replace(spec.sweep, sweep=spec.tune.holdout), plan.out, axes_table="[tune.holdout.axes]",
+        checked=plan.systems).runs
     try:
         defaults = _defaults(spec, plan)
     except ConfigError as exc:
