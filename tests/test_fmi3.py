@@ -13,9 +13,11 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from fmus.build import available, ensure_built
-from orchestrator.engine import Simulator
-from orchestrator.errors import ConfigError, SimulationError
-from orchestrator.system import Component, System, load_system
+from orchestrator.engine.simulator import Simulator
+from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
+from orchestrator.system.loader import load_system
+from orchestrator.system.model import Component, System
 
 VERSIONS_ATOL = 0.0  # FMI 3.0 vs FMI 2.0 closed loop: the same arithmetic in the same Python (measured 0)
 STOP = 2.0  # [s]
@@ -64,7 +66,7 @@ def test_closed_loop_matches_fmi2(reference, versions):
 
 
 def test_fmi_version_key_of_a_system_file(tmp_path, reference):
-    text = (resources.files("orchestrator.systems") / "cart_pendulum_nstsmc.toml").read_text()
+    text = (resources.files("fmus") / "cart_pendulum" / "systems" / "cart_pendulum_nstsmc.toml").read_text()
     text = text.replace('fmu = "CartPendulumNSTSMC"', 'fmu = "CartPendulumNSTSMC"\nfmi_version = "3.0"')
     (tmp_path / "fmi3.toml").write_text(text)
     system = load_system(tmp_path / "fmi3.toml", {"stop_time": STOP})

@@ -1,7 +1,6 @@
 """The shape of fmus/ and controllers/: one folder per plant, arrows that point one way, lean FMUs.
 
-- The modules of ``controllers`` and ``fmus`` import each other without a circle (read with
-  ast, function-level imports included: a late import is still an arrow).
+- ``controllers`` never imports ``fmus`` (import circles: tests/test_layers.py).
 - Every project FMU's script sits in a plant's ``fmi2/`` or ``fmi3/`` folder next to that
   plant's physics and adapters, or in ``fmus/sources*/`` (FMUs of no plant).
 - What FMUs do not need stays out of them (fmus/build.py): the analysis modules
@@ -11,8 +10,8 @@
 
 from __future__ import annotations
 
-import ast
 import re
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -21,6 +20,9 @@ import pytest
 from fmpy import simulate_fmu
 
 from fmus import build
+from orchestrator.errors import ConfigError
+from orchestrator.system.builtin import builtin_files
+from imports import import_graph
 
 PACKAGES = ("controllers", "fmus")
 LEFT_OUT = ("controllers/settling.py", "fmus/inprocess.py")  # analysis code, never carried
@@ -28,78 +30,9 @@ ANALYSIS_LIBRARIES = re.compile(rb"^\s*(import|from) (scipy|matplotlib)\b", re.M
 TILT = 0.1  # rad: the rod's angle fed to the controller, away from the upright
 
 
-def _module_of(path: Path) -> str:
-    parts = path.relative_to(build.ROOT).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def _modules() -> dict[str, Path]:
-    """Module name -> file of every module of our packages that is imported by name (FMU scripts are not)."""
-    found = {}
-    for package in PACKAGES:
-        for path in sorted((build.ROOT / package).rglob("*.py")):
-            rel = path.relative_to(build.ROOT).parts
-            if "dist" in rel or rel[-2] in ("fmi2", "fmi3", "sources", "sources3"):
-                continue
-            found[_module_of(path)] = path
-    return found
-
-
-def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
-    """Our modules that ``name`` imports anywhere in its file, relative imports resolved."""
-    is_package = path.name == "__init__.py"
-    here = name.split(".") if is_package else name.split(".")[:-1]
-    targets = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
-        if isinstance(node, ast.Import):
-            targets.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = ".".join(here[:len(here) - node.level + 1]) if node.level else ""
-            module = ".".join(p for p in (base, node.module or "") if p)
-            targets.add(module)
-            targets.update(f"{module}.{alias.name}" for alias in node.names)  # from package import module
-    return {t for t in targets if t in modules and t != name}
-
-
-def _cycle(graph: dict[str, set[str]]) -> list[str]:
-    """One import circle of ``graph`` as [a, b, ..., a], or [] if there is none."""
-    state: dict[str, int] = {}  # 1: on the current path, 2: done
-    path: list[str] = []
-
-    def visit(node: str) -> list[str]:
-        state[node] = 1
-        path.append(node)
-        for target in sorted(graph[node]):
-            if state.get(target) == 1:
-                return path[path.index(target):] + [target]
-            if target not in state and (found := visit(target)):
-                return found
-        state[node] = 2
-        path.pop()
-        return []
-
-    for node in sorted(graph):
-        if node not in state and (found := visit(node)):
-            return found
-    return []
-
-
-def test_the_cycle_finder_finds_a_circle_and_accepts_a_tree():
-    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
-    assert _cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) == []
-
-
-def test_controllers_and_fmus_have_no_import_circle():
-    modules = _modules()
-    graph = {name: _imports(name, path, modules) for name, path in modules.items()}
-    assert "fmus.slave" in graph["fmus.fmi"]  # the finder sees the arrows there are
-    assert _cycle(graph) == []
-
-
 def test_controllers_never_import_fmus():
-    modules = _modules()
-    arrows = {(name, target) for name, path in modules.items() if name.startswith("controllers")
-              for target in _imports(name, path, modules) if target.startswith("fmus")}
+    arrows = {(name, target) for name, targets in import_graph(PACKAGES).items() if name.startswith("controllers")
+              for target in targets if target.startswith("fmus")}
     assert arrows == set()
 
 
@@ -144,3 +77,22 @@ def test_fmus_carry_no_analysis_code_and_still_run(version):
     force = result["F"][1:]  # after the first sample
     # The rod leans towards +x: the law pushes the cart the same way to bring it back up.
     assert np.all(np.isfinite(force)) and np.all(force > 0.0)
+
+
+def test_every_built_in_system_ships_with_the_plant_whose_fmus_it_connects():
+    scripts = {name: build.script(name).relative_to(build.ROOT).parts[1] for name in build.available()}
+    files = builtin_files()
+    assert {"cart_pendulum_nstsmc", "quadcopter_fosmc"} <= set(files)
+    for name, file in files.items():
+        plant = Path(str(file)).parent.parent.name  # <plant>/systems/<name>.toml
+        fmus = {c["fmu"] for c in tomllib.loads(file.read_text(encoding="utf-8"))["components"].values()}
+        assert {scripts.get(fmu, "sources") for fmu in fmus} <= {plant, "sources"}, name
+
+
+def test_two_built_in_systems_of_one_name_are_refused(tmp_path):
+    for plant in ("crane", "tora"):
+        (tmp_path / plant / "systems").mkdir(parents=True)
+        (tmp_path / plant / "systems" / "twin.toml").write_text("")
+    with pytest.raises(ConfigError, match=r"built-in system 'twin': expected one file, received two \(.*crane.*twin.toml "
+                                          r"and .*tora.*twin.toml\); rename one"):
+        builtin_files(tmp_path)

@@ -1,15 +1,15 @@
 """Running a tuning (``orchestrate tune FILE``): differential evolution with the co-simulation in the loop.
 
 The search works in the unit cube, one coordinate per tuned parameter, mapped to its bounds
-linearly or logarithmically (:class:`~orchestrator.tune.TunedParameter`). scipy's
+linearly or logarithmically (:class:`~orchestrator.study.tune.TunedParameter`). scipy's
 ``differential_evolution`` gets a ``workers`` map that sends a whole generation, every
 candidate on every scenario, to the executor as one batch (local worker processes or Dask,
-:mod:`orchestrator.executors`); the objective function then only reads the scores. The
+:mod:`orchestrator.run.executors`); the objective function then only reads the scores. The
 defaults, when inside the bounds, are a member of the initial population. An optional
 Nelder-Mead polish from the best candidate follows, one candidate at a time (its scenarios
 in parallel).
 
-Every run goes through the results folder (:class:`~orchestrator.results.ResultsFolder`) as
+Every run goes through the results folder (:class:`~orchestrator.results.folder.ResultsFolder`) as
 a sweep's run does, with the values ``candidate``, ``scenario``, the tuned parameters and the
 scenario's values. The search is a pure function of its seed and of the scores, and the
 scores of the runs, which are the same bit for bit wherever they run; so a re-run asks for
@@ -30,7 +30,7 @@ import math
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, TextIO
@@ -38,16 +38,14 @@ from typing import Any, TextIO
 import numpy as np
 import pandas as pd
 
-from .results import ResultsFolder, atomic_write
-from .runner import session_workers
-from .sweep import Run
-from .tune import Score, TunePlan, pareto_front, score_candidate
-from .worker import Task
+from ..results.atomic import atomic_write
+from ..results.schema import CANDIDATES, CANDIDATES_CSV, TUNE_RESULT
+from ..study.sweep import Run
+from ..study.tune import Score, TunePlan, pareto_front, score_candidate
+from .session import Session, open_session, task
 
-__all__ = ["CANDIDATES", "RESULT", "Candidate", "TuneOutcome", "run_tune"]
+__all__ = ["Candidate", "TuneOutcome", "run_tune"]
 
-CANDIDATES = "candidates.parquet"
-RESULT = "tune.json"
 _SIMPLEX = 0.05  # edge of the polish's first simplex, in unit coordinates: 5 % of each parameter's range
 _UNBOUNDED = 1_000_000  # generations of a search that only a time budget stops
 _SAME = 1e-12  # unit points this close to the defaults' are the defaults (scipy's scaling rounds them)
@@ -124,10 +122,10 @@ def _score_json(score: Score) -> dict[str, Any]:
             "metrics": {k: _finite(v) for k, v in score.metrics.items()}}
 
 
-class _Session:
-    """One tuning session: candidates evaluated through the results folder and the executor."""
+class _Search:
+    """One tuning's search: candidates evaluated through the session's results folder and executor."""
 
-    def __init__(self, plan: TunePlan, folder: ResultsFolder, executor: Any, stream: TextIO) -> None:
+    def __init__(self, plan: TunePlan, session: Session, executor: Any, stream: TextIO) -> None:
         self.plan = plan
         self.settings = plan.spec.tune
         self.keys = tuple(p.key for p in self.settings.parameters)
@@ -135,7 +133,8 @@ class _Session:
         self.phase = "default"
         self.ran = 0
         self.start = time.monotonic()
-        self._folder = folder
+        self._session = session
+        self._folder = session.folder
         self._executor = executor
         self._stream = stream
         self._by_point: dict[tuple[float, ...], Candidate] = {}
@@ -166,9 +165,9 @@ class _Session:
     def _execute(self, runs: list[Run]) -> None:
         """Add ``runs`` to the folder and run the unrecorded ones as one batch: each then has a record."""
         pending = set(self._folder.extend(runs))
-        tasks = [Task(run.id, run.system, dict(run.overrides)) for run in runs if run.id in pending]
-        for outcome in self._executor.map(tasks):
-            self._folder.add(outcome)
+        tasks = [task(run) for run in runs if run.id in pending]
+        for _ in self._session.record(self._executor, tasks):
+            pass
         self.ran += len(tasks)
         self._batches += 1
 
@@ -241,11 +240,11 @@ class _Session:
         frame = self.table()
         out = self.plan.out
         atomic_write(out / CANDIDATES, lambda tmp: frame.to_parquet(tmp, index=False))
-        atomic_write(out / "candidates.csv", lambda tmp: frame.to_csv(tmp, index=False))
+        atomic_write(out / CANDIDATES_CSV, lambda tmp: frame.to_csv(tmp, index=False))
         return frame
 
 
-def _search(session: _Session) -> str:
+def _search(session: _Search) -> str:
     """Differential evolution from the seed; return scipy's message."""
     from scipy.optimize import differential_evolution  # imported when needed: it costs about a second
 
@@ -273,7 +272,7 @@ def _search(session: _Session) -> str:
     return str(result.message)
 
 
-def _polish(session: _Session) -> str:
+def _polish(session: _Search) -> str:
     """Nelder-Mead from the best candidate, within ``polish`` new evaluations; say how it ended."""
     from scipy.optimize import minimize
 
@@ -303,7 +302,7 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
     """Run a tuning, re-using the runs recorded in its results folder, and write its results.
 
     Args:
-        plan: the prepared tuning (see :func:`orchestrator.tune.prepare_tune`).
+        plan: the prepared tuning (see :func:`orchestrator.study.tune.prepare_tune`).
         fresh: delete the folder's earlier results and start over.
         workers: number of worker processes; None means the file's ``[executor] workers``,
             else every core.
@@ -315,20 +314,15 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
     """
     stream = sys.stderr if stream is None else stream
     spec = plan.spec
-    executor_settings = spec.sweep.executor
-    workers = session_workers(executor_settings, workers)
-    from . import executors  # imports Dask: only once the plan is known to be runnable
-
     tune = spec.tune
     manifest = {"mode": "tune", "samples": None, "seed": tune.seed, "tune": {
         **tune.describe(), "defaults": dict(plan.defaults),
         "scenarios": [{"scenario": f"tune-{j}", **run.values} for j, run in enumerate(plan.scenarios)],
         "holdout": [{"scenario": f"holdout-{j}", **run.values} for j, run in enumerate(plan.holdout)]}}
-    session_settings = asdict(replace(executor_settings, workers=workers))
-    executors.check_reachable(executor_settings)  # before the folder: an unreachable cluster writes nothing
-    with ResultsFolder(plan.base, fresh, session_settings, manifest) as folder, \
-            executors.open_executor(executor_settings, plan.base.worker_init(), workers) as executor:
-        session = _Session(plan, folder, executor, stream)
+    with open_session(plan.base, spec.sweep.executor, workers, fresh=fresh, manifest=manifest) as opened, \
+            opened.executor() as executor:
+        folder = opened.folder
+        session = _Search(plan, opened, executor, stream)
         default = session.evaluate_defaults()
         session.phase = "search"
         messages = [_search(session)]
@@ -353,7 +347,7 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
                 "candidate", *session.keys, *tune.pareto]].to_dict("records")} if tune.pareto else None,
         }
         text = json.dumps(result, indent=1, default=_plain)
-        atomic_write(plan.out / RESULT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        atomic_write(plan.out / TUNE_RESULT, lambda tmp: tmp.write_text(text, encoding="utf-8"))
         seconds = time.monotonic() - session.start
     return TuneOutcome(plan.out, best, default, MappingProxyType(holdout), len(session.candidates), session.ran,
                        seconds, "; ".join(messages))

@@ -1,6 +1,6 @@
 """The results folder of a sweep: per-run files, summary, manifest, lock and resume.
 
-Layout of ``results/<name>/``::
+Layout of ``results/<name>/`` (the names: :mod:`.schema`)::
 
     manifest.json            the sweep as run: file text, expanded table, systems, FMU sha256,
                              versions, seed, sessions with start/end times, counts, status
@@ -9,7 +9,7 @@ Layout of ``results/<name>/``::
     runs/run-000012.parquet  time series of run 12: ``time`` and every recorded signal
     runs/run-000012.json     run 12's record: status, error, wall time, metrics
     .lock                    held (flock) by the sweep writing into the folder
-    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.tune`)
+    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.run.tune`)
 
 Every file is written under a temporary name, flushed to disk and renamed, so a kill leaves
 either the old file or the new one, never half of one. A run's record is written after its
@@ -21,6 +21,10 @@ not know its runs in advance: it adds them as its search asks for them
 (:meth:`ResultsFolder.extend`), in an order that its seed fixes, so a re-run finds the same
 runs under the same ids. Folders are only ever created below the results folder, under
 names made here from run ids.
+
+Length: the lock, the records, the manifest's counts and resume are one protocol (what marks
+a run finished, read back the same way on resume and at a session's end); the names and the
+manifest's format are apart in :mod:`.schema`.
 """
 
 from __future__ import annotations
@@ -33,8 +37,7 @@ import math
 import os
 import platform
 import re
-import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
@@ -45,42 +48,41 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import ConfigError, OutputError
-from .metrics import metric_columns, score
-from .sweep import Run, SweepPlan
-from .worker import Outcome
+from ..errors import ConfigError, OutputError
+from ..study.metrics import metric_columns, score
+from ..study.sweep import Run, SweepPlan
+from ..system.serial import system_description
+from .outcome import Outcome
+from .schema import (
+    CANDIDATES,
+    LOCK,
+    MANIFEST,
+    Manifest,
+    OURS_IN,
+    OURS_TOP,
+    REPORT_MARK,
+    RUNS,
+    SUMMARY,
+    SUMMARY_CSV,
+    TUNE_RESULT,
+    load_manifest,
+    run_stem,
+    write_manifest,
+)
+from .atomic import TEMP as _TEMP
+from .atomic import atomic_write
 
 __all__ = [
-    "MANIFEST",
-    "SUMMARY",
-    "RUNS",
-    "REPORT_MARK",
-    "atomic_write",
-    "run_stem",
     "check_folder",
     "check_intact",
     "ResultsFolder",
     "read_summary",
-    "read_manifest",
     "read_run",
 ]
 
-MANIFEST = "manifest.json"
-SUMMARY = "summary.parquet"
-RUNS = "runs"
-REPORT_MARK = '<meta name="generator" content="orchestrate report">'
-"""What report.html carries so that a results folder's own report is told from someone else's."""
 # How a report written before REPORT_MARK began and went on: ours too, for --fresh.
 _EARLIER_REPORT = (b'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>',
                    b"</title><style>body{font-family:sans-serif;margin:2em} img{max-width:100%;display:block;")
-_LOCK = ".lock"
-_TEMP = ".tmp-"
-# Everything a sweep, a tuning, the report and the export write: all that --fresh may delete.
-_OURS_TOP = (MANIFEST, SUMMARY, "summary.csv", "candidates.parquet", "candidates.csv", "tune.json", "report.html",
-             _LOCK)
-_OURS_IN = {RUNS: re.compile(r"run-\d{6}\.(json|parquet)"),
-            "plots": re.compile(r"(time|metrics_vs|metrics_by|heatmap|tune)_.+\.png"),
-            "mat": re.compile(r"(run-\d{6}|summary)\.mat")}
 _TEMPORARY = re.compile(rf"\..+{re.escape(_TEMP)}\d+-\d+")
 _SHOWN = 5  # foreign entries named in a message
 _PACKAGES = ("nstsmc-cosim", "numpy", "scipy", "fmpy", "pythonfmu", "pandas", "pyarrow", "dask", "distributed")
@@ -90,64 +92,8 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="milliseconds")
 
 
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write ``path`` through ``write(temporary_path)``, flush it to disk, then rename it into place.
-
-    Raises:
-        OutputError: the file could not be written (the old one, if any, is left as it was).
-    """
-    tmp = path.with_name(f".{path.name}{_TEMP}{os.getpid()}-{threading.get_ident()}")
-    try:
-        try:
-            open(tmp, "wb").close()  # Python's own error names the cause plainly, where pyarrow's wraps it
-            write(tmp)
-            with open(tmp, "rb+") as handle:
-                os.fsync(handle.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):  # in a folder turned read-only even this can fail
-                tmp.unlink(missing_ok=True)
-            raise
-        _fsync_dir(path.parent)
-    except OSError as exc:
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
-
-
 def _write_json(path: Path, data: Any) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1), encoding="utf-8"))
-
-
-def run_stem(run: int) -> str:
-    """File name stem of a run's files, e.g. ``run-000012``."""
-    return f"run-{run:06d}"
-
-
-def read_manifest(folder: Path) -> dict[str, Any]:
-    """The manifest of a results folder.
-
-    Raises:
-        ConfigError: no readable manifest.json: not a sweep's results folder.
-    """
-    try:
-        manifest = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"{folder}: no readable {MANIFEST} ({exc}); expected a sweep's results folder") from None
-    if not _is_our_manifest(manifest):
-        raise ConfigError(f"{folder}: its {MANIFEST} was not written by a sweep (expected a JSON object with format 1 "
-                          f"and a fingerprint); expected a sweep's results folder")
-    return manifest
-
-
-def _is_our_manifest(manifest: object) -> bool:
-    return isinstance(manifest, dict) and manifest.get("format") == 1 and isinstance(manifest.get("fingerprint"), str)
 
 
 def read_summary(folder: Path) -> pd.DataFrame:
@@ -189,7 +135,7 @@ def _unreadable_json(path: Path) -> str:
     return ""
 
 
-def check_intact(folder: Path) -> dict[str, Any]:
+def check_intact(folder: Path) -> Manifest:
     """The manifest of a results folder whose files all read back, for the report and the export.
 
     A finished sweep (one with a summary) must have every run's record and time series (and
@@ -201,13 +147,13 @@ def check_intact(folder: Path) -> dict[str, Any]:
             what is intact and how to repair the folder.
     """
     folder = Path(folder)
-    manifest = read_manifest(folder)
+    manifest = load_manifest(folder)
     finished = (folder / SUMMARY).is_file()
     checks = [(SUMMARY, _unreadable)] if finished else []
-    if finished and "tune" in manifest:
-        checks += [("candidates.parquet", _unreadable), ("tune.json", _unreadable_json)]
+    if finished and manifest.is_tuning:
+        checks += [(CANDIDATES, _unreadable), (TUNE_RESULT, _unreadable_json)]
     damaged = {name: why for name, check in checks if (why := check(folder / name))}
-    table = manifest["table"]
+    table = manifest.table
     intact = 0
     for entry in table:
         stem = f"{RUNS}/{run_stem(entry['run'])}"
@@ -225,10 +171,10 @@ def check_intact(folder: Path) -> dict[str, Any]:
         (first, why), *rest = damaged.items()
         more = f" and {len(rest)} more damaged file{'s' if len(rest) > 1 else ''}" if rest else ""
         summary = "".join(f", {name}" for name, _ in checks if name not in damaged)
-        command = "orchestrate tune" if "tune" in manifest else "orchestrate"
+        command = "orchestrate tune" if manifest.is_tuning else "orchestrate"
         raise ConfigError(f"results folder {folder} is damaged: {first} is {why}{more}; intact: {MANIFEST}{summary} "
                           f"and {intact} of {len(table)} runs (record and time series); expected intact files: run "
-                          f"{command} {manifest.get('sweep_file', 'FILE')} --out {folder} again to redo the damaged "
+                          f"{command} {manifest.sweep_file} --out {folder} again to redo the damaged "
                           f"runs and rewrite the summary")
     return manifest
 
@@ -238,13 +184,12 @@ def read_run(folder: Path, run: int) -> pd.DataFrame:
     return pd.read_parquet(Path(folder) / RUNS / f"{run_stem(run)}.parquet")
 
 
-def _our_manifest(folder: Path) -> dict[str, Any] | None:
+def _our_manifest(folder: Path) -> Manifest | None:
     """The folder's manifest if a sweep of ours wrote it (format 1, a fingerprint), else None."""
     try:
-        manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return load_manifest(folder)
+    except ConfigError:
         return None
-    return manifest if _is_our_manifest(manifest) else None
 
 
 def _is_ours(path: Path, pattern: re.Pattern[str] | None) -> bool:
@@ -259,14 +204,14 @@ def _is_ours(path: Path, pattern: re.Pattern[str] | None) -> bool:
             head = handle.read(4096)
         start, style = _EARLIER_REPORT
         return REPORT_MARK.encode() in head or (head.startswith(start) and style in head)
-    return path.name in _OURS_TOP
+    return path.name in OURS_TOP
 
 
 def _entries(folder: Path) -> list[tuple[Path, bool]]:
     """Every entry of a results folder, files inside our subfolders included, with whether we wrote it."""
     found = []
     for entry in sorted(folder.iterdir()):
-        pattern = _OURS_IN.get(entry.name)
+        pattern = OURS_IN.get(entry.name)
         if pattern is not None and entry.is_dir() and not entry.is_symlink():
             found += [(sub, _is_ours(sub, pattern)) for sub in sorted(entry.iterdir())]
         else:
@@ -298,7 +243,7 @@ def check_folder(plan: SweepPlan, fresh: bool) -> None:
     if fresh and foreign:
         raise ConfigError(f"--fresh deletes only what a sweep wrote, but results folder {plan.out} also holds "
                           f"{foreign}; expected a folder with a sweep's files only: move those away, or give --out DIR")
-    if not fresh and manifest["fingerprint"] != plan.fingerprint:
+    if not fresh and manifest.fingerprint != plan.fingerprint:
         start_over = f"give --out DIR (--fresh is refused here: the folder also holds {foreign})" if foreign \
             else "give --fresh to start over, or --out DIR"
         raise ConfigError(f"results folder {plan.out} holds a different sweep (the file, its FMUs or its expansion "
@@ -308,9 +253,9 @@ def check_folder(plan: SweepPlan, fresh: bool) -> None:
 def _delete_ours(folder: Path) -> None:
     """What --fresh deletes: every file a sweep of ours wrote (not the lock), then our emptied subfolders."""
     for path, ours in _entries(folder):
-        if ours and path.name != _LOCK:
+        if ours and path.name != LOCK:
             path.unlink()
-    for name in _OURS_IN:
+    for name in OURS_IN:
         with contextlib.suppress(OSError):  # absent, or not empty (then it is not ours to remove)
             (folder / name).rmdir()
 
@@ -333,7 +278,8 @@ class ResultsFolder:
         plan: the prepared sweep.
         fresh: delete earlier results of this folder and start over.
         executor: how this session runs (recorded in the manifest).
-        manifest: entries added to (or replacing) the manifest's, e.g. a tuning's settings.
+        manifest: :class:`~orchestrator.results.schema.Manifest` fields that replace the
+            sweep's, e.g. a tuning's mode and settings.
     """
 
     def __init__(self, plan: SweepPlan, fresh: bool, executor: Mapping[str, Any],
@@ -344,7 +290,7 @@ class ResultsFolder:
         self._executor = dict(executor)
         self._extra = dict(manifest or {})
         self._lock: int | None = None
-        self._manifest: dict[str, Any] = {}
+        self._manifest = Manifest()
         self.records: dict[int, dict[str, Any]] = {}
         self._columns = metric_columns(plan.spec.metrics)
 
@@ -367,7 +313,7 @@ class ResultsFolder:
                     stale.unlink()
             self.records = self._finished(self.plan.runs)
             if len(self.records) < len(self.plan.runs):
-                for name in (SUMMARY, "summary.csv"):
+                for name in (SUMMARY, SUMMARY_CSV):
                     (self.out / name).unlink(missing_ok=True)
             self._start_manifest()
         except OSError as exc:
@@ -390,7 +336,7 @@ class ResultsFolder:
             self._release()
 
     def _acquire(self) -> None:
-        fd = os.open(self.out / _LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -460,43 +406,34 @@ class ResultsFolder:
 
     def _start_manifest(self) -> None:
         plan, spec = self.plan, self.plan.spec
-        earlier = read_manifest(self.out) if (self.out / MANIFEST).exists() else {}
-        self._manifest = {
-            "format": 1,
-            "name": spec.name,
-            "description": spec.description,
-            "fingerprint": plan.fingerprint,
-            "sweep_file": str(spec.path),
-            "sweep_text": spec.text,
-            "mode": spec.sweep.mode,
-            "samples": spec.sweep.samples,
-            "seed": spec.sweep.seed,
-            "axes": list(plan.axes),
-            "fixed_parameters": dict(spec.parameters),
-            "record": list(plan.record),
-            "metrics": [{"signal": m.signal, "target": m.target, "band": m.band, "effort": m.effort}
-                        for m in spec.metrics],
-            "metric_columns": self._columns,
-            "table": self._table(),
-            "systems": {label: {
-                "components": [{"name": c.name, "fmu": str(c.fmu), "sha256": plan.fmus[c.fmu], "start": dict(c.start)}
-                               for c in system.components],
-                "connections": [[c.source, c.target] for c in system.connections],
-                "settings": {"start_time": system.settings.start_time, "stop_time": system.settings.stop_time,
-                             "step_size": system.settings.step_size,
-                             "output_interval": system.settings.output_interval or system.settings.step_size,
-                             "coupling": system.settings.coupling, "order": list(system.order)},
-            } for label, system in plan.systems.items()},
-            "fmus": {str(path): sha for path, sha in plan.fmus.items()},
-            "versions": _versions(),
-            "started": earlier.get("started", _now()),
-            "finished": None,
-            "sessions": [*earlier.get("sessions", []), {"started": _now(), "finished": None,
-                                                         "executor": self._executor}],
-            "status": "running",
-            "counts": self.counts(),
-        } | self._extra
-        _write_json(self.out / MANIFEST, self._manifest)
+        earlier = load_manifest(self.out) if (self.out / MANIFEST).exists() else Manifest()
+        started = _now()
+        self._manifest = replace(Manifest(
+            name=spec.name,
+            description=spec.description,
+            fingerprint=plan.fingerprint,
+            sweep_file=str(spec.path),
+            sweep_text=spec.text,
+            mode=spec.sweep.mode,
+            samples=spec.sweep.samples,
+            seed=spec.sweep.seed,
+            axes=list(plan.axes),
+            fixed_parameters=dict(spec.parameters),
+            record=list(plan.record),
+            metrics=[{"signal": m.signal, "target": m.target, "band": m.band, "effort": m.effort}
+                     for m in spec.metrics],
+            metric_columns=self._columns,
+            table=self._table(),
+            systems={label: system_description(system, plan.fmus) for label, system in plan.systems.items()},
+            fmus={str(path): sha for path, sha in plan.fmus.items()},
+            versions=_versions(),
+            started=started if earlier.started is None else earlier.started,
+            finished=None,
+            sessions=[*earlier.sessions, {"started": _now(), "finished": None, "executor": self._executor}],
+            status="running",
+            counts=self.counts(),
+        ), **self._extra)
+        write_manifest(self.out, self._manifest)
 
     def _table(self) -> list[dict[str, Any]]:
         return [{"run": r.id, "system": r.system, **r.values} for r in self.plan.runs]
@@ -508,10 +445,11 @@ class ResultsFolder:
         counts = self.counts()
         complete = counts["missing"] == 0 and not interrupted  # a tuning has no missing runs until it is done
         now = _now()
-        self._manifest["sessions"][-1]["finished"] = now
-        self._manifest.update(counts=counts, status="complete" if complete else "interrupted" if interrupted
-                              else "incomplete", finished=now if complete else None, table=self._table())
-        _write_json(self.out / MANIFEST, self._manifest)
+        sessions = [*self._manifest.sessions[:-1], {**self._manifest.sessions[-1], "finished": now}]
+        self._manifest = replace(self._manifest, sessions=sessions, counts=counts, table=self._table(),
+                                 status="complete" if complete else "interrupted" if interrupted else "incomplete",
+                                 finished=now if complete else None)
+        write_manifest(self.out, self._manifest)
 
     # -- runs --------------------------------------------------------------------------------
 
@@ -557,5 +495,5 @@ class ResultsFolder:
         """Write summary.parquet and summary.csv (every run must be finished)."""
         frame = self.summary()
         atomic_write(self.out / SUMMARY, lambda tmp: frame.to_parquet(tmp, index=False))
-        atomic_write(self.out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
+        atomic_write(self.out / SUMMARY_CSV, lambda tmp: frame.to_csv(tmp, index=False))
         return frame

@@ -1,0 +1,91 @@
+"""The package's import graph: no circle, every arrow pointing down the layers of docs/design.md.
+
+The graph is read with ``ast`` from the sources, every import counted: at the top of a
+module, inside functions (the late imports) and under ``if TYPE_CHECKING:``. A worker
+process is checked in a subprocess: it must not load what it never needs.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from imports import ROOT, find_cycle, import_graph
+
+PACKAGES = ("orchestrator", "controllers", "fmus")
+"""The packages whose import graphs must be free of circles (each on its own, and all together)."""
+
+# docs/design.md, "The orchestrator's layers": lowest first. A module may import its own layer
+# and the layers below it, never one above; orchestrator.results.schema is a leaf that the study
+# layer may import (prepare recognises a results folder by its manifest's name before anything
+# is written), so it imports the base layer and the leaf writer results.atomic only.
+LAYERS = (
+    ("base", ("orchestrator.errors", "orchestrator.tables", "orchestrator.paths")),
+    ("system", ("orchestrator.system",)),
+    ("engine", ("orchestrator.engine",)),
+    ("study", ("orchestrator.study",)),
+    ("results", ("orchestrator.results",)),
+    ("run", ("orchestrator.run",)),
+    ("front", ("orchestrator.api", "orchestrator.cli", "orchestrator")),
+)
+EXCEPTIONS = {("study", "orchestrator.results.schema")}
+LEAVES = {"orchestrator.results.schema": {"orchestrator.results.atomic"}, "orchestrator.results.atomic": set()}
+
+
+def _layer(module: str) -> int:
+    best = None
+    for rank, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if module == prefix or module.startswith(prefix + "."):
+                if best is None or len(prefix) > best[1]:
+                    best = (rank, len(prefix))
+    assert best is not None, f"{module} is in no layer of LAYERS; expected every module in one (docs/design.md)"
+    return best[0]
+
+
+def test_find_cycle_names_a_circle_and_accepts_a_tree() -> None:
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_import_graph_counts_late_and_type_checking_imports() -> None:
+    graph = import_graph(("orchestrator",))
+    assert "orchestrator.run.executors" in graph["orchestrator.run.session"]  # imported inside open_session
+    assert "orchestrator.study.sweep" in graph["orchestrator.run.worker"]  # under TYPE_CHECKING only
+    assert "fmus.slave" in import_graph(("fmus",))["fmus.fmi"]  # and in the FMU kit
+
+
+@pytest.mark.parametrize("packages", [*((p,) for p in PACKAGES), PACKAGES])
+def test_no_import_circle(packages: tuple[str, ...]) -> None:
+    cycle = find_cycle(import_graph(packages))
+    assert cycle is None, "import circle: " + " -> ".join(cycle or [])
+
+
+def test_every_import_points_down_the_layers() -> None:
+    wrong = []
+    for module, targets in import_graph(("orchestrator",)).items():
+        rank = _layer(module)
+        for target in targets:
+            if target == "orchestrator" and module != "orchestrator":
+                wrong.append(f"{module} -> {target} (the package's __init__ imports every layer)")
+            elif _layer(target) > rank and (LAYERS[rank][0], target) not in EXCEPTIONS:
+                wrong.append(f"{module} ({LAYERS[rank][0]}) -> {target} ({LAYERS[_layer(target)][0]})")
+    assert not wrong, "imports pointing up the layers:\n" + "\n".join(sorted(wrong))
+
+
+def test_the_leaves_a_lower_layer_may_import_import_only_the_base() -> None:
+    graph = import_graph(("orchestrator",))
+    for leaf, allowed in LEAVES.items():
+        beyond = {t for t in graph[leaf] if _layer(t) != 0 and t not in allowed}
+        assert not beyond, f"{leaf} imports {sorted(beyond)}; expected only the base layer and {sorted(allowed)}"
+
+
+def test_a_worker_process_loads_no_builder_no_pythonfmu_and_no_analysis_stack() -> None:
+    heavy = ("pythonfmu", "pythonfmu3", "fmus", "controllers", "pandas", "pyarrow", "dask", "distributed", "scipy",
+             "matplotlib")
+    probe = ("import sys; import orchestrator.run.worker; "
+             f"print(sorted(m for m in sys.modules if m.partition('.')[0] in {heavy!r}))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert done.stdout == "[]\n", f"a worker process imports {done.stdout.strip()}; expected none of {heavy}"
