@@ -63,6 +63,8 @@ import argparse
 import contextlib
 import fcntl
 import hashlib
+import json
+import logging
 import os
 import sys
 import tempfile
@@ -87,6 +89,9 @@ DIST = ROOT / "fmus" / "dist"
 
 FMI_VERSIONS = ("2.0", "3.0")
 """The FMI versions the builder makes."""
+
+_LOG = logging.getLogger(__name__)
+"""Says which FMU an automatic build makes and why (the CLI shows it on stderr)."""
 
 
 class _Flavour(NamedTuple):
@@ -192,6 +197,16 @@ class _Inputs(NamedTuple):
     script: bytes
     files: tuple[tuple[str, bytes], ...]  # (path inside the private namespace, bytes)
     key: str
+    record: dict[str, Any]  # what the key was made from: the header and each file's sha256
+
+    def changes_since(self, recorded: dict[str, Any]) -> str:
+        """Why an FMU built from ``recorded`` (an earlier :attr:`record`) is out of date."""
+        if recorded.get("header") != self.record["header"]:
+            return f"the builder changed ({recorded.get('header')!r} then, {self.record['header']!r} now)"
+        then, now = recorded.get("files", {}), self.record["files"]
+        changed = sorted(name for name in now.keys() | then.keys() if then.get(name) != now.get(name))
+        shown = ", ".join(changed[:3]) + (f" and {len(changed) - 3} more" if len(changed) > 3 else "")
+        return f"{shown} changed since its last build"
 
 
 def _inputs(script: Path, root: Path, flavour: _Flavour, options: str) -> _Inputs:
@@ -203,20 +218,18 @@ def _inputs(script: Path, root: Path, flavour: _Flavour, options: str) -> _Input
     files += [(f"{package.__name__}/{path.name}", path.read_bytes()) for path in own]
     data = script.read_bytes()
     # fmus/build.py and fmus/builder/ travel too: a change to the build itself changes the key.
-    digest = hashlib.sha256(f"{package.__name__} {package.__version__} {options}\n".encode())
+    header = f"{package.__name__} {package.__version__} {options}"
+    digest = hashlib.sha256(f"{header}\n".encode())
+    record: dict[str, Any] = {"header": header, "files": {}}
     for rel, content in [(f"script/{script.name}", data), *files]:
         digest.update(f"{rel}\0{len(content)}\0".encode())
         digest.update(content)
-    return _Inputs(data, tuple(files), digest.hexdigest())
+        record["files"][rel] = hashlib.sha256(content).hexdigest()
+    return _Inputs(data, tuple(files), digest.hexdigest(), record)
 
 
 def _options(link_python: bool, strict: bool, handles_state: bool) -> str:
     return f"link_python {link_python} strict {strict} handles_state {handles_state}"
-
-
-def _build_key(script: Path, root: Path, fmi_version: str = "2.0", link_python: bool = True, *,
-               strict: bool = True, handles_state: bool = True) -> str:
-    return _inputs(script, root, _flavour(fmi_version), _options(link_python, strict, handles_state)).key
 
 
 def _replace_text(path: Path, text: str) -> None:
@@ -254,8 +267,8 @@ def build_script(script_path: str | Path, dest: str | Path, *, root: Path = ROOT
 
 
 def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str, link_python: bool,
-           handles_state: bool) -> tuple[Path, str]:
-    """Build as :func:`build_script` does; return the FMU's path and its build key."""
+           handles_state: bool) -> tuple[Path, _Inputs]:
+    """Build as :func:`build_script` does; return the FMU's path and what it was built from."""
     flavour = _flavour(fmi_version)
     link = link_python and sys.platform.startswith("linux")
     inputs = _inputs(script, root, flavour, _options(link_python, strict, handles_state))
@@ -297,7 +310,7 @@ def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str,
         done.write_bytes(archive(entries, fmi_version, when))
         final = dest / raw.name
         os.replace(done, final)
-    return final, inputs.key
+    return final, inputs
 
 
 def script(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> Path:
@@ -328,11 +341,13 @@ def _locked(dest: Path, name: str) -> Iterator[None]:
 
 
 def _build_and_record(name: str, script: Path, dest: Path, root: Path, fmi_version: str, link_python: bool) -> Path:
-    path, key = _build(script, dest, root, True, fmi_version, link_python, True)
+    path, inputs = _build(script, dest, root, True, fmi_version, link_python, True)
     if path.name != f"{name}.fmu":
         raise ValueError(f"{script}: expected the class {name}, found the model {path.stem}")
-    # The key of the files as built: a source edited meanwhile forces a rebuild later.
-    _replace_text(dest / f"{name}.fmu.sha256", key)
+    # The key of the files as built: a source edited meanwhile forces a rebuild later. The
+    # record beside it says which files a later rebuild is for.
+    _replace_text(dest / f"{name}.fmu.inputs.json", json.dumps(inputs.record, indent=1, sort_keys=True))
+    _replace_text(dest / f"{name}.fmu.sha256", inputs.key)
     return path
 
 
@@ -353,9 +368,18 @@ def build(name: str, dest: str | Path | None = None, *, root: Path = ROOT, fmi_v
         return _build_and_record(name, source, dest, root, fmi_version, link_python)
 
 
-def _current(fmu: Path, key: str) -> bool:
+def _out_of_date(fmu: Path, inputs: _Inputs) -> str | None:
+    """Why the FMU at ``fmu`` must be built from ``inputs``, or None if it is up to date."""
+    if not fmu.is_file():
+        return "not built yet"
     sidecar = fmu.with_name(f"{fmu.name}.sha256")
-    return fmu.is_file() and sidecar.is_file() and sidecar.read_text() == key
+    if sidecar.is_file() and sidecar.read_text() == inputs.key:
+        return None
+    try:
+        recorded = json.loads(fmu.with_name(f"{fmu.name}.inputs.json").read_text())
+    except (OSError, ValueError):
+        return "no record of what it was built from"
+    return inputs.changes_since(recorded)
 
 
 def ensure_built(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> Path:
@@ -369,22 +393,24 @@ def ensure_built(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> P
     return _ensure(name, root, fmi_version)[0]
 
 
-def _ensure(name: str, root: Path, fmi_version: str) -> tuple[Path, bool]:
-    """(path, whether it was built now) of the up-to-date project FMU ``name``."""
+def _ensure(name: str, root: Path, fmi_version: str) -> tuple[Path, str | None]:
+    """(path, why it was built now, or None) of the up-to-date project FMU ``name``."""
     source = script(name, root=root, fmi_version=fmi_version)
     dest = dist(root, fmi_version)
     fmu = dest / f"{name}.fmu"
-    key = _build_key(source, root, fmi_version)
-    if _current(fmu, key):
-        return fmu, False
+    inputs = _inputs(source, root, _flavour(fmi_version), _options(True, True, True))
+    if _out_of_date(fmu, inputs) is None:
+        return fmu, None
     with _locked(dest, name):
-        if _current(fmu, key):  # another process built it while we waited
-            return fmu, False
-        return _build_and_record(name, source, dest, root, fmi_version, True), True
+        why = _out_of_date(fmu, inputs)
+        if why is None:  # another process built it while we waited
+            return fmu, None
+        _LOG.info("building %s (FMI %s): %s", name, fmi_version, why)
+        return _build_and_record(name, source, dest, root, fmi_version, True), why
 
 
-def update(names: Sequence[str] = (), *, root: Path = ROOT) -> list[tuple[Path, bool]]:
-    """Bring project FMUs up to date, FMI 2.0 and 3.0; (path, whether it was built now) of each.
+def update(names: Sequence[str] = (), *, root: Path = ROOT) -> list[tuple[Path, str | None]]:
+    """Bring project FMUs up to date, FMI 2.0 and 3.0; (path, why it was built now or None) of each.
 
     Args:
         names: FMUs to update, each built for every FMI version that has its source; empty

@@ -21,6 +21,7 @@ when none was. A first argument that is not a command is a sweep file.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from collections.abc import Sequence
@@ -118,8 +119,8 @@ def _build(args: argparse.Namespace) -> int:
     for name in args.names:
         if name not in names:
             raise unknown_name("project FMU", name, names)
-    for path, built in build.update(args.names):
-        print(f"{'built' if built else 'up to date'}: {path}")
+    for path, why in build.update(args.names):
+        print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 
@@ -254,9 +255,24 @@ def _export_fmu(args: argparse.Namespace) -> int:
     return 0
 
 
+class _BuildNotes(logging.Handler):
+    """The builder's notes (which FMU an automatic build makes, and why) on the current stderr."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"orchestrate: {record.getMessage()}", file=sys.stderr)
+
+
+def _show_build_notes() -> None:
+    notes = logging.getLogger(build.__name__)
+    if not any(isinstance(handler, _BuildNotes) for handler in notes.handlers):
+        notes.addHandler(_BuildNotes())
+        notes.setLevel(logging.INFO)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``orchestrate``; returns the exit status."""
     args = list(sys.argv[1:] if argv is None else argv)
+    _show_build_notes()
     if args and not args[0].startswith("-") and args[0] not in COMMANDS:
         namespace = _sweep_parser().parse_args(args)
         namespace.handler = _sweep

@@ -1,6 +1,7 @@
 """The FMU builder: valid model descriptions, what travels inside, rebuilding only on change."""
 
 import hashlib
+import logging
 import os
 import re
 import shutil
@@ -154,6 +155,31 @@ def test_ensure_built_rebuilds_only_when_a_travelling_file_changes(tmp_path):
     source = root / "fmus" / "cart_pendulum" / "fmi2" / "CartPendulum.py"
     source.write_text(source.read_text() + "\n# edited source\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) != third
+
+
+def test_a_build_says_which_fmu_it_makes_and_why(tmp_path, caplog):
+    root = copy_project(tmp_path)
+    caplog.set_level(logging.INFO, logger=build.__name__)
+
+    def whys():
+        caplog.clear()
+        found = [why for _, why in build.update(["CartPendulum"], root=root)]
+        assert [r.getMessage() for r in caplog.records] == [
+            f"building CartPendulum (FMI {version}): {why}" for version, why in zip(build.FMI_VERSIONS, found) if why]
+        return found
+
+    assert whys() == ["not built yet", "not built yet"]
+    assert whys() == [None, None]
+    plant = root / "fmus" / "cart_pendulum" / "physics.py"
+    plant.write_text(plant.read_text() + "\n# edited\n")
+    assert whys() == ["fmus/cart_pendulum/physics.py changed since its last build"] * 2
+    for name in ("rbf.py", "fixed_time.py", "reference.py", "fractional.py"):
+        (root / "controllers" / name).write_text((root / "controllers" / name).read_text() + "\n# edited\n")
+    assert whys() == ["controllers/fixed_time.py, controllers/fractional.py, controllers/rbf.py and 1 more changed "
+                      "since its last build"] * 2
+    (root / "fmus" / "dist" / "CartPendulum.fmu.inputs.json").unlink()
+    plant.write_text(plant.read_text() + "\n# edited again\n")
+    assert whys() == ["no record of what it was built from", "fmus/cart_pendulum/physics.py changed since its last build"]
 
 
 def test_concurrent_ensure_built_yields_one_valid_fmu(tmp_path):
@@ -337,7 +363,7 @@ def test_orchestrate_build_twice_from_a_clean_tree_gives_the_same_fmus_and_resul
     names = [f"{name}.fmu" for name in PROJECT_FMUS]
     names += [f"fmi3/{name}.fmu" for name in build.available(fmi_version="3.0")]
     first = orchestrate("build")
-    assert first == [f"built: {dist / name}" for name in names]
+    assert first == [f"built: {dist / name} (not built yet)" for name in names]
     digests = {name: hashlib.sha256((dist / name).read_bytes()).hexdigest() for name in names}
     swept = orchestrate("small.toml", "--out", "results")
     assert swept[-1].startswith("small: 4 runs, 4 ok, 0 failed (4 runs now")
@@ -348,6 +374,10 @@ def test_orchestrate_build_twice_from_a_clean_tree_gives_the_same_fmus_and_resul
                                                    f"up to date: {dist / 'fmi3' / 'CartPendulum.fmu'}"]
     resumed = orchestrate("small.toml", "--out", "results")  # no --fresh: the folder is still this sweep's
     assert resumed[-1].startswith("small: 4 runs, 4 ok, 0 failed (0 runs now")
+    (dist / "CartPendulum.fmu").unlink()  # a command that needs it builds it, and says so on stderr
+    done = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "cart_pendulum_open_loop", "--stop-time",
+                           "0.01"], cwd=project, env=environment, capture_output=True, text=True, timeout=300)
+    assert (done.returncode, done.stderr) == (0, "orchestrate: building CartPendulum (FMI 2.0): not built yet\n")
 
 
 def test_building_while_the_same_build_runs_in_this_process_keeps_both_working(built, tmp_path):
