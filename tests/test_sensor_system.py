@@ -30,6 +30,7 @@ ORCHESTRATE = shutil.which("orchestrate", path=str(Path(sys.executable).parent))
 NOISY_TV_RATIO = 3.0  # NSTSMC's total variation of F over the LQR's under the same noise, at least (measured 4.2)
 FILTER_TV_CUT = 5.0  # a 10 ms low-pass on every channel cuts the NSTSMC's total variation by at least (measured 9.1)
 NOISE_FREE_TV = 200.0  # [N] the NSTSMC's total variation without noise is below this (measured 160)
+GAIN_TV_CUT = 1.8  # alpha_bar = beta_bar = 1 in place of 3 cuts it by at least (measured 2.2)
 
 
 def chain_params(overrides):
@@ -101,9 +102,11 @@ def total_variation(system, start_values=None):
     return np.abs(np.diff(r["controller.F"])).sum()
 
 
-def test_noise_makes_the_nstsmc_chatter_more_than_the_lqr_and_a_filter_recovers_it():
+def test_noise_makes_the_nstsmc_chatter_more_than_the_lqr_and_a_filter_or_gentler_reaching_gains_recover_it():
     noisy = total_variation("cart_pendulum_nstsmc_sensor")
     assert total_variation("cart_pendulum_nstsmc_sensor", {f"sensor.sigma{i}": 0.0 for i in range(1, 5)}) < NOISE_FREE_TV
     assert noisy > NOISY_TV_RATIO * total_variation("cart_pendulum_lqr_sensor")
     filtered = total_variation("cart_pendulum_nstsmc_sensor", {f"sensor.tau{i}": 0.01 for i in range(1, 5)})
     assert noisy > FILTER_TV_CUT * filtered
+    gentler = total_variation("cart_pendulum_nstsmc_sensor", {"controller.alpha_bar": 1.0, "controller.beta_bar": 1.0})
+    assert noisy > GAIN_TV_CUT * gentler
