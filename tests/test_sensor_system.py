@@ -110,3 +110,14 @@ def test_noise_makes_the_nstsmc_chatter_more_than_the_lqr_and_a_filter_or_gentle
     assert noisy > FILTER_TV_CUT * filtered
     gentler = total_variation("cart_pendulum_nstsmc_sensor", {"controller.alpha_bar": 1.0, "controller.beta_bar": 1.0})
     assert noisy > GAIN_TV_CUT * gentler
+
+
+def test_a_reset_instance_repeats_its_noise_bit_for_bit_and_another_seed_changes_it():
+    system = orc.load_system("cart_pendulum_nstsmc_sensor").with_settings(stop_time=1.0, output_interval=1e-3)
+    with orc.Simulator(system) as simulator:  # one set of instances, reset before every run (as a sweep's worker)
+        first = simulator.run()
+        other_seed = simulator.run({"sensor.seed": 2})
+        again = simulator.run()
+    for name in ("sensor.y1", "sensor.y4", "plant.x", "controller.F"):
+        np.testing.assert_array_equal(first[name], again[name], err_msg=name)
+    assert not np.array_equal(first["sensor.y1"], other_seed["sensor.y1"])
