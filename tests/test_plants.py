@@ -159,7 +159,8 @@ HOVER = qc.QuadcopterParams().hover_speed
 CART = Case(
     fmu="CartPendulum", dynamics=cp.dynamics,
     params=cp.CartPendulumParams(friction_cart=0.1, friction_pivot=0.002,
-                                 disturbance_amplitude=2.0, disturbance_frequency=1.5),
+                                 disturbance_amplitude=2.0, disturbance_frequency=1.5,
+                                 pivot_disturbance_amplitude=0.05, pivot_disturbance_frequency=0.7),
     x0=(0.1, 0.0, 0.3, 0.0), inputs=("F",),
     schedule=((5.0,), (-3.0,), (10.0,), (0.0,), (-8.0,)), segment=0.2, outputs=CART_OUTPUTS)
 QUAD = Case(
@@ -255,9 +256,20 @@ def test_mass_matrix_form_is_42(state):
         assert cp.dynamics(0.0, state, force, p) == pytest.approx(paper_42(state, force, p), rel=ROUNDING)
 
 
+def test_the_pivot_torque_acts_on_the_unactuated_coordinate():
+    # At rest upright with F = 0, only tau_d drives: M [x'', theta'']^T = [0, tau_d]^T.
+    p = cp.CartPendulumParams(pivot_disturbance_amplitude=0.1, pivot_disturbance_frequency=0.25)
+    torque = 0.1  # [N m], at t = 1 s, a quarter period: sin = 1
+    det = p.m * p.l**2 * (4 / 3 * (p.M + p.m) - p.m)
+    v, x_dd, omega, theta_dd = cp.dynamics(1.0, (0.0, 0.0, 0.0, 0.0), 0.0, p)
+    assert (v, omega) == (0.0, 0.0)
+    assert theta_dd == pytest.approx((p.M + p.m) * torque / det, rel=ROUNDING)
+    assert x_dd == pytest.approx(-p.m * p.l * torque / det, rel=ROUNDING)
+
+
 @pytest.mark.parametrize("state", random_cart_states(10, seed=4))
 def test_power_balance(state):
-    # dE/dt = (F + d(t)) v - c_x v^2 - c_theta omega^2: gravity is in E, friction dissipates.
+    # dE/dt = (F + d(t)) v + tau_d(t) omega - c_x v^2 - c_theta omega^2: gravity is in E, friction dissipates.
     p = CART.params
     t, force = 0.37, 6.0
     rate = cp.dynamics(t, state, force, p)
@@ -265,7 +277,8 @@ def test_power_balance(state):
              - cp.energy([s - POWER_DELTA * (i == j) for j, s in enumerate(state)], p)) / (2 * POWER_DELTA)
             for i in range(4)]
     x, v, theta, omega = state
-    power = (force + p.disturbance(t)) * v - p.friction_cart * v**2 - p.friction_pivot * omega**2
+    power = ((force + p.disturbance(t)) * v + p.pivot_disturbance(t) * omega
+             - p.friction_cart * v**2 - p.friction_pivot * omega**2)
     assert np.dot(grad, rate) == pytest.approx(power, rel=POWER_RTOL, abs=POWER_RTOL * np.abs(grad).max())
 
 

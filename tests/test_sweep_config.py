@@ -360,7 +360,7 @@ EXAMPLES = Path(__file__).parent.parent / "sweeps"
 
 @pytest.mark.parametrize(("example", "runs"), [
     ("cart_pendulum_paper", 4), ("quadcopter_paper", 4), ("cart_pendulum_gains", 16),
-    ("cart_pendulum_disturbance", 10), ("cart_pendulum_mass_mismatch", 16), ("cart_pendulum_initial_conditions", 20)])
+    ("cart_pendulum_disturbance", 10), ("cart_pendulum_unmatched", 20), ("cart_pendulum_mass_mismatch", 16), ("cart_pendulum_initial_conditions", 20)])
 def test_the_example_sweeps_are_valid(example: str, runs: int, tmp_path: Path) -> None:
     plan = prepare(load_sweep(EXAMPLES / f"{example}.toml"), tmp_path / "out")
     assert (plan.spec.name, len(plan.runs)) == (example, runs)

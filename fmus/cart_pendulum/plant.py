@@ -38,6 +38,8 @@ def cart_plant(slave: Any, kit: Kit) -> PlantAdapter:
             Var("friction_pivot", "N.m.s/rad", "viscous friction coefficient at the pivot, >= 0"),
             Var("disturbance_amplitude", "N", "amplitude A of the force disturbance A sin(2 pi f t)"),
             Var("disturbance_frequency", "Hz", "frequency f of the force disturbance, >= 0"),
+            Var("pivot_disturbance_amplitude", "N.m", "amplitude A_p of the unmatched pivot torque A_p sin(2 pi f_p t)"),
+            Var("pivot_disturbance_frequency", "Hz", "frequency f_p of the unmatched pivot torque, >= 0"),
         ],
         max_substep=1e-3,
         kit=kit,
