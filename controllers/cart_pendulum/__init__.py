@@ -6,23 +6,9 @@
 Pure numpy; the FMU side of this plant is :mod:`fmus.cart_pendulum`.
 """
 
+from . import law, params
 from .law import (CartPendulumModel, LQRController, SlidingLaw, SlidingOutput, SurfaceTerms, linear_smc, lqr_gain,
                   nstsmc, saturate, surface_terms, twisting)
 from .params import KINDS, cart_pendulum_law, parameters
 
-__all__ = [
-    "CartPendulumModel",
-    "SurfaceTerms",
-    "SlidingOutput",
-    "SlidingLaw",
-    "surface_terms",
-    "nstsmc",
-    "linear_smc",
-    "twisting",
-    "LQRController",
-    "lqr_gain",
-    "saturate",
-    "KINDS",
-    "parameters",
-    "cart_pendulum_law",
-]
+__all__ = [*law.__all__, *params.__all__]
