@@ -107,7 +107,7 @@ def test_no_heldout_scenario_is_a_tuning_scenario(plant: str, built) -> None:
 
 # --- The verdicts, on single held-out runs (the same start values and settings as the sweep's) ---
 
-SETTLE_MARGIN = 0.5  # [s]: "settles sooner" means by at least this much (the page's gaps are 0.9-3.7 s)
+SETTLE_MARGIN = 0.5  # [s]: "settles sooner" means by at least this much (the gaps it is used for are 0.9-5.1 s)
 CHATTER_RATIO = 20.0  # the twisting law's total variation of F over any smooth law's, tuned or not (page: >= 25)
 F_LIMIT = 100.0  # [N]: the tuning constraint on peak |F|
 BAND = 1e-3  # [m], [rad]: the cart's settling band
