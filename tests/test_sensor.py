@@ -9,7 +9,7 @@ from fmus.sensor import Sensor, SensorParams
 
 H = 1e-3  # [s] sample step
 N = 40_000  # samples for the noise statistics
-SIGMA = (1e-3, 1e-2, 1e-3, 1e-2)  # [m, m/s, rad, rad/s] the noise study's sigma (docs/paper-reproduction.md (f))
+SIGMA = (1e-3, 1e-2, 1e-3, 1e-2)  # [m, m/s, rad, rad/s] the noise study's sigma (docs/paper-reproduction.md (g))
 # The sample mean of N normals has standard deviation sigma/sqrt(N), the sample standard
 # deviation about sigma/sqrt(2N): both must lie within this many of those.
 STAT_SIGMAS = 4.0

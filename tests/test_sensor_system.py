@@ -26,7 +26,7 @@ SIGMA = (1e-3, 1e-2, 1e-3, 1e-2)  # [m, m/s, rad, rad/s] as the *_sensor systems
 CHAIN = {"tau2": 0.01, "tau4": 0.01, "quantum3": 2 * np.pi / 4096, "delay_steps": 2}
 ORCHESTRATE = shutil.which("orchestrate", path=str(Path(sys.executable).parent)) or "orchestrate"
 
-# Verdicts of docs/paper-reproduction.md (f), on seed 1, 10 s at a 1 ms step:
+# Verdicts of docs/paper-reproduction.md (g), on seed 1, 10 s at a 1 ms step:
 NOISY_TV_RATIO = 3.0  # NSTSMC's total variation of F over the LQR's under the same noise, at least (measured 4.2)
 FILTER_TV_CUT = 5.0  # a 10 ms low-pass on every channel cuts the NSTSMC's total variation by at least (measured 9.1)
 NOISE_FREE_TV = 200.0  # [N] the NSTSMC's total variation without noise is below this (measured 160)

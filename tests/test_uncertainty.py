@@ -1,4 +1,4 @@
-"""The Monte-Carlo verdict of docs/paper-reproduction.md (g), pinned on the corners of its box.
+"""The Monte-Carlo verdict of docs/paper-reproduction.md (h), pinned on the corners of its box.
 
 sweeps/cart_pendulum_monte_carlo.toml draws 2000 plants; this checks the verdict where it is
 hardest: the four corners of masses +-30 % and half-length +-20 % that change the rod's

@@ -1,4 +1,4 @@
-"""The unmatched-disturbance verdict of docs/paper-reproduction.md (h), pinned.
+"""The unmatched-disturbance verdict of docs/paper-reproduction.md (i), pinned.
 
 A torque tau_d = A_p sin(2 pi f_p t) at the pivot acts on the unactuated coordinate. No cart
 law rejects it: every bound grows in proportion to A_p. The NSTSMC holds the cart closer
