@@ -360,6 +360,19 @@ def test_simulate_takes_a_system_and_overrides_its_settings() -> None:
     assert system.settings.stop_time == 10.0  # the System given is left as it was
 
 
+def test_simulate_takes_numpy_scalars_as_python_numbers() -> None:
+    # Start values taken from an array or a DataFrame are numpy scalars, not int/float/bool.
+    kwargs = {"record": ["controller.F"], "stop_time": 0.2}
+    plain = orc.simulate("cart_pendulum_nstsmc", {"controller.ref_shape": 1, "controller.rbf_nodes": 5,
+                                                  "controller.rbf_on": False, "plant.theta0": 0.25}, **kwargs)
+    numpy = orc.simulate("cart_pendulum_nstsmc", {"controller.ref_shape": np.int64(1), "controller.rbf_nodes": np.int32(5),
+                                                  "controller.rbf_on": np.False_, "plant.theta0": np.float32(0.25)},
+                         **kwargs)
+    np.testing.assert_array_equal(numpy["controller.F"], plain["controller.F"])
+    with pytest.raises(ConfigError, match=r"controller.rbf_nodes \(Integer\): expected an integer, received np.float64\(5.5\)"):
+        orc.simulate("cart_pendulum_nstsmc", {"controller.rbf_nodes": np.float64(5.5)}, **kwargs)
+
+
 def test_simulate_errors_are_the_cli_errors(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"unknown variable of plant .*'theta00'.*did you mean 'theta0'"):
         orc.simulate("cart_pendulum_nstsmc", start_values={"plant.theta00": 0.5}, stop_time=0.1)

@@ -10,6 +10,7 @@ String values, never numbers in disguise (``strings="refuse"``).
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Literal
 
 from fmpy.model_description import ScalarVariable
@@ -71,11 +72,14 @@ def coerce(kind: str, value: object, qualified: str, strings: Literal["parse", "
         parsed = parse_text(kind, value)
         if parsed is not None:
             return parsed
-    elif kind == "Real" and isinstance(value, int | float) and not isinstance(value, bool):
+    # numbers.Real and numbers.Integral: numpy's scalars too (a value taken from an array or a
+    # DataFrame), which are not Python ints; neither counts bool (nor numpy's) as a number here.
+    elif kind == "Real" and isinstance(value, numbers.Real) and not isinstance(value, bool):
         return float(value)
-    elif kind in ("Integer", "Enumeration") and isinstance(value, int) and not isinstance(value, bool):
-        return value
-    elif kind in ("Integer", "Enumeration") and isinstance(value, float) and value.is_integer():
+    elif kind in ("Integer", "Enumeration") and isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return int(value)
+    elif (kind in ("Integer", "Enumeration") and isinstance(value, numbers.Real) and not isinstance(value, bool)
+          and math.isfinite(value) and float(value).is_integer()):
         return int(value)
     elif kind == "Boolean" and (isinstance(value, bool) or value in (0, 1)):
         return bool(value)
