@@ -23,7 +23,7 @@ from the build key): the script as ``<Name>_<tag>`` and our packages ``controlle
 ``fmus/`` (without ``dist/``, the scripts and caches) and the pythonfmu (3.0: pythonfmu3)
 package as ``_nstsmc_<tag>.controllers``, ``.fmus``, ``.pythonfmu``, every absolute import of
 them rewritten (:func:`private_imports`). What no FMU imports stays out: the FMU scripts, the
-built FMUs, the plant designer (``controllers/design``, sympy) and the analysis code
+built FMUs, the plant designer (``controllers/design`` and ``fmus/design.py``, sympy) and the analysis code
 (``controllers/settling.py``: scipy, matplotlib; ``fmus/inprocess.py``: the in-process loop).
 The resources hold nothing else a host could import by name. Any number of FMUs, two builds of
 one FMU included, then run in one process, each on its own code, whatever the host imported
@@ -111,9 +111,9 @@ _FLAVOURS = {
 }
 # What of ours does not travel. Folders: the built FMUs, the FMU scripts (each FMU carries its
 # own as its module), the plant designer (sympy). Files: the analysis code, which needs scipy,
-# matplotlib or the whole loop, and which no FMU imports.
+# matplotlib or the whole loop, and the designer's FMU half (sympy), which no FMU imports.
 _LEFT_OUT_OF_FMUS = frozenset({"fmus/dist", *(f"fmus/{f.sources}" for f in _FLAVOURS.values()), "controllers/design",
-                               "controllers/settling.py", "fmus/inprocess.py"})
+                               "controllers/settling.py", "fmus/inprocess.py", "fmus/design.py"})
 _SCRIPT_FOLDERS = frozenset(f.scripts for f in _FLAVOURS.values())
 
 
@@ -174,6 +174,30 @@ def available(root: Path = ROOT, fmi_version: str = "2.0") -> list[str]:
     return list(_scripts(root, fmi_version))
 
 
+def _overlay_files(overlay: Path, project: set[str]) -> list[tuple[str, Path]]:
+    """(path relative to ``overlay``, absolute path) of the modules of an overlay that travel with ours.
+
+    An overlay (a design folder's ``src/``, :mod:`fmus.design`) holds ``controllers/`` and
+    ``fmus/`` trees of packages the project does not have; every ``.py`` file in them travels
+    beside ours, but the FMU scripts (any ``fmi2/``, ``fmi3/`` folder) and caches.
+
+    Raises:
+        ValueError: an overlay file that the project has too (it would replace ours).
+    """
+    files = []
+    for package in PACKAGES:
+        for path in sorted((overlay / package).rglob("*.py")):
+            rel = path.relative_to(overlay).as_posix()
+            folders = rel.split("/")[:-1]
+            if "__pycache__" in folders or _SCRIPT_FOLDERS.intersection(folders):
+                continue
+            if rel in project:
+                raise ValueError(f"overlay {overlay}: {rel} would replace the project's own {rel}; expected "
+                                 f"files of packages the project does not have")
+            files.append((rel, path))
+    return files
+
+
 def _travelling_files(root: Path) -> list[tuple[str, Path]]:
     """(path relative to ``root``, absolute path) of every file of ours that travels inside an FMU."""
     files = []
@@ -209,12 +233,15 @@ class _Inputs(NamedTuple):
         return f"{shown} changed since its last build"
 
 
-def _inputs(script: Path, root: Path, flavour: _Flavour, options: str) -> _Inputs:
-    """Read what goes into the FMU of ``script``: our packages, the pythonfmu package, the options."""
+def _inputs(script: Path, root: Path, flavour: _Flavour, options: str, overlay: Path | None = None) -> _Inputs:
+    """Read what goes into the FMU of ``script``: our packages (and an overlay's), the pythonfmu package, the options."""
     package = flavour.package
     # pythonfmu's Python files travel too (its builder copies the same ones), privately.
     own = sorted(Path(package.__file__).parent.glob("*.py"))
-    files = [(rel, path.read_bytes()) for rel, path in _travelling_files(root)]
+    ours = _travelling_files(root)
+    if overlay is not None:  # keyed by relative paths: the same overlay anywhere gives the same FMU
+        ours += _overlay_files(overlay, {rel for rel, _ in ours})
+    files = [(rel, path.read_bytes()) for rel, path in ours]
     files += [(f"{package.__name__}/{path.name}", path.read_bytes()) for path in own]
     data = script.read_bytes()
     # fmus/build.py and fmus/builder/ travel too: a change to the build itself changes the key.
@@ -240,7 +267,8 @@ def _replace_text(path: Path, text: str) -> None:
 
 
 def build_script(script_path: str | Path, dest: str | Path, *, root: Path = ROOT, strict: bool = False,
-                 fmi_version: str = "2.0", link_python: bool = True, handles_state: bool = False) -> Path:
+                 fmi_version: str = "2.0", link_python: bool = True, handles_state: bool = False,
+                 overlay: str | Path | None = None) -> Path:
     """Build the pythonfmu (3.0: pythonfmu3) script ``script_path`` into ``dest/<ClassName>.fmu``.
 
     Usable for any script, e.g. the small test FMUs in ``tests/fmus/*.py``: our packages travel
@@ -257,21 +285,24 @@ def build_script(script_path: str | Path, dest: str | Path, *, root: Path = ROOT
             FMU's binary, so that C hosts need not preload it.
         handles_state: declare canGetAndSetFMUstate (the slave saves and restores itself whole,
             as :func:`fmus.slave.keep_state` makes it).
+        overlay: a folder whose ``controllers/`` and ``fmus/`` packages travel beside ours, for
+            scripts that import modules generated outside the project (:func:`_overlay_files`).
 
     Raises:
         ValueError: ``strict`` and a variable lacks a description or unit; an unknown
-            ``fmi_version``; a malformed ``SOURCE_DATE_EPOCH``.
+            ``fmi_version``; a malformed ``SOURCE_DATE_EPOCH``; an overlay file the project has too.
         RuntimeError: ``link_python`` without patchelf or without a shared libpython.
     """
-    return _build(Path(script_path).resolve(), Path(dest), root, strict, fmi_version, link_python, handles_state)[0]
+    return _build(Path(script_path).resolve(), Path(dest), root, strict, fmi_version, link_python, handles_state,
+                  None if overlay is None else Path(overlay).resolve())[0]
 
 
 def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str, link_python: bool,
-           handles_state: bool) -> tuple[Path, _Inputs]:
+           handles_state: bool, overlay: Path | None = None) -> tuple[Path, _Inputs]:
     """Build as :func:`build_script` does; return the FMU's path and what it was built from."""
     flavour = _flavour(fmi_version)
     link = link_python and sys.platform.startswith("linux")
-    inputs = _inputs(script, root, flavour, _options(link_python, strict, handles_state))
+    inputs = _inputs(script, root, flavour, _options(link_python, strict, handles_state), overlay)
     module, namespace = private_names(script.stem, inputs.key)
     when = generation_time()
     dest.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,8 @@
 """Command line ``orchestrate``.
 
     orchestrate build [NAME ...]          bring the named project FMUs (FMI 2.0 and 3.0), or all, up to date
+    orchestrate design PLANT.toml [--out DIR]  the paper's design for a plant description: FMUs, systems,
+                                          a sweep and a tune file in DIR, then a check run (docs/designer.md)
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
     orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md)
     orchestrate tune FILE [options]       tune parameters by differential evolution (docs/tuning.md)
@@ -13,7 +15,7 @@ Exit status: 0 on success; 1 when a run fails (SimulationError: the partial resu
 written to ``--out``), for a sweep when some runs failed (each is recorded with its
 reason), or when results could not be written (OutputError: what was written is kept); 2
 for an invalid system, sweep file, name, value, output location or usage (ConfigError),
-with nothing run and nothing written; 130 for a sweep interrupted by Ctrl-C (the finished runs
+with nothing run and nothing written (``design``: a refused plant description, too); 130 for a sweep interrupted by Ctrl-C (the finished runs
 are kept: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
 when none was. A first argument that is not a command is a sweep file.
 """
@@ -40,7 +42,7 @@ from .system.loader import load_system
 
 __all__ = ["COMMANDS", "main"]
 
-COMMANDS = ("build", "run", "tune", "report", "export", "export-ssp", "export-fmu")
+COMMANDS = ("build", "design", "run", "tune", "report", "export", "export-ssp", "export-fmu")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -54,6 +56,12 @@ def _parser() -> argparse.ArgumentParser:
                                                       "into fmus/dist/, FMI 3.0 into fmus/dist/fmi3/")
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     build_command.set_defaults(handler=_build)
+
+    design = commands.add_parser("design", help="derive the paper's design for a plant description file, build "
+                                                "its FMUs, and check that the default gains stabilise it")
+    design.add_argument("description", metavar="PLANT.toml", help="the plant description (docs/designer.md)")
+    design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
+    design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
     run.add_argument("system", metavar="SYSTEM",
@@ -121,6 +129,48 @@ def _build(args: argparse.Namespace) -> int:
             raise unknown_name("project FMU", name, names)
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
+    return 0
+
+
+CHECK_WINDOW = 1.0  # [s] settled: |y - y*| and |z - z*| inside the design's bands over the last second
+
+
+def _design(args: argparse.Namespace) -> int:
+    from fmus import design as designer  # the designer (sympy): loaded for this command only
+
+    try:
+        made = designer.design(args.description, args.out)
+    except designer.DesignError as exc:  # a refused description: nothing was written
+        raise ConfigError(str(exc)) from None
+    print(f"designed {made.name}: {made.report}")
+    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune):
+        print(f"wrote {path}")
+    return _check_design(made)
+
+
+def _check_design(made) -> int:
+    """Run the NSTSMC system once from the description's initial state and say whether it settles."""
+    system = load_system(str(made.systems["nstsmc"]))
+    y_unit, z_unit = made.units
+    start = ", ".join(f"{name} = {value:g}" for name, value in made.initial.items())
+    tune = f"orchestrate tune {made.tune}"
+    with Simulator(system, [made.tracking, made.unactuated], models=models_of(system)) as simulator:
+        try:
+            result = simulator.run()
+        except SimulationError as exc:
+            print(f"check: {made.systems['nstsmc']} from {start} failed: {exc}\n"
+                  f"the default gains do not stabilise {made.name}; tune them: {tune}")
+            return 0
+    tail = result.time >= result.time[-1] - CHECK_WINDOW
+    y_error = float(max(abs(result[made.tracking][tail])))
+    z_error = float(max(abs(result[made.unactuated][tail] - made.z_target)))
+    band_y, band_z = made.bands
+    settled = y_error <= band_y and z_error <= band_z
+    print(f"check: {made.systems['nstsmc']} for {result.time[-1]:g} s from {start}: over the last "
+          f"{CHECK_WINDOW:g} s max |y - y*| = {y_error:.3g} {y_unit} (band {band_y:.3g}), "
+          f"max |{made.unactuated} - {made.z_target:g}| = {z_error:.3g} {z_unit} (band {band_z:.3g})")
+    print(f"the default gains stabilise {made.name}" if settled
+          else f"the default gains do not stabilise {made.name}; tune them: {tune}")
     return 0
 
 
