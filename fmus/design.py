@@ -468,7 +468,7 @@ mode = "grid"
 
 [sweep.axes]
 system = {{ values = ["{p.snake}_nstsmc.toml", "{p.snake}_smc.toml", "{p.snake}_lqr.toml"] }}
-"plant.{name}0" = {{ values = [{0.5 * value!r}, {value!r}, {1.5 * value!r}] }}
+"plant.{name}0" = {{ values = [{0.5 * value:.12g}, {value:.12g}, {1.5 * value:.12g}] }}
 
 [metrics]
 "plant.{p.q1.name}" = {{ target = {q1_eq!r}, band = {band_y:.6g} }}   # 1 % of the scale of y (fmus.design)
