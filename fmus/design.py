@@ -21,6 +21,10 @@ initialization ends. sympy stays here: the generated modules are plain Python an
 
 Everything is derived and generated before the first file is written, so a refused description
 (:class:`DesignError`) writes nothing. This module is left out of every FMU (fmus/build.py).
+
+About 600 lines, one module: it is the templates of every file of a design folder, and they
+are one format: a name one of them uses (a state, an output, a parameter, a file) is the name
+the others use, so they are written side by side.
 """
 
 from __future__ import annotations
