@@ -20,6 +20,7 @@ from controllers import Reference, Shape
 from fmus.build import build_script
 from orchestrator import cli
 from orchestrator.api import read_sweep, read_tune
+from orchestrator.engine.result import SimulationError
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.loader import load_system
 from test_design_refusals import CASES, DERIVE_CASES
@@ -195,3 +196,14 @@ def test_an_overlay_may_not_replace_a_project_file(tmp_path):
     script = EXAMPLES.parents[2] / "fmus" / "cart_pendulum" / "fmi2" / "CartPendulum.py"
     with pytest.raises(ValueError, match=r"overlay .*: fmus/slave.py would replace the project's own fmus/slave.py"):
         build_script(script, tmp_path / "dist", overlay=tmp_path / "overlay")
+
+
+@pytest.mark.parametrize("start, message", [
+    ({"plant.l": -1.0}, r"plant: parameter l: expected a value in \(0, inf\), received -1\.0"),
+    ({"controller.alpha1": -1.0}, r"controller: alpha1 must be > 0, received -1\.0"),
+    ({"controller.l_nom": 0.0}, r"controller: parameter l: expected a value in \(0, inf\), received 0\.0"),
+])
+def test_the_designed_fmus_refuse_a_bad_parameter_when_initialization_ends(cart_design, start, message):
+    system = load_system(str(cart_design / "cart_pendulum_nstsmc.toml")).with_settings(stop_time=0.01)
+    with Simulator(system, ["plant.x"]) as simulator, pytest.raises(SimulationError, match=message):
+        simulator.run(start)
