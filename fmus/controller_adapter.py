@@ -121,6 +121,10 @@ class ControllerAdapter:
             except ControllerError as err:  # outside the law's domain: discard, the instance stays usable
                 log_error(slave, f"{slave.instance_name}: t = {current_time!r} s: {err}")
                 return False
+            except ArithmeticError as err:  # the law's numbers left the floats (e.g. a power overflowed)
+                log_error(slave, f"{slave.instance_name}: t = {current_time!r} s: the law's arithmetic failed "
+                                 f"({type(err).__name__}: {err}); expected finite values: the loop has diverged")
+                return False
         if period > 0.0 and self._hold is not None:  # the law's result is for t_k + T_s; shown at t_k + h
             out = self._hold(self._law, out, current_time + step_size)
         self._out = out

@@ -134,6 +134,13 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_but_settles_slower_than_th
     c = 0.096 * 0.0592 / (1.3608 + 0.096)  # m e / (M + m) [m]: y = x + c sin(theta)
     assert moving["plant.theta"][-1] == pytest.approx(np.arcsin(0.002 / c), abs=0.05)  # the spring at rest, x ~ 0
     assert np.max(np.abs(moving["plant.theta"])) < 1.2  # inside the operating range, where G_n != 0
+    # A sine of 2 cm, five times c = 3.9 mm (the most c sin(theta) can hold at rest, where the
+    # spring keeps x at 0), drives the law's powers to overflow: the FMU discards that step
+    # with a message, and does not die.
+    sine = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.02, "controller.ref_period": 4.0}
+    with pytest.raises(SimulationError, match=r"controller at t = 0\.\d+: fmi2DoStep returned discard; .*"
+                                              r"the law's arithmetic failed \(OverflowError"):
+        run_nstsmc(tmp_path / "tora", "tora", sine, record)
 
 
 def test_the_inertia_wheel_pendulum_stays_up_and_tracks_a_sine(capsys, tmp_path):
