@@ -229,6 +229,8 @@ class _Inputs(NamedTuple):
             return f"the builder changed ({recorded.get('header')!r} then, {self.record['header']!r} now)"
         then, now = recorded.get("files", {}), self.record["files"]
         changed = sorted(name for name in now.keys() | then.keys() if then.get(name) != now.get(name))
+        if not changed:  # the same files as recorded, but the key beside the FMU is not theirs
+            return "its recorded build key is missing or does not match its sources"
         shown = ", ".join(changed[:3]) + (f" and {len(changed) - 3} more" if len(changed) > 3 else "")
         return f"{shown} changed since its last build"
 

@@ -41,13 +41,14 @@ from controllers.parameters import Parameter, fixed_time_parameters, reaching_pa
 from controllers.rbf import RBFSettings
 from fmus.build import build_script
 
-__all__ = ["DesignError", "Design", "KINDS", "STOP_TIME", "default_folder", "design"]
+__all__ = ["DesignError", "Design", "KINDS", "STOP_TIME", "SETTLED_FOR", "default_folder", "design"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
 STOP_TIME = 15.0  # [s] of the generated systems: the examples' references end by 5 s, TORA settles in ~10 s
 STEP = 1e-3  # [s] communication step of the generated systems, as the hand-written ones
-BAND_FRACTION = 1e-2  # settled: within 1 % of the signal's scale (_bands)
+BAND_FRACTION = 1e-2  # settled: within 1 % of the signal's scale (_bands) ...
+SETTLED_FOR = 1.0  # [s] ... over the run's last second: the check, and the metrics' hold in sweep.toml and tune.toml
 _TUNED = ("alpha1", "beta1", "alpha2", "beta2", "alpha_bar", "beta_bar")  # the NSTSMC gains tune.toml searches
 _RBF_DEFAULTS = RBFSettings(spans=(0.5, 2.0), gamma_f=20.0, gamma_g=0.0)  # the cart-pendulum's rbf_* defaults
 
@@ -475,8 +476,8 @@ system = {{ values = ["{p.snake}_nstsmc.toml", "{p.snake}_smc.toml", "{p.snake}_
 "plant.{name}0" = {{ values = [{0.5 * value:.12g}, {value:.12g}, {1.5 * value:.12g}] }}
 
 [metrics]
-"plant.{p.q1.name}" = {{ target = {q1_eq!r}, band = {band_y:.6g} }}   # 1 % of the scale of y (fmus.design)
-"plant.{p.z.name}" = {{ target = {z_eq!r}, band = {band_z:.6g} }}
+"plant.{p.q1.name}" = {{ target = {q1_eq!r}, band = {band_y:.6g}, hold = {SETTLED_FOR!r} }}   # 1 % of the scale of y (fmus.design)
+"plant.{p.z.name}" = {{ target = {z_eq!r}, band = {band_z:.6g}, hold = {SETTLED_FOR!r} }}
 "controller.{p.u.name}" = {{ effort = true }}
 '''
 
@@ -493,7 +494,7 @@ def _tune(p: _Plant, folder: str, tables: dict[str, dict[str, Parameter]]) -> st
 # differential evolution with the co-simulation in the loop. Objective: the worst case over two
 # initial values of {name} of the settling times of |y - y*| (controller.xi1) and of {p.z.name}
 # into 1 % of their scales (the bands below, as orchestrate design's check); a candidate that
-# does not settle within {STOP_TIME:g} s is infeasible. The defaults are candidate 0.
+# is not inside both bands over the last {SETTLED_FOR:g} s of the {STOP_TIME:g} s run (hold) is infeasible. The defaults are candidate 0.
 #
 #     nice -n 15 orchestrate tune {folder}/tune.toml && orchestrate report results/{p.snake}_tune
 #
@@ -508,8 +509,8 @@ record = ["plant.*", "controller.{p.u.name}", "controller.xi1"]
 stop_time = {STOP_TIME!r}
 
 [metrics]
-"controller.xi1" = {{ target = 0.0, band = {band_y:.6g} }}
-"plant.{p.z.name}" = {{ target = {z_eq!r}, band = {band_z:.6g} }}
+"controller.xi1" = {{ target = 0.0, band = {band_y:.6g}, hold = {SETTLED_FOR!r} }}
+"plant.{p.z.name}" = {{ target = {z_eq!r}, band = {band_z:.6g}, hold = {SETTLED_FOR!r} }}
 "controller.{p.u.name}" = {{ effort = true }}
 
 [executor]

@@ -132,9 +132,6 @@ def _build(args: argparse.Namespace) -> int:
     return 0
 
 
-CHECK_WINDOW = 1.0  # [s] settled: |y - y*| and |z - z*| inside the design's bands over the last second
-
-
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
 
@@ -145,11 +142,12 @@ def _design(args: argparse.Namespace) -> int:
     print(f"designed {made.name}: {made.report}")
     for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune):
         print(f"wrote {path}")
-    return _check_design(made)
+    return _check_design(made, designer.SETTLED_FOR)
 
 
-def _check_design(made) -> int:
-    """Run the NSTSMC system once from the description's initial state and say whether it settles."""
+def _check_design(made, window: float) -> int:
+    """Run the NSTSMC system once from the description's initial state and say whether it stays in
+    the design's bands over the last ``window`` seconds."""
     system = load_system(str(made.systems["nstsmc"]))
     y_unit, z_unit = made.units
     start = ", ".join(f"{name} = {value:g}" for name, value in made.initial.items())
@@ -161,13 +159,13 @@ def _check_design(made) -> int:
             print(f"check: {made.systems['nstsmc']} from {start} failed: {exc}\n"
                   f"the default gains do not stabilise {made.name}; tune them: {tune}")
             return 0
-    tail = result.time >= result.time[-1] - CHECK_WINDOW
+    tail = result.time >= result.time[-1] - window
     y_error = float(max(abs(result[made.tracking][tail])))
     z_error = float(max(abs(result[made.unactuated][tail] - made.z_target)))
     band_y, band_z = made.bands
     settled = y_error <= band_y and z_error <= band_z
     print(f"check: {made.systems['nstsmc']} for {result.time[-1]:g} s from {start}: over the last "
-          f"{CHECK_WINDOW:g} s max |y - y*| = {y_error:.3g} {y_unit} (band {band_y:.3g}), "
+          f"{window:g} s max |y - y*| = {y_error:.3g} {y_unit} (band {band_y:.3g}), "
           f"max |{made.unactuated} - {made.z_target:g}| = {z_error:.3g} {z_unit} (band {band_z:.3g})")
     print(f"the default gains stabilise {made.name}" if settled
           else f"the default gains do not stabilise {made.name}; tune them: {tune}")

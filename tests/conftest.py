@@ -1,13 +1,20 @@
-"""Shared fixtures: the project FMUs, built (when out of date) once per session into fmus/dist."""
+"""Shared fixtures: the project FMUs, brought up to date once per session into fmus/dist."""
 
 import functools
 
 import pytest
 
-from fmus.build import ensure_built
+from fmus import build
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _project_fmus_up_to_date():
+    # Before any test: a command that finds an FMU out of date builds it and says so on stderr
+    # (fmus.build's note), which would precede the one message a failure-path test expects.
+    build.update()
 
 
 @pytest.fixture(scope="session")
 def built():
     """A function: project FMU name -> path of its up-to-date ``fmus/dist/<name>.fmu``."""
-    return functools.cache(ensure_built)
+    return functools.cache(build.ensure_built)

@@ -110,3 +110,25 @@ def test_a_spec_asks_for_something() -> None:
         MetricSpec("plant.x")
     with pytest.raises(ConfigError, match=r"band: expected a number > 0, received -0.1"):
         MetricSpec("plant.x", band=-0.1)
+
+
+def test_hold_asks_the_signal_to_stay_in_the_band_before_the_run_ends() -> None:
+    time = np.linspace(0.0, 1.0, 11)  # 0.1 s apart
+    late = np.array([1.0] * 8 + [0.0] * 3)  # inside from t = 0.8 s: 0.2 s before the end
+    assert tracking_metrics(time, late, 0.0, 0.5)["settling_time"] == pytest.approx(0.8, rel=EXACT)
+    assert tracking_metrics(time, late, 0.0, 0.5, hold=0.2)["settling_time"] == pytest.approx(0.8, rel=EXACT)
+    assert math.isnan(tracking_metrics(time, late, 0.0, 0.5, hold=0.25)["settling_time"])
+    last = np.array([1.0] * 10 + [0.0])  # inside at the last sample only: settled at 1.0 s without hold
+    assert tracking_metrics(time, last, 0.0, 0.5)["settling_time"] == 1.0
+    assert math.isnan(tracking_metrics(time, last, 0.0, 0.5, hold=1e-9)["settling_time"])
+    never = np.zeros(11)  # never outside: the whole run is inside, 1 s
+    assert tracking_metrics(time, never, 0.0, 0.5, hold=1.0)["settling_time"] == 0.0
+    columns = score(time, {"plant.x": last}, [MetricSpec("plant.x", band=0.5, hold=0.5)])
+    assert math.isnan(columns["plant.x.settling_time"])
+
+
+def test_hold_is_seconds_beside_a_band() -> None:
+    with pytest.raises(ConfigError, match=r"hold: expected a finite number of seconds >= 0, received -1.0"):
+        MetricSpec("plant.x", band=0.1, hold=-1.0)
+    with pytest.raises(ConfigError, match=r"hold: expected band = <half-width> beside it .*received no band"):
+        MetricSpec("controller.F", effort=True, hold=1.0)

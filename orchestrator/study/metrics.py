@@ -42,7 +42,8 @@ EFFORT = ("energy", "peak", "total_variation")
 
 DEFINITIONS = {
     "settling_time": "first time t - t0 from which |e| <= band at every later sample; 0 if |e| never leaves the "
-                     "band, NaN if the last sample is outside it",
+                     "band, NaN if the last sample is outside it (or, with hold, if it is inside for less than "
+                     "hold before the run ends)",
     "overshoot": "largest excursion past the target, on the side opposite to the initial error (when e(t0) = 0: "
                  "max |e|)",
     "iae": "integral of |e| dt",
@@ -90,16 +91,24 @@ class MetricSpec:
         band: half-width of the settling band around ``target``, > 0; giving it asks for the
             tracking metrics.
         effort: True asks for the effort metrics.
+        hold: how long [s] the signal must stay in the band before the run ends for a settling
+            time (else NaN), >= 0; with 0, entering the band at the last sample counts.
     """
 
     signal: str
     target: float | str = 0.0
     band: float | None = None
     effort: bool = False
+    hold: float = 0.0
 
     def __post_init__(self) -> None:
         if self.band is not None and not self.band > 0:
             raise ConfigError(f"band: expected a number > 0, received {self.band!r}")
+        if not (self.hold >= 0 and np.isfinite(self.hold)):
+            raise ConfigError(f"hold: expected a finite number of seconds >= 0, received {self.hold!r}")
+        if self.hold and self.band is None:
+            raise ConfigError("hold: expected band = <half-width> beside it (hold qualifies the settling time), "
+                              "received no band")
         if self.band is None and not self.effort:
             raise ConfigError("expected band = <half-width> (tracking metrics) and/or effort = true (effort "
                               "metrics), received neither")
@@ -111,7 +120,7 @@ class MetricSpec:
 
 
 def tracking_metrics(time: np.ndarray, signal: np.ndarray, target: float | np.ndarray,
-                     band: float) -> dict[str, float]:
+                     band: float, hold: float = 0.0) -> dict[str, float]:
     """Tracking metrics of ``signal`` against ``target`` (see the module docstring).
 
     Args:
@@ -119,6 +128,7 @@ def tracking_metrics(time: np.ndarray, signal: np.ndarray, target: float | np.nd
         signal: the recorded values, aligned with ``time``.
         target: the reference: a value, or values aligned with ``time``.
         band: half-width of the settling band, > 0.
+        hold: the least time [s] inside the band at the end of the run for a settling time.
     """
     t = np.asarray(time, dtype=np.float64)
     e = np.asarray(signal, dtype=np.float64) - target
@@ -132,6 +142,10 @@ def tracking_metrics(time: np.ndarray, signal: np.ndarray, target: float | np.nd
         settling = float("nan")
     else:
         settling = float(t[outside[-1] + 1] - t[0])
+    # Inside for less than hold at the end: not shown to have settled. The slack is round-off
+    # of the time grid, so that a hold of a whole number of steps is met by as many steps.
+    if t[-1] - t[0] - settling < hold * (1.0 - 1e-9):
+        settling = float("nan")
     side = np.sign(e[0])
     overshoot = float(np.max(magnitude) if side == 0 else max(0.0, float(np.max(-side * e))))
     return {
@@ -168,7 +182,7 @@ def score(time: np.ndarray, signals: Mapping[str, np.ndarray], specs: Sequence[M
         values: dict[str, float] = {}
         if spec.band is not None:
             target = signals[spec.target] if isinstance(spec.target, str) else spec.target
-            values |= tracking_metrics(time, signals[spec.signal], target, spec.band)
+            values |= tracking_metrics(time, signals[spec.signal], target, spec.band, spec.hold)
         if spec.effort:
             values |= effort_metrics(time, signals[spec.signal])
         columns |= {f"{spec.signal}.{name}": value for name, value in values.items()}

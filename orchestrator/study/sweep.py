@@ -441,7 +441,8 @@ def _prepare(spec: SweepSpec, out: Path | None, cwd: Path, axes_table: str,
         "systems": {label: system_data(system, fmus) for label, system in systems.items()},
         "runs": [[r.system, dict(r.overrides)] for r in runs],
         "record": list(record),
-        "metrics": [[m.signal, m.target, m.band, m.effort] for m in spec.metrics],
+        # hold only where given, so that a folder written before it existed still resumes.
+        "metrics": [[m.signal, m.target, m.band, m.effort, *([m.hold] if m.hold else [])] for m in spec.metrics],
     })
     return SweepPlan(spec, out, MappingProxyType(systems), tuple(runs), MappingProxyType(fmus), record, fingerprint,
                      tuple(axis_of))
