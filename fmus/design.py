@@ -41,11 +41,10 @@ from controllers.parameters import Parameter, fixed_time_parameters, reaching_pa
 from controllers.rbf import RBFSettings
 from fmus.build import build_script
 
-__all__ = ["DesignError", "Design", "KINDS", "STOP_TIME", "SETTLED_FOR", "default_folder", "design"]
+__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
-STOP_TIME = 15.0  # [s] of the generated systems: the examples' references end by 5 s, TORA settles in ~10 s
 STEP = 1e-3  # [s] communication step of the generated systems, as the hand-written ones
 BAND_FRACTION = 1e-2  # settled: within 1 % of the signal's scale (_bands) ...
 SETTLED_FOR = 1.0  # [s] ... over the run's last second: the check, and the metrics' hold in sweep.toml and tune.toml
@@ -396,7 +395,7 @@ class {cls}(Fmi2Slave):
 
     author = "nstsmc-cosim (orchestrate design)"
     description = {f"{p.name}: {_WHAT[kind]}"!r}
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time={STOP_TIME!r}, step_size={STEP!r})
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time={p.plant.stop_time!r}, step_size={STEP!r})
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -419,7 +418,7 @@ def _system(p: _Plant, kind: str) -> str:
 
 [simulation]
 start_time = 0.0
-stop_time = {STOP_TIME!r}
+stop_time = {p.plant.stop_time!r}
 step_size = {STEP!r}
 output_interval = 1e-2
 coupling = "gauss-seidel"
@@ -462,7 +461,7 @@ description = "{p.name}: NSTSMC vs linear SMC vs LQR in regulation from three in
 record = ["plant.*", "controller.{p.u.name}"]
 
 [simulation]
-stop_time = {STOP_TIME!r}
+stop_time = {p.plant.stop_time!r}
 
 [parameters]
 "controller.ref_shape" = 0
@@ -494,7 +493,7 @@ def _tune(p: _Plant, folder: str, tables: dict[str, dict[str, Parameter]]) -> st
 # differential evolution with the co-simulation in the loop. Objective: the worst case over two
 # initial values of {name} of the settling times of |y - y*| (controller.xi1) and of {p.z.name}
 # into 1 % of their scales (the bands below, as orchestrate design's check); a candidate that
-# is not inside both bands over the last {SETTLED_FOR:g} s of the {STOP_TIME:g} s run (hold) is infeasible. The defaults are candidate 0.
+# is not inside both bands over the last {SETTLED_FOR:g} s of the {p.plant.stop_time:g} s run (hold) is infeasible. The defaults are candidate 0.
 #
 #     nice -n 15 orchestrate tune {folder}/tune.toml && orchestrate report results/{p.snake}_tune
 #
@@ -506,7 +505,7 @@ system = "{p.snake}_nstsmc.toml"
 record = ["plant.*", "controller.{p.u.name}", "controller.xi1"]
 
 [simulation]
-stop_time = {STOP_TIME!r}
+stop_time = {p.plant.stop_time!r}
 
 [metrics]
 "controller.xi1" = {{ target = 0.0, band = {band_y:.6g}, hold = {SETTLED_FOR!r} }}

@@ -111,13 +111,12 @@ def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(capsys, tmp_path
     assert np.max(np.abs(r["plant.theta"])) < 0.5  # the move does not swing the load far
 
 
-def test_the_tora_tracks_a_step_of_its_centre_of_mass_but_settles_slower_than_the_check_asks(capsys, tmp_path):
-    # Its file's gains bring x from 3 mm to below 0.1 mm in 15 s, not to the check's 1 % (30 um)
-    # within the last second: the command says so and names the tune file (no tuning of
-    # 36 or 72 candidates found gains that do, docs/own-underactuated-plant.md).
+def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsys, tmp_path):
+    # Its file's tuned gains bring x from 3 mm into the check's 1 % (30 um) within its 40 s run
+    # (stop_time: the spring's slow mode does not settle that far in 15 s).
     status, out, err = design(capsys, EXAMPLES / "tora.toml", tmp_path / "tora")
     assert status == 0 and err == ""
-    assert f"the default gains do not stabilise Tora; tune them: orchestrate tune {tmp_path / 'tora' / 'tune.toml'}" in out
+    assert "for 40 s from x = 0.003" in out and "the default gains stabilise Tora" in out
     record = ["plant.x", "plant.theta", "controller.xi1", "controller.y"]
     step = {"controller.ref_shape": 2, "controller.ref_amplitude": 0.002, "controller.ref_period": 4.0,
             "controller.ref_start": 1.0}  # y* steps by 2 mm over 4 s: the rotor must hold asin(2 mm / c)
@@ -129,7 +128,7 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_but_settles_slower_than_th
     # ... and decays from the initial 3 mm (y = x at theta = 0; the controller's outputs are 0
     # before its first step) while y moves by the step.
     assert moving["controller.xi1"][1] == pytest.approx(0.003, rel=0.01)
-    assert abs(moving["controller.xi1"][-1]) < 1e-4  # [m], after 15 s
+    assert abs(moving["controller.xi1"][-1]) < 3e-5  # [m], after 40 s: inside the check's band
     assert moving["controller.y"][-1] == pytest.approx(0.002, abs=1e-4)
     c = 0.096 * 0.0592 / (1.3608 + 0.096)  # m e / (M + m) [m]: y = x + c sin(theta)
     assert moving["plant.theta"][-1] == pytest.approx(np.arcsin(0.002 / c), abs=0.05)  # the spring at rest, x ~ 0

@@ -36,12 +36,13 @@ def test_gantry_crane_moves_the_load_and_damps_the_sway(tmp_path):
 
 
 def test_tora_damps_the_oscillator(tmp_path):
-    # From x0 = 3 mm (the cart alone would oscillate at sqrt(k/(M+m)) = 11.3 rad/s for ever).
-    plant, der, run, xi, tail = closed_loop("tora", 15.0, tmp_path)
-    assert plant.initial[0] == 0.003
+    # From x0 = 3 mm (the cart alone would oscillate at sqrt(k/(M+m)) = 11.3 rad/s for ever),
+    # over its file's 40 s (stop_time): the spring's mode is slow to settle.
+    plant, der, run, xi, tail = closed_loop("tora", 40.0, tmp_path)
+    assert (plant.initial[0], plant.stop_time) == (0.003, 40.0)
     assert np.max(np.abs(run.states[:, 2])) < 1.2  # the rotor stays where b = cos(theta) > 0.36
-    assert np.max(np.abs(run.states[tail, 0])) < 2e-4  # |x| [m] after 10 s: down from 3 mm
-    assert np.max(np.abs(run.states[tail, 2])) < 0.1  # rotor angle [rad]
+    assert np.max(np.abs(run.states[tail, 0])) < 3e-5  # |x| [m] after 26.7 s: 1 % of the 3 mm, the check's band
+    assert np.max(np.abs(run.states[tail, 2])) < 0.014  # rotor angle [rad], the check's band
 
 
 def test_inertia_wheel_pendulum_is_balanced_and_the_wheel_stopped(tmp_path):

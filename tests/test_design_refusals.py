@@ -69,6 +69,8 @@ CASES = {
                                r"parameters\.M: parameter 'M' has no unit; add unit = "),
     "unknown unit": (edit('unit = "N s/m"', 'unit = "N sec/m"'), DescriptionError,
                      r"parameters\.friction_cart\.unit: unknown unit 'sec' in 'N sec/m' \(did you mean 's'"),
+    "run too short for the check": (edit('name = "CartPendulum"', 'name = "CartPendulum"\nstop_time = 0.5'),
+                                    DescriptionError, r"stop_time: expected a run length > 1 s, received 0\.5"),
     "default of the wrong type": (edit("default = 2.5", 'default = "2.5"'), DescriptionError,
                                   r"parameters\.M\.default: expected a number, received str '2\.5'"),
     "default outside its range": (edit("default = 0.23", "default = -0.23"), DescriptionError,

@@ -32,6 +32,8 @@ Layout (every key is checked; an unknown key is an error listing the valid ones)
     input = { x = "1" }                 # optional generalised force per unit input (default 1 on acts_on)
     # ... or (b) the F_i and G_i of (3):  form = "direct", F = { x = "...", ... }, G = { ... }
 
+    stop_time = 15.0                    # optional: the generated systems' run length [s], > 1 s (the
+                                        # check's window); a slow plant needs a longer one
     [equilibrium]                       # optional, default all zero; rates are zero there
     [initial]                           # optional initial state (coordinates and rates)
     [reference]                         # optional y* (default constant 0): offset, shape, amplitude, period, start
@@ -197,6 +199,7 @@ class PlantDescription:
     reference: Reference
     gains: Gains
     source: str
+    stop_time: float = 15.0  # [s] run length of the generated systems, sweep, tune and check
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -395,7 +398,7 @@ def loads(text: str, source: str = "<string>") -> PlantDescription:
     except tomllib.TOMLDecodeError as e:
         raise DescriptionError(f"{source}: not valid TOML: {e}") from None
     top = _keys(data, source, ("name", "coordinates", "input", "parameters", "dynamics"),
-                ("description", "equilibrium", "initial", "reference", "gains"))
+                ("description", "stop_time", "equilibrium", "initial", "reference", "gains"))
     name = _string(top, "name", source)
     if not name.isidentifier() or not name[0].isupper():
         raise DescriptionError(f"name: expected a CamelCase identifier (it names modules and classes), received {name!r}")
@@ -468,8 +471,12 @@ def loads(text: str, source: str = "<string>") -> PlantDescription:
     tinit = _keys(top.get("initial", {}), "initial", (), state_names)
     eq_state = {n: v for c, v in zip(coords, equilibrium) for n, v in ((c.name, v), (c.rate, 0.0))}
     initial = tuple(_number(tinit.get(n, eq_state[n]), f"initial.{n}") for n in state_names)
+    stop_time = _number(top.get("stop_time", 15.0), "stop_time")
+    if not stop_time > 1.0:  # the check judges the run's last second
+        raise DescriptionError(f"stop_time: expected a run length > 1 s, received {stop_time!r}")
     return PlantDescription(name, _string(top, "description", source, ""), coords, inp, params, dynamics, equilibrium,
-                            initial, _reference(top.get("reference")), _gains(top.get("gains"), len(coords)), source)
+                            initial, _reference(top.get("reference")), _gains(top.get("gains"), len(coords)), source,
+                            stop_time)
 
 
 def load(path: str | Path) -> PlantDescription:
