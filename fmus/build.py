@@ -80,7 +80,7 @@ from fmus.builder.archive import archive, complete_model_description, generation
 from fmus.builder.private import PACKAGES, import_state_restored, private_imports, private_names, with_preamble
 
 __all__ = ["ROOT", "DIST", "FMI_VERSIONS", "available", "script", "dist", "build", "build_all", "build_script",
-           "ensure_built", "update", "private_names", "private_imports", "main"]
+           "ensure_built", "update", "replace_text", "private_names", "private_imports", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
 """The project root: it holds the packages that travel inside the FMUs."""
@@ -261,10 +261,10 @@ def _options(link_python: bool, strict: bool, handles_state: bool) -> str:
     return f"link_python {link_python} strict {strict} handles_state {handles_state}"
 
 
-def _replace_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+def replace_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically, as UTF-8 (temporary file in the same folder, then rename)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}")
-    tmp.write_text(text)
+    tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
 
 
@@ -379,8 +379,8 @@ def _build_and_record(name: str, script: Path, dest: Path, root: Path, fmi_versi
         raise ValueError(f"{script}: expected the class {name}, found the model {path.stem}")
     # The key of the files as built: a source edited meanwhile forces a rebuild later. The
     # record beside it says which files a later rebuild is for.
-    _replace_text(dest / f"{name}.fmu.inputs.json", json.dumps(inputs.record, indent=1, sort_keys=True))
-    _replace_text(dest / f"{name}.fmu.sha256", inputs.key)
+    replace_text(dest / f"{name}.fmu.inputs.json", json.dumps(inputs.record, indent=1, sort_keys=True))
+    replace_text(dest / f"{name}.fmu.sha256", inputs.key)
     return path
 
 

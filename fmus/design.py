@@ -29,7 +29,6 @@ the others use, so they are written side by side.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,7 +38,7 @@ from controllers.design.description import PlantDescription
 from controllers.design.errors import DescriptionError
 from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
 from controllers.rbf import RBFSettings
-from fmus.build import build_script
+from fmus.build import build_script, replace_text
 
 __all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design"]
 
@@ -572,13 +571,6 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     return texts
 
 
-def _write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def design(description: str | Path, out: str | Path | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
@@ -598,7 +590,8 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
     p = _Plant(plant, derive(plant))
     texts = _texts(p, folder.as_posix())
     for rel, text in texts.items():
-        _write(folder / rel, text)
+        (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+        replace_text(folder / rel, text)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
     return Design(

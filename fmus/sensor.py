@@ -82,19 +82,14 @@ class Sensor:
 
     def __init__(self, params: SensorParams) -> None:
         self.params = params
-        self._sigma = np.array(params.sigma, dtype=float)
-        self._noisy = bool(self._sigma.any())
-        self._tau = params.tau
-        self._reset()
-
-    def _reset(self) -> None:
-        self._rng = np.random.default_rng(self.params.seed)
-        self._filtered: list[float] | None = None
-        self._pipeline: deque[tuple[float, ...]] = deque(maxlen=self.params.delay_steps + 1)
+        self._noisy = any(params.sigma)
+        self.reset()
 
     def reset(self) -> None:
         """Back to before the first sample: the same noise sequence, empty filter and delay line."""
-        self._reset()
+        self._rng = np.random.default_rng(self.params.seed)
+        self._filtered: list[float] | None = None
+        self._pipeline: deque[tuple[float, ...]] = deque(maxlen=self.params.delay_steps + 1)
 
     def step(self, u: Sequence[float], h: float) -> tuple[float, ...]:
         """The measurement of the true values ``u`` at this sample, ``h`` [s] after the previous one.
@@ -118,7 +113,7 @@ class Sensor:
         if self._filtered is None:
             self._filtered = values
         else:
-            for i, (z, w, tau) in enumerate(zip(self._filtered, values, self._tau)):
+            for i, (z, w, tau) in enumerate(zip(self._filtered, values, params.tau)):
                 a = math.exp(-h / tau) if tau > 0.0 else 0.0
                 self._filtered[i] = a * z + (1.0 - a) * w
         self._pipeline.append(tuple(self._filtered))
