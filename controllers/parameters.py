@@ -1,26 +1,107 @@
-"""Parameter tables of the controllers: what an FMU exposes, with defaults, units and checks."""
+"""Parameter declarations: what an FMU exposes, with its default, unit, description and valid range.
+
+A parameter is declared once, as a :class:`Parameter` in its table (name -> Parameter). Every
+reader takes it from there: the law's check when it is built (:func:`resolve`), the FMU's
+variables and their min/max in the model description (:class:`fmus.slave.Kit`), the docs'
+tables (tests/test_parameter_docs.py) and, through the model description, the orchestrator's
+plan-time range check (``orchestrator.system.ranges``).
+"""
 
 from __future__ import annotations
 
 import difflib
+import math
+import numbers
+from dataclasses import dataclass
 from typing import Mapping, NamedTuple
 
 from .errors import GainError
 from .fixed_time import FixedTimeGains, ReachingGains
 
-__all__ = ["Parameter", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
-           "reaching_gains"]
+__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "Parameter", "check_value", "table_of", "resolve",
+           "fixed_time_parameters", "reaching_parameters", "fixed_time_gains", "reaching_gains"]
 
+
+@dataclass(frozen=True)
+class Interval:
+    """A range of finite reals; an infinite bound is always open.
+
+    Attributes:
+        low: lower bound.
+        high: upper bound.
+        low_open: whether ``low`` itself is excluded.
+        high_open: whether ``high`` itself is excluded.
+    """
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = True
+    high_open: bool = True
+
+    def __contains__(self, value: float) -> bool:
+        # isfinite first: NaN fails every comparison and inf is never a valid parameter.
+        if not math.isfinite(value):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+    def __str__(self) -> str:
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
+
+    def bounds(self, integer: bool = False) -> tuple[float | int | None, float | int | None]:
+        """(min, max) of the closed range of doubles (``integer``: of integers) equal to this one; None: unbounded.
+
+        An open bound becomes the next double inside it (next integer), which admits exactly
+        the same values: how a model description's min/max carry open bounds.
+        """
+        def one(bound: float, is_open: bool, inward: float) -> float | int | None:
+            if math.isinf(bound):
+                return None
+            if integer and inward > 0:
+                return math.floor(bound) + 1 if is_open else math.ceil(bound)
+            if integer:
+                return math.ceil(bound) - 1 if is_open else math.floor(bound)
+            return math.nextafter(bound, inward) if is_open else float(bound)
+
+        return one(self.low, self.low_open, math.inf), one(self.high, self.high_open, -math.inf)
+
+
+ANY = Interval()
+"""Every finite real."""
+POSITIVE = Interval(low=0.0)
+NON_NEGATIVE = Interval(low=0.0, low_open=False)
+
+_ABOVE_ONE = Interval(low=1.0)
+_UNIT = Interval(0.0, 1.0)  # the open unit interval
 _FIXED_TIME = ("alpha", "beta", "mu", "eta", "rho", "eps")  # FixedTimeGains' fields, in order
 _REACHING = ("alpha", "beta", "mu", "eta")  # ReachingGains' fields, in order
 
 
 class Parameter(NamedTuple):
-    """One controller parameter as the FMU exposes it."""
+    """One parameter as the FMU exposes it; its name is its key in the table.
+
+    Attributes:
+        default: the start value (its type is the FMU variable's: float Real, int Integer, bool Boolean).
+        unit: the unit symbol as the FMUs write it (``"1"`` dimensionless, ``""`` for a Boolean).
+        description: one line.
+        valid: the values accepted (a Boolean's is ignored).
+    """
 
     default: float | int | bool
     unit: str
     description: str
+    valid: Interval = ANY
+
+
+def check_value(name: str, value: object, valid: Interval) -> None:
+    """Raise :class:`GainError` naming ``name`` unless ``value`` is a real number in ``valid``.
+
+    The message is the one every FMU of ours gives: ``parameter NAME: expected a value in
+    RANGE, received VALUE``.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in valid:
+        raise GainError(f"parameter {name}: expected a value in {valid}, received {value!r}")
 
 
 def table_of(tables: Mapping[str, Mapping[str, Parameter]], kind: str) -> dict[str, Parameter]:
@@ -32,10 +113,11 @@ def table_of(tables: Mapping[str, Mapping[str, Parameter]], kind: str) -> dict[s
 
 def resolve(tables: Mapping[str, Mapping[str, Parameter]], kind: str,
             values: Mapping[str, float | int | bool]) -> dict[str, float | int | bool]:
-    """Every parameter of ``kind``: the given values, defaults for the rest.
+    """Every parameter of ``kind``: the given values, defaults for the rest, each checked against its declaration.
 
     Raises:
-        GainError: an unknown kind, or an unknown name (with the closest valid names).
+        GainError: an unknown kind, an unknown name (with the closest valid names), or a value
+            outside its declared range (naming the parameter, the value and the range).
     """
     table = table_of(tables, kind)
     for name in values:
@@ -43,7 +125,11 @@ def resolve(tables: Mapping[str, Mapping[str, Parameter]], kind: str,
             close = difflib.get_close_matches(name, table, n=3)
             hint = f"; did you mean {', '.join(close)}" if close else ""
             raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
-    return {name: values.get(name, par.default) for name, par in table.items()}
+    resolved = {name: values.get(name, par.default) for name, par in table.items()}
+    for name, par in table.items():
+        if not isinstance(par.default, bool):
+            check_value(name, resolved[name], par.valid)
+    return resolved
 
 
 def fixed_time_parameters(suffix: str, what: str, alpha: float, beta: float) -> dict[str, Parameter]:
@@ -56,12 +142,13 @@ def fixed_time_parameters(suffix: str, what: str, alpha: float, beta: float) -> 
             default to mu = 1.2, eta = 0.6, rho = 0.05, eps = 1.5 (docs/paper.md).
     """
     return {
-        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)"),
-        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)"),
-        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)"),
-        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)"),
-        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)"),
-        f"eps{suffix}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2) (9)"),
+        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)", POSITIVE),
+        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)", POSITIVE),
+        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)", _ABOVE_ONE),
+        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)", _UNIT),
+        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)", _UNIT),
+        f"eps{suffix}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2) (9)",
+                                  Interval(1.0, 2.0)),
     }
 
 
@@ -75,10 +162,10 @@ def reaching_parameters(suffix: str, what: str, alpha: float, beta: float) -> di
             default to mu_bar = 1.2, eta_bar = 0.6.
     """
     return {
-        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0"),
-        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0"),
-        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1"),
-        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)"),
+        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0", POSITIVE),
+        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0", POSITIVE),
+        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1", _ABOVE_ONE),
+        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)", _UNIT),
     }
 
 

@@ -24,6 +24,7 @@ from operator import attrgetter
 from typing import Any, Callable, Mapping, Sequence
 
 from controllers.errors import ControllerError, require
+from controllers.parameters import NON_NEGATIVE
 from fmus.slave import Kit, Var, guard, keep_state, log_error
 
 __all__ = ["Output", "ControllerAdapter"]
@@ -40,7 +41,7 @@ class ControllerAdapter:
     Args:
         slave: the FMU object, in its ``__init__``.
         build: builds the law from keyword parameter values (raises ValueError naming a bad one).
-        table: the law's parameters: name -> object with ``default``, ``unit``, ``description``.
+        table: the law's parameters: name -> :class:`controllers.parameters.Parameter` (its ``valid`` becomes min/max).
         inputs: the sampled inputs, in the order the law's state tuple uses.
         outputs: the outputs and how to read each off a step result.
         kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
@@ -70,14 +71,17 @@ class ControllerAdapter:
             kit.real(slave, v.name, "output", 0.0, v.unit, v.description,
                      getter=lambda read=read: 0.0 if self._out is None else read(self._out))
         kit.real(slave, "sample_period", "parameter", 0.0, "s",
-                 "controller sample period T_s, a whole number of communication steps; 0: every step")
+                 "controller sample period T_s, a whole number of communication steps; 0: every step",
+                 valid=NON_NEGATIVE)
         for name, par in table.items():
             if isinstance(par.default, bool):
                 kit.boolean(slave, name, "parameter", par.default, par.description)
             elif isinstance(par.default, int):
-                kit.integer(slave, name, "parameter", par.default, f"{par.description} [{par.unit}]")
+                kit.integer(slave, name, "parameter", par.default, f"{par.description} [{par.unit}]",
+                            par.valid)
             else:
-                kit.real(slave, name, "parameter", par.default, par.unit, par.description)
+                kit.real(slave, name, "parameter", par.default, par.unit, par.description,
+                         valid=par.valid)
         # The law carries the RBF weights and the fractional memories: part of the FMU state.
         keep_state(slave, self, ("_law", "_out", "_next_sample"))
         kit.fast_reals(slave)

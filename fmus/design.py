@@ -7,8 +7,8 @@ in the project's per-plant layout under ``DIR/src/`` and builds its four FMUs in
     DIR/<plant>_nstsmc.toml  <plant>_smc.toml  <plant>_lqr.toml   a system file per controller
     DIR/sweep.toml  DIR/tune.toml                                  examples (relative FMU paths)
     DIR/<plant>_derivation.md                                      the derivation report
-    DIR/src/controllers/designed/<plant>/  law.py (generated), params.py (the FMU parameter tables)
-    DIR/src/fmus/designed/<plant>/         physics.py (generated), plant.py, controller.py, fmi2/<Name>.py
+    DIR/src/controllers/designed/<plant>/  law.py (generated: declarations, gains, straight-line stages)
+    DIR/src/fmus/designed/<plant>/         physics.py (generated: dynamics), fmi2/<Name>.py (the template's copies)
 
 Why ``designed/`` between the package and the plant: the generated packages travel beside the
 project's (``src/`` is the builder's overlay, :func:`fmus.build.build_script`), and a designed
@@ -17,14 +17,17 @@ cross-check of both), so they get a namespace of their own and never replace the
 The FMUs follow the hand-written ones' conventions: every variable with a unit and a
 description, private code per FMU, the plant's physical parameters and initial state on the
 plant FMU, the gains and the nominal model on the controller FMUs, all checked when
-initialization ends. sympy stays here: the generated modules are plain Python and numpy.
+initialization ends. What is generated is plant-specific only (docs/designer.md, "What is
+generated"); the law's machinery is :mod:`controllers.regular_form`, the FMUs' adapters
+:mod:`fmus.designed_adapter`, and every FMU script a copy of :data:`TEMPLATE` with its names
+filled in. sympy stays here: the generated modules are plain Python.
 
 Everything is derived and generated before the first file is written, so a refused description
 (:class:`DesignError`) writes nothing. This module is left out of every FMU (fmus/build.py).
 
-About 600 lines, one module: it is the templates of every file of a design folder, and they
-are one format: a name one of them uses (a state, an output, a parameter, a file) is the name
-the others use, so they are written side by side.
+One module: it writes the files of a design folder that are not code (systems, sweep, tune
+file) beside the generated modules and the template's copies, and their names (a state, an
+output, a parameter, a file) are the ones the others use.
 """
 
 from __future__ import annotations
@@ -32,23 +35,28 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from types import ModuleType
+
+from controllers import regular_form
 from controllers.design import DesignError, derive, law_module, load, module_names, plant_module, report
 from controllers.design.derivation import Derivation
 from controllers.design.description import PlantDescription
+from controllers.design.codegen import fmi_unit
 from controllers.design.errors import DescriptionError
-from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
-from controllers.rbf import RBFSettings
+from controllers.parameters import Parameter
+from fmus import designed_adapter
 from fmus.build import build_script, replace_text
 
 __all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
-STEP = 1e-3  # [s] communication step of the generated systems, as the hand-written ones
+STEP = designed_adapter.STEP  # [s] communication step of the generated systems, as the hand-written ones
+TEMPLATE = Path(__file__).resolve().parent / "templates" / "designed.py"
+"""The one FMU script every designed FMU is made from (names filled in by :func:`_script`)."""
 BAND_FRACTION = 1e-2  # settled: within 1 % of the signal's scale (_bands) ...
 SETTLED_FOR = 1.0  # [s] ... over the run's last second: the check, and the metrics' hold in sweep.toml and tune.toml
 _TUNED = ("alpha1", "beta1", "alpha2", "beta2", "alpha_bar", "beta_bar")  # the NSTSMC gains tune.toml searches
-_RBF_DEFAULTS = RBFSettings(spans=(0.5, 2.0), gamma_f=20.0, gamma_g=0.0)  # the cart-pendulum's rbf_* defaults
 
 
 @dataclass(frozen=True)
@@ -83,20 +91,6 @@ def default_folder(description: str | Path) -> Path:
     return Path(_snake(load(description).name))
 
 
-def _fmi_unit(unit: str) -> str:
-    """A description unit as the FMUs write it: ``N s/m`` -> ``N.s/m`` (the hand-written FMUs' style)."""
-    return ".".join(unit.split())
-
-
-def _per_second(unit: str, power: int = 1) -> str:
-    suffix = "s" if power == 1 else f"s{power}"
-    return f"1/{suffix}" if unit == "1" else f"{unit}/{suffix}"
-
-
-def _var(name: str, unit: str, description: str) -> str:
-    return f"Var({name!r}, {unit!r}, {description!r})"
-
-
 class _Plant:
     """The names and units of one description that every generated file uses."""
 
@@ -105,11 +99,11 @@ class _Plant:
         self.name, self.snake = plant.name, _snake(plant.name)
         (self.q1, self.z) = plant.coordinates
         self.u = plant.input
-        self.u_unit = _fmi_unit(plant.input.unit)
-        self.y_unit, self.z_unit = _fmi_unit(self.q1.unit), _fmi_unit(self.z.unit)
+        self.u_unit = fmi_unit(plant.input.unit)
+        self.y_unit, self.z_unit = fmi_unit(self.q1.unit), fmi_unit(self.z.unit)
         self.states = [s for c in plant.coordinates for s in (
-            (c.name, _fmi_unit(c.unit), c.description),
-            (c.rate, _per_second(_fmi_unit(c.unit)), f"rate of {c.name}: {c.description}"))]
+            (c.name, fmi_unit(c.unit), c.description),
+            (c.rate, regular_form.per_second(fmi_unit(c.unit)), f"rate of {c.name}: {c.description}"))]
         self.source = Path(plant.source).name if plant.source else "a description"
 
 
@@ -143,270 +137,26 @@ def _unique(names: list[str], fmu: str) -> None:
         seen.add(name)
 
 
-def _tables(p: _Plant) -> dict[str, dict[str, Parameter]]:
-    """The controller FMUs' parameter tables, defaults from the description."""
-    plant, g = p.plant, p.plant.gains
-    ref = plant.reference
-    common = {f"{x.name}_nom": Parameter(x.default, _fmi_unit(x.unit), f"nominal {x.description} of the controller's model")
-              for x in plant.parameters}
-    common |= {
-        "y_ref": Parameter(ref.offset, p.y_unit, f"reference y* of the output y = {p.q1.name} - psi_1({p.z.name}) (4): "
-                                                 f"constant part"),
-        "ref_shape": Parameter(int(ref.shape), "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)"),
-        "ref_amplitude": Parameter(ref.amplitude, p.y_unit, "sine amplitude or smooth-step height"),
-        "ref_period": Parameter(ref.period, "s", "sine period or smooth-step duration, > 0"),
-        "ref_start": Parameter(ref.start, "s", "time at which the sine or the step begins"),
-        f"{p.u.name}_max": Parameter(0.0, p.u_unit, f"input saturation |{p.u.name}| <= {p.u.name}_max; 0: none"),
-    }
-
-    def fixed_time(suffix: str, what: str, gains) -> dict[str, Parameter]:
-        rows = fixed_time_parameters(suffix, what, gains.alpha, gains.beta)
-        values = {"mu": gains.mu, "eta": gains.eta, "rho": gains.rho, "eps": gains.eps}
-        return {k: r._replace(default=values.get(k.removesuffix(suffix), r.default)) for k, r in rows.items()}
-
-    reaching = {k: r._replace(default={"mu_bar": g.reaching.mu, "eta_bar": g.reaching.eta}.get(k, r.default))
-                for k, r in reaching_parameters("", "reaching law (17)", g.reaching.alpha, g.reaching.beta).items()}
-    rbf = g.rbf or RBFSettings(spans=_RBF_DEFAULTS.spans, gamma_f=_RBF_DEFAULTS.gamma_f, gamma_g=_RBF_DEFAULTS.gamma_g)
-    z, zd = p.z.name, p.z.rate
-    rbf_rows = {
-        "rbf_on": Parameter(g.rbf is not None, "", "RBF estimator of Fbar_n, Gbar_n (29) (off: nominal model only)"),
-        "rbf_nodes": Parameter(rbf.nodes, "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all"),
-        f"rbf_span_{z}": Parameter(rbf.spans[0], p.z_unit, f"RBF centres span [-span, span] in {z}"),
-        f"rbf_span_{zd}": Parameter(rbf.spans[1], _per_second(p.z_unit), f"RBF centres span [-span, span] in {zd}"),
-        "rbf_width": Parameter(rbf.width, "1", "Gaussian width b_j in span units (30)"),
-        "rbf_gamma_f": Parameter(rbf.gamma_f, "1", "adaptation rate of W_F (39)"),
-        "rbf_gamma_g": Parameter(rbf.gamma_g, "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_n"),
-        "rbf_sigma": Parameter(rbf.sigma, "1/s", "sigma-modification leakage"),
-        "rbf_w_max": Parameter(rbf.w_max, "1", "bound on the norm of each weight vector (projection)"),
-        "rbf_g_low": Parameter(rbf.g_low, "1", "lower bound of Ghat / Gbar_n nominal, in (0, 1]"),
-        "rbf_g_high": Parameter(rbf.g_high, "1", "upper bound of Ghat / Gbar_n nominal, >= 1"),
-    }
-    s = g.smc
-    lqr = {f"q_{name}": Parameter(w, f"1/({unit})2" if unit != "1" else "1", f"LQR state weight on {name} - {name}*")
-           for (name, unit, _), w in zip(p.states, g.lqr.q)}
-    lqr[f"r_{p.u.name}"] = Parameter(g.lqr.r, f"1/({p.u_unit})2", f"LQR input weight on {p.u.name}, > 0")
-    return {
-        "nstsmc": {**common, **fixed_time("1", "manifold varpi (8)", g.manifold),
-                   **fixed_time("2", "attractor Upsilon_2 (15)", g.attractor), **reaching, **rbf_rows},
-        "smc": {**common,
-                "lambda1": Parameter(s.lambda1, "1/s", "linear manifold varpi = xi' + lambda1 xi, > 0"),
-                "lambda2": Parameter(s.lambda2, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0"),
-                "k": Parameter(s.k, "1/s2", "switching gain of the saturated reaching law, > 0"),
-                "q": Parameter(s.q, "1/s", "proportional gain of the reaching law, >= 0"),
-                "boundary": Parameter(s.boundary, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0")},
-        "lqr": {**common, **lqr},
-    }
-
-
-def _outputs(p: _Plant) -> dict[str, list[tuple[str, str, str, str]]]:
-    """(name, unit, description, field of the law's result) of the sliding and the LQR controllers' outputs."""
-    u, yu, zu = p.u.name, p.y_unit, p.z_unit
-    held = (u, p.u_unit, f"{p.u.description}, held over the step (after {u}_max)", "u")
-    return {
-        "sliding": [
-            held,
-            ("y", yu, f"output y = {p.q1.name} - psi_1({p.z.name}) of the regular form (4)", "y"),
-            ("xi1", yu, "tracking error xi = y - y* (6)", "xi"),
-            ("varpi1", _per_second(yu), "manifold varpi = xi' + phi_1(xi) (8)", "varpi"),
-            ("ups1", zu, "attractor Upsilon_1 = v - y*''/Phi_0 + varpi (13)", "ups1"),
-            ("ups2", _per_second(zu), "attractor Upsilon_2 (15), the outermost sliding variable", "ups2"),
-            ("reaching", _per_second(zu, 2), "Upsilon_2' the reaching law asks for (17)", "reaching"),
-            ("residual_gain", "1", "d: Upsilon_2' - reaching = d z'' on the nominal model (the paper's form)", "d"),
-            ("feedforward_error", _per_second(yu, 2), "E: xi'' = Phi (Upsilon_1 - varpi) + E on the nominal model", "e"),
-            ("f_hat", _per_second(zu, 2), "estimate of Fbar_n (nominal, or RBF-corrected) (29)", "f_hat"),
-            ("g_hat", f"{_per_second(zu, 2)}/({p.u_unit})", "estimate of Gbar_n (nominal, or RBF-corrected) (29)", "g_hat"),
-        ],
-        "lqr": [held, ("error", yu, f"{p.q1.name} - y*, the LQR's first state error", "error")],
-    }
-
-
-def _params_module(p: _Plant, tables: dict[str, dict[str, Parameter]]) -> str:
-    rows = {kind: "\n".join(f"        {name!r}: Parameter({par.default!r}, {par.unit!r}, {par.description!r}),"
-                            for name, par in table.items()) for kind, table in tables.items()}
-    model = tuple(x.name for x in p.plant.parameters)
-    weights = tuple(f"q_{name}" for name, _, _ in p.states)
-    z, zd, u = p.z.name, p.z.rate, p.u.name
-    return f'''"""The {p.name} controllers' parameters: names, defaults, units, and the law they build.
-
-Generated by fmus.design from {p.source}; do not edit, run ``orchestrate design`` again. One
-table per controller kind; the FMU adapters register exactly these names. Defaults: the
-description's [gains] (the cart-pendulum's where it is silent), [reference] and parameters.
-"""
-
-from __future__ import annotations
-
-from controllers.designed.{p.snake}.law import {p.name}Model, LQRController, SlidingLaw, linear_smc, nstsmc
-from controllers.parameters import Parameter, fixed_time_gains, reaching_gains, resolve, table_of
-from controllers.rbf import RBFSettings
-from controllers.reference import Reference
-
-__all__ = ["KINDS", "parameters", "law"]
-
-_TABLES: dict[str, dict[str, Parameter]] = {{
-''' + "".join(f"    {kind!r}: {{\n{rows[kind]}\n    }},\n" for kind in tables) + f'''}}
-KINDS = tuple(_TABLES)
-_MODEL = {model!r}  # the nominal model's fields, each the parameter <name>_nom
-_LQR_WEIGHTS = {weights!r}
-
-
-def parameters(kind: str) -> dict[str, Parameter]:
-    """The parameter table of one controller kind ({", ".join(tables)})."""
-    return table_of(_TABLES, kind)
-
-
-def law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
-    """Build a controller of ``kind`` from parameter values (defaults for those not given).
-
-    Raises:
-        GainError: an unknown kind or parameter name; ValueError: a value outside its range.
-    """
-    p = resolve(_TABLES, kind, values)
-    model = {p.name}Model(**{{name: p[f"{{name}}_nom"] for name in _MODEL}})
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
-    u_max = p["{u}_max"]
-    if kind == "nstsmc":
-        rbf = RBFSettings(spans=(p["rbf_span_{z}"], p["rbf_span_{zd}"]), nodes=p["rbf_nodes"], width=p["rbf_width"],
-                          gamma_f=p["rbf_gamma_f"], gamma_g=p["rbf_gamma_g"], sigma=p["rbf_sigma"],
-                          w_max=p["rbf_w_max"], g_low=p["rbf_g_low"], g_high=p["rbf_g_high"]) if p["rbf_on"] else None
-        return nstsmc(model, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""),
-                      u_max, rbf=rbf)
-    if kind == "smc":
-        return linear_smc(model, reference, p["lambda1"], p["lambda2"], p["k"], p["q"], p["boundary"], u_max)
-    return LQRController(model, reference, tuple(p[name] for name in _LQR_WEIGHTS), p["r_{u}"], u_max)
-'''
-
-
-def _plant_adapter(p: _Plant) -> str:
-    states = "\n".join(f"    {_var(*s)}," for s in p.states)
-    params = "\n".join(f"            {_var(x.name, _fmi_unit(x.unit), f'{x.description}, in {x.range_text()}')},"
-                       for x in p.plant.parameters)
-    return f'''"""The {p.name} plant FMU's interface: {p.u.name} in, the state out, the description's parameters.
-
-Generated by fmus.design from {p.source}; do not edit, run ``orchestrate design`` again.
-"""
-
-from __future__ import annotations
-
-from typing import Any
-
-from fmus.designed.{p.snake}.physics import {p.name}Params, dynamics
-from fmus.slave import Kit, PlantAdapter, Var
-
-__all__ = ["STATES", "plant"]
-
-STATES = (
-{states}
-)
-"""The plant's outputs, which are also every {p.name} controller's inputs."""
-
-
-def plant(slave: Any, kit: Kit) -> PlantAdapter:
-    """The adapter of the {p.name} plant FMU.
-
-    Args:
-        slave: the FMU object, in its ``__init__``.
-        kit: the FMI version's variable registration (``fmus.fmi.FMI2``).
-    """
-    return PlantAdapter(
-        slave, dynamics, {p.name}Params,
-        inputs=[{_var(p.u.name, p.u_unit, p.u.description)}],
-        states=STATES,
-        params=[
-{params}
-        ],
-        max_substep={STEP!r},
-        kit=kit,
-    )
-'''
-
-
-def _controller_adapter(p: _Plant, outputs: dict[str, list[tuple[str, str, str, str]]]) -> str:
-    lists = {kind: "\n".join(f"    ({_var(n, unit, d)}, lambda o: o.{field})," for n, unit, d, field in rows)
-             for kind, rows in outputs.items()}
-    return f'''"""What the {p.name} controller FMUs share: the plant's state in, {p.u.name} and the law's variables out.
-
-Generated by fmus.design from {p.source}; do not edit, run ``orchestrate design`` again.
-"""
-
-from __future__ import annotations
-
-from functools import partial
-from typing import Any
-
-from controllers.designed.{p.snake}.params import law, parameters
-from fmus.controller_adapter import ControllerAdapter, Output
-from fmus.designed.{p.snake}.plant import STATES
-from fmus.slave import Kit, Var
-
-__all__ = ["SLIDING_OUTPUTS", "LQR_OUTPUTS", "controller"]
-
-SLIDING_OUTPUTS: tuple[Output, ...] = (
-{lists["sliding"]}
-)
-
-LQR_OUTPUTS: tuple[Output, ...] = (
-{lists["lqr"]}
-)
-
-
-def controller(slave: Any, kind: str, kit: Kit) -> ControllerAdapter:
-    """The adapter of the {p.name} controller ``kind`` (nstsmc, smc, lqr).
-
-    Args:
-        slave: the FMU object, in its ``__init__``.
-        kind: the controller kind.
-        kit: the FMI version's variable registration (``fmus.fmi.FMI2``).
-    """
-    outputs = LQR_OUTPUTS if kind == "lqr" else SLIDING_OUTPUTS
-    return ControllerAdapter(slave, partial(law, kind), parameters(kind), STATES, outputs, kit)
-'''
-
-
-_WHAT = {
-    None: "the plant (3) from the description",
-    "nstsmc": "fixed-time non-singular terminal SMC (8)-(18) on the regular form (4)-(5)",
-    "smc": "linear SMC with a boundary layer on the regular form (4)-(5)",
-    "lqr": "LQR on the linearisation at the equilibrium",
-}
-
-
 def _script(p: _Plant, suffix: str, kind: str | None) -> str:
-    cls = f"{p.name}{suffix}"
-    if kind is None:
-        imports, make, member = f"from fmus.designed.{p.snake}.plant import plant", "plant(self, FMI2)", "_plant"
-        calls = "self._plant.initialize()", "self._plant.step(current_time, step_size)"
-    else:
-        imports, member = f"from fmus.designed.{p.snake}.controller import controller", "_adapter"
-        make = f"controller(self, {kind!r}, FMI2)"
-        calls = "self._adapter.initialize()", "self._adapter.step(current_time, step_size)"
-    return f'''"""{cls} FMU: {_WHAT[kind]}; generated by fmus.design from {p.source}."""
-
-from pythonfmu import DefaultExperiment, Fmi2Slave
-
-{imports}
-from fmus.fmi import FMI2, errors_reach_host
-
-__all__ = ["{cls}"]
+    """The template (:data:`TEMPLATE`) with this FMU's names: a copy of one tested source file, not generated code."""
+    text = TEMPLATE.read_text(encoding="utf-8")
+    for old, new in (("class Plant(Fmi2Slave):", f"class {p.name}{suffix}(Fmi2Slave):"),
+                     ('__all__ = ["Plant"]', f'__all__ = ["{p.name}{suffix}"]'),
+                     ("controllers.designed.designed_plant import", f"controllers.designed.{p.snake} import"),
+                     ("fmus.designed.designed_plant import", f"fmus.designed.{p.snake} import"),
+                     ('KIND = ""', f"KIND = {kind or ''!r}"),
+                     ("STOP_TIME = 15.0", f"STOP_TIME = {p.plant.stop_time!r}")):
+        if text.count(old) != 1:
+            raise AssertionError(f"{TEMPLATE}: expected {old!r} once")
+        text = text.replace(old, new)
+    return text
 
 
-class {cls}(Fmi2Slave):
-    """{p.name}: {_WHAT[kind]}."""
-
-    author = "nstsmc-cosim (orchestrate design)"
-    description = {f"{p.name}: {_WHAT[kind]}"!r}
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time={p.plant.stop_time!r}, step_size={STEP!r})
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        errors_reach_host(self, kwargs)
-        self.{member} = {make}
-
-    def exit_initialization_mode(self):
-        {calls[0]}
-
-    def do_step(self, current_time, step_size):
-        return {calls[1]}
-'''
+def _laws(text: str, name: str) -> ModuleType:
+    """The generated laws module, run from its text (plain Python; sympy is not needed): its tables before any file."""
+    module = ModuleType(f"_designed_{name}_laws")
+    exec(compile(text, f"<{name} laws>", "exec"), module.__dict__)  # noqa: S102  our own generated code
+    return module
 
 
 def _system(p: _Plant, kind: str) -> str:
@@ -542,33 +292,30 @@ mode = "zip"
 
 def _texts(p: _Plant, folder: str) -> dict[str, str]:
     """Every file of the design folder but the FMUs: relative path -> text."""
-    tables = _tables(p)
-    outputs = _outputs(p)
+    law_text = law_module(p.der)
+    laws = _laws(law_text, p.snake)
+    tables = regular_form.tables(laws)
     for kind, table in tables.items():
-        rows = outputs["lqr" if kind == "lqr" else "sliding"]
-        _unique([*(s[0] for s in p.states), *(r[0] for r in rows), *table, "sample_period"], f"{p.name}{kind.upper()}")
+        rows = designed_adapter.lqr_outputs(laws) if kind == "lqr" else designed_adapter.sliding_outputs(laws)
+        _unique([*(s[0] for s in p.states), *(r[0].name for r in rows), *table, "sample_period"],
+                f"{p.name}{kind.upper()}")
     _unique([p.u.name, *(s[0] for s in p.states), *(x.name for x in p.plant.parameters),
              *(f"{s[0]}0" for s in p.states), "max_substep"], p.name)
-    pkg = f"{p.snake}"
-    src_c, src_f = f"src/controllers/designed/{pkg}", f"src/fmus/designed/{pkg}"
+    src_c, src_f = f"src/controllers/designed/{p.snake}", f"src/fmus/designed/{p.snake}"
     generated = f"generated by fmus.design (orchestrate design) from {p.source}"
-    texts = {
+    return {
         "src/controllers/designed/__init__.py": '"""Laws of plants made by ``orchestrate design``: one package per plant."""\n',
-        f"{src_c}/__init__.py": f'"""{p.name}: the generated laws (law.py) and their FMU tables (params.py); {generated}."""\n',
-        f"{src_c}/law.py": law_module(p.der),
-        f"{src_c}/params.py": _params_module(p, tables),
+        f"{src_c}/__init__.py": f'"""{p.name}: the plant-specific half of its laws (law.py); {generated}."""\n',
+        f"{src_c}/law.py": law_text,
         "src/fmus/designed/__init__.py": '"""Plant FMUs made by ``orchestrate design``: one package per plant."""\n',
-        f"{src_f}/__init__.py": f'"""{p.name} on the FMU side: physics.py, plant.py, controller.py, fmi2/; {generated}."""\n',
+        f"{src_f}/__init__.py": f'"""{p.name} on the FMU side: physics.py, fmi2/ (the template\'s copies); {generated}."""\n',
         f"{src_f}/physics.py": plant_module(p.der),
-        f"{src_f}/plant.py": _plant_adapter(p),
-        f"{src_f}/controller.py": _controller_adapter(p, outputs),
         **{f"{src_f}/fmi2/{p.name}{suffix}.py": _script(p, suffix, kind) for suffix, kind in KINDS.items()},
         **{f"{p.snake}_{kind}.toml": _system(p, kind) for kind in ("nstsmc", "smc", "lqr")},
         "sweep.toml": _sweep(p, folder),
         "tune.toml": _tune(p, folder, tables),
         f"{p.snake}_derivation.md": report(p.der),
     }
-    return texts
 
 
 def design(description: str | Path, out: str | Path | None = None) -> Design:

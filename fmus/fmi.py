@@ -50,7 +50,7 @@ from typing import Any, Mapping
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 
-from fmus.slave import HOST_CHANNEL, Kit, PlantAdapter, Status, Var, check_finite, guard
+from fmus.slave import HOST_CHANNEL, Kit, PlantAdapter, Status, Var, check_finite, guard, ranged
 
 __all__ = ["FMI2", "LOGGER_LAYOUT", "Var", "real", "integer", "boolean", "guard", "check_finite", "PlantAdapter",
            "errors_reach_host"]
@@ -124,7 +124,8 @@ class _UnitReal(Real):
         return node
 
 
-FMI2 = Kit(_UnitReal, Integer, Boolean, Fmi2Causality, Fmi2Variability, Fmi2Initial)
+FMI2 = Kit(ranged(_UnitReal, "Real"), ranged(Integer, "Integer"), Boolean, Fmi2Causality, Fmi2Variability,
+           Fmi2Initial)
 """The FMI 2.0 variable registration (pythonfmu)."""
 
 real = FMI2.real

@@ -17,11 +17,11 @@ from typing import Any
 
 from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Initial, Fmi3Variability, Float64, Int32
 
-from fmus.slave import Kit
+from fmus.slave import Kit, ranged
 
 __all__ = ["FMI3", "independent_time"]
 
-FMI3 = Kit(Float64, Int32, Boolean, Fmi3Causality, Fmi3Variability, Fmi3Initial, ("get_float64", "set_float64"))
+FMI3 = Kit(ranged(Float64), ranged(Int32), Boolean, Fmi3Causality, Fmi3Variability, Fmi3Initial, ("get_float64", "set_float64"))
 """The FMI 3.0 variable registration (pythonfmu3)."""
 
 

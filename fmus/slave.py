@@ -39,18 +39,45 @@ from types import TracebackType
 from typing import Any, Callable, NamedTuple, Sequence
 
 from fmus.integrate import Dynamics, rk4
-from fmus.validation import FINITE, POSITIVE, check
+from fmus.validation import FINITE, POSITIVE, Interval, check
 
-__all__ = ["Var", "Kit", "Status", "HOST_CHANNEL", "log_error", "guard", "check_finite", "keep_state",
+__all__ = ["Var", "Kit", "ranged", "Status", "HOST_CHANNEL", "log_error", "guard", "check_finite", "keep_state",
            "PlantAdapter"]
 
 
 class Var(NamedTuple):
-    """Name, unit and description of one FMU variable."""
+    """Name, unit and description of one FMU variable, and the values it accepts (None: any of its type)."""
 
     name: str
     unit: str
     description: str
+    valid: Interval | None = None
+
+
+def ranged(base: type, element: str | None = None) -> type:
+    """``base`` (a package's variable class) taking ``minimum=`` and ``maximum=``, written as min and max.
+
+    pythonfmu 0.7 and pythonfmu3 0.3 write neither. ``element``: the child that carries them
+    (FMI 2.0: ``"Real"``, ``"Integer"``); None: the variable's own element (FMI 3.0). Written
+    with repr, so an open bound's next double (:meth:`controllers.parameters.Interval.bounds`)
+    survives the model description exactly.
+    """
+    class Ranged(base):
+        def __init__(self, name: str, minimum: float | int | None = None, maximum: float | int | None = None,
+                     **kwargs: Any) -> None:
+            super().__init__(name, **kwargs)
+            self.minimum, self.maximum = minimum, maximum
+
+        def to_xml(self):
+            node = super().to_xml()
+            target = node if element is None else node.find(element)
+            for key, value in (("min", self.minimum), ("max", self.maximum)):
+                if value is not None:
+                    target.set(key, repr(value))
+            return node
+
+    Ranged.__name__ = Ranged.__qualname__ = f"Ranged{base.__name__}"
+    return Ranged
 
 
 _CAUSALITIES = ("parameter", "calculatedParameter", "input", "output")
@@ -83,7 +110,10 @@ class Kit:
         self._real_methods = real_methods
 
     def _register(self, slave: Any, kind: str, name: str, causality: str, start: Any, description: str,
-                  getter: Callable[[], Any] | None, **extra: Any) -> None:
+                  getter: Callable[[], Any] | None, valid: Interval | None = None, **extra: Any) -> None:
+        if valid is not None:
+            low, high = valid.bounds(integer=kind == "integer")
+            extra |= {"minimum": low, "maximum": high}
         if causality not in _CAUSALITIES:
             raise ValueError(f"causality of {name}: expected one of {', '.join(_CAUSALITIES)}, "
                              f"received {causality!r}")
@@ -116,7 +146,7 @@ class Kit:
         setattr(slave, set_name, access.set)
 
     def real(self, slave: Any, name: str, causality: str, start: float, unit: str, description: str,
-             *, getter: Callable[[], float] | None = None) -> None:
+             *, getter: Callable[[], float] | None = None, valid: Interval | None = None) -> None:
         """Register the Real variable ``name`` with a unit; its value lives in ``slave.<name>``.
 
         Args:
@@ -128,10 +158,12 @@ class Kit:
             description: one line for the model description.
             getter: for outputs and calculated parameters: compute the value instead of keeping
                 an attribute.
+            valid: the values accepted, written as min and max (an open bound as the next double inside).
         """
-        self._register(slave, "real", name, causality, float(start), description, getter, unit=unit)
+        self._register(slave, "real", name, causality, float(start), description, getter, valid, unit=unit)
 
-    def integer(self, slave: Any, name: str, causality: str, start: int, description: str) -> None:
+    def integer(self, slave: Any, name: str, causality: str, start: int, description: str,
+                valid: Interval | None = None) -> None:
         """Register the Integer variable ``name`` (no unit); value in ``slave.<name>``.
 
         Args:
@@ -140,10 +172,11 @@ class Kit:
             causality: as for :meth:`real`; inputs and outputs are discrete.
             start: initial value.
             description: one line for the model description.
+            valid: the values accepted, written as min and max.
         """
         if isinstance(start, bool) or not isinstance(start, int):
             raise TypeError(f"start of {name}: expected an int, received {start!r}")
-        self._register(slave, "integer", name, causality, start, description, None)
+        self._register(slave, "integer", name, causality, start, description, None, valid)
 
     def boolean(self, slave: Any, name: str, causality: str, start: bool, description: str) -> None:
         """Register the Boolean variable ``name`` (no unit); value in ``slave.<name>``.
@@ -383,7 +416,7 @@ class PlantAdapter:
             real(slave, v.name, "output", 0.0, v.unit, v.description,
                  getter=lambda i=i: getattr(slave, self._initial[i]) if self._state is None else self._state[i])
         for v in params:
-            real(slave, v.name, "parameter", defaults[v.name], v.unit, v.description)
+            real(slave, v.name, "parameter", defaults[v.name], v.unit, v.description, valid=v.valid)
         for name, v in zip(self._initial, states):
             real(slave, name, "parameter", 0.0, v.unit, f"initial value of {v.name}: {v.description}")
         real(slave, "max_substep", "parameter", max_substep, "s", "longest RK4 substep within a communication step")

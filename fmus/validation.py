@@ -1,46 +1,16 @@
-"""Range checks for plant parameters, shared by every parameter dataclass."""
+"""Range checks for plant parameters, shared by every parameter dataclass (:class:`Interval`: controllers.parameters)."""
 
 from __future__ import annotations
 
-import math
 import numbers
-from dataclasses import dataclass
 from typing import Any, Mapping
+
+from controllers.parameters import ANY, NON_NEGATIVE, POSITIVE, Interval
 
 __all__ = ["ParameterError", "Interval", "POSITIVE", "NON_NEGATIVE", "FINITE", "check", "check_fields"]
 
 
-@dataclass(frozen=True)
-class Interval:
-    """A range of finite reals; an infinite bound is always open.
-
-    Attributes:
-        low: lower bound.
-        high: upper bound.
-        low_open: whether ``low`` itself is excluded.
-        high_open: whether ``high`` itself is excluded.
-    """
-
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = True
-    high_open: bool = True
-
-    def __contains__(self, value: float) -> bool:
-        # isfinite first: NaN fails every comparison and inf is never a valid parameter.
-        if not math.isfinite(value):
-            return False
-        above = value > self.low if self.low_open else value >= self.low
-        below = value < self.high if self.high_open else value <= self.high
-        return above and below
-
-    def __str__(self) -> str:
-        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
-
-
-POSITIVE = Interval(low=0.0)
-NON_NEGATIVE = Interval(low=0.0, low_open=False)
-FINITE = Interval()
+FINITE = ANY
 
 
 class ParameterError(ValueError):

@@ -1,0 +1,354 @@
+"""The designed laws' runtime: the two-level sliding law on the regular form (4)-(5) of any plant of class (3).
+
+A plant made by ``controllers.design`` brings only what is plant-specific, as a generated
+module of straight-line functions and data (docs/designer.md, "What is generated"): ``psi``,
+``stage1``, ``stage2``, ``stage3``, ``linearisation``, the parameter declarations
+``PARAMETERS`` and the default gains ``GAINS``. Everything else is here, once: the order in
+which the stages are called, the fixed-time functions between them (:mod:`controllers.fixed_time`),
+the reaching law, the solution for z'' and the input, saturation, the RBF estimator with
+conditional integration (its weights held while the input saturates, as the hand-written
+cart-pendulum law does), the linear SMC, the LQR, the parameter tables with their checks and
+the quadrature of psi where it has no closed form. The native C runtime mirrors these
+functions one for one.
+
+Sliding chain, for a plant module ``laws`` with parameters ``params`` (its nominal model):
+
+    xi = y - y*,  varpi = xi' + phi_1(xi),  Upsilon_1 = v - y*''/Phi_0 + varpi,
+    Upsilon_2 = Upsilon_1' + phi_2(Upsilon_1),  Upsilon_2' = a + (b + d) z''
+
+and the law asks Upsilon_2' = reaching(Upsilon_2): z'' = (reaching - a)/b (the paper's
+form (52); ``exact``: divided by b + d), U = (z'' - Fbar_n)/Gbar_n (5), saturated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import lru_cache
+from types import ModuleType
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+from .errors import require
+from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
+from .parameters import (NON_NEGATIVE, POSITIVE, Interval, Parameter, check_value, fixed_time_gains,
+                         fixed_time_parameters, reaching_gains, reaching_parameters, resolve, table_of)
+from .rbf import RBFEstimator, RBFSettings
+from .reference import Reference
+
+__all__ = ["QUADRATURE_NODES", "KINDS", "saturate", "lqr_gain", "gauss_legendre", "parameter_type", "model",
+           "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables",
+           "parameters", "law", "per_second"]
+
+QUADRATURE_NODES = 5
+"""Gauss-Legendre points per panel of :func:`gauss_legendre` (the designer's error bound assumes it)."""
+_NODES, _WEIGHTS = (tuple(float(v) for v in a) for a in np.polynomial.legendre.leggauss(QUADRATURE_NODES))
+
+KINDS = ("nstsmc", "smc", "lqr")
+"""The controller kinds of every designed plant."""
+
+Manifold = Callable[[float], PhiValue]
+
+
+def saturate(value: float, limit: float) -> float:
+    """Clip to [-limit, limit]; limit <= 0 means no limit."""
+    if limit <= 0.0:
+        return value
+    return min(max(value, -limit), limit)
+
+
+def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """K of u = -K x minimising int x'Qx + u'Ru, from the stable subspace of the Hamiltonian.
+
+    Written here (not scipy.linalg.solve_continuous_are) so the controller FMUs need numpy only.
+    """
+    r_inv = np.linalg.inv(r)
+    n = a.shape[0]
+    hamiltonian = np.block([[a, -b @ r_inv @ b.T], [-q, -a.T]])
+    values, vectors = np.linalg.eig(hamiltonian)
+    stable = vectors[:, values.real < 0.0]
+    if stable.shape[1] != n:
+        raise ValueError(f"LQR: expected {n} stable Hamiltonian eigenvalues, found {stable.shape[1]} "
+                         "(is (A, B) stabilisable and Q >= 0?)")
+    p = np.real(stable[n:] @ np.linalg.inv(stable[:n]))
+    return r_inv @ b.T @ p
+
+
+def gauss_legendre(rate: Callable[[float, Any], float], start: float, end: float, panels: int, params: Any) -> float:
+    """The integral of ``rate(s, params)`` from ``start`` to ``end``: ``panels`` equal panels of 5-point Gauss-Legendre.
+
+    psi_1 where sympy finds no antiderivative: the designer picks ``panels`` so that the
+    classical remainder bound stays below 1e-12 of psi_1's scale (docs/designer.md, step 2).
+    """
+    h = (end - start) / panels
+    total = 0.0
+    for k in range(panels):
+        mid = start + (k + 0.5) * h
+        total += sum(w * rate(mid + 0.5 * h * x, params) for x, w in zip(_NODES, _WEIGHTS))
+    return 0.5 * h * total
+
+
+def parameter_type(name: str, declarations: Mapping[str, Parameter]) -> type:
+    """A frozen dataclass ``name`` with one float field per declaration (its default), checked when built.
+
+    Raises (when an instance is built):
+        GainError: (a ValueError) naming the first parameter outside its declared range.
+    """
+    def __post_init__(self: Any) -> None:
+        for field, par in declarations.items():
+            check_value(field, getattr(self, field), par.valid)
+
+    fields = [(field, float, dataclasses.field(default=par.default)) for field, par in declarations.items()]
+    return dataclasses.make_dataclass(name, fields, frozen=True, namespace={"__post_init__": __post_init__})
+
+
+@lru_cache(maxsize=None)
+def _model_type(laws: ModuleType) -> type:
+    return parameter_type(f"{laws.NAME}Model", laws.PARAMETERS)
+
+
+def model(laws: ModuleType, **values: float) -> Any:
+    """The nominal model of the plant ``laws`` (its ``PARAMETERS``, defaults for those not given), checked."""
+    return _model_type(laws)(**values)
+
+
+class SlidingOutput(NamedTuple):
+    """One sample of a sliding law on the regular form."""
+
+    u: float  # the input, after saturation
+    y: float  # (4)
+    xi: float  # (6)
+    dxi: float  # (7)
+    varpi: float  # (8)
+    ups1: float  # (13)
+    dups1: float  # Upsilon_1' (49')
+    e: float  # E: xi'' = Phi (Upsilon_1 - varpi) + E on the nominal model
+    ups2: float  # (15)
+    reaching: float  # the Upsilon_2' asked for (17)
+    b: float  # coefficient of z'' the law divides by (52)
+    d: float  # coefficient of z'' the paper's form leaves out: Upsilon_2' - reaching = d z''
+    zdd: float  # the z'' the law asks for (18), (52)
+    fbar_n: float  # (5), nominal
+    gbar_n: float  # (5), nominal
+    f_hat: float  # the Fbar_n the input was computed with: nominal, or the RBF estimate (29)
+    g_hat: float  # the Gbar_n the input was computed with
+
+
+class SlidingLaw:
+    """A two-level sliding law on the regular form of ``laws``; ``step`` has the in-process loop's signature.
+
+    With an ``estimator`` (29)-(39), Fbar_n and Gbar_n in the last line of the law are its
+    estimates on (z, z'), and its weights adapt with Upsilon_2 through the gain b, as (39),
+    only while the law's own input is applied: under ``u_max``, Upsilon_2 leaves the reaching
+    law because of the limit, not of a model error, and adapting on it winds the estimate up
+    (docs/paper-reproduction.md, saturation). Held weights: conditional integration.
+
+    Args:
+        laws: the plant's generated module.
+        params: its nominal model (:func:`model`).
+        reference: y*(t).
+        manifold: phi_1 with its derivatives.
+        attractor: phi_2 with its derivatives.
+        reaching: Upsilon_2 -> the Upsilon_2' asked for.
+        u_max: input limit |u| <= u_max; 0: none.
+        exact: divide by b + d (singular where it vanishes) instead of b (the paper's (52)).
+        estimator: the RBF estimator, or None for the nominal model.
+    """
+
+    def __init__(self, laws: ModuleType, params: Any, reference: Reference, manifold: Manifold, attractor: Manifold,
+                 reaching: Callable[[float], float], u_max: float = 0.0, exact: bool = False,
+                 estimator: RBFEstimator | None = None) -> None:
+        require(f"{laws.INPUT[0]}_max", u_max, u_max >= 0.0, ">= 0 (0: no saturation)")
+        self.laws, self.params, self.reference, self.u_max, self.exact = laws, params, reference, u_max, exact
+        self.manifold, self.attractor, self.reaching, self.estimator = manifold, attractor, reaching, estimator
+
+    def step(self, t: float, state: Sequence[float], dt: float) -> SlidingOutput:
+        """Sample the state at t; the input is held over [t, t + dt]; the estimator (if any) adapts."""
+        laws, params = self.laws, self.params
+        r = self.reference.derivatives(t)
+        psi = laws.psi(state[2], params)
+        y, xi, dxi = laws.stage1(state, r, params, psi)
+        p1 = self.manifold(xi)
+        varpi, ups1 = laws.stage2(state, r, params, dxi, p1)
+        p2 = self.attractor(ups1)
+        dups1, e, ups2, a, b, d, fbar_n, gbar_n = laws.stage3(state, r, params, dxi, p1, p2)
+        wanted = self.reaching(ups2)  # (17), (51)
+        zdd = (wanted - a) / (b + d if self.exact else b)  # (18), (52): the z'' that makes (17) hold
+        f_hat, g_hat = fbar_n, gbar_n
+        estimator = self.estimator
+        if estimator is not None:
+            h = estimator.features((state[2], state[3]))
+            f_hat, g_hat = estimator.estimate(h, fbar_n, gbar_n)
+        asked = (zdd - f_hat) / g_hat  # (5): z'' = Fbar_n + Gbar_n U
+        u = saturate(asked, self.u_max)
+        if estimator is not None and u == asked:
+            estimator.update(h, ups2, b, u, dt)  # (39), with the input applied
+        return SlidingOutput(u, y, xi, dxi, varpi, ups1, dups1, e, ups2, wanted, b, d, zdd, fbar_n, gbar_n, f_hat,
+                             g_hat)
+
+
+def nstsmc(laws: ModuleType, params: Any, reference: Reference, manifold: FixedTimeGains, attractor: FixedTimeGains,
+           reaching: ReachingGains, u_max: float = 0.0, exact: bool = False,
+           rbf: RBFSettings | None = None) -> SlidingLaw:
+    """The paper's fixed-time NSTSMC (8)-(17) for the plant ``laws``; with ``rbf``, the RBF estimator (29)-(39) on (z, z')."""
+    return SlidingLaw(laws, params, reference, lambda s: phi(s, manifold), lambda s: phi(s, attractor),
+                      lambda s: reaching_law(s, reaching), u_max, exact,
+                      RBFEstimator(rbf) if rbf is not None else None)
+
+
+def linear_smc(laws: ModuleType, params: Any, reference: Reference, lambda1: float, lambda2: float, k: float, q: float,
+               boundary: float, u_max: float = 0.0) -> SlidingLaw:
+    """Linear SMC on the same chain: phi_1 = lambda1 s, phi_2 = lambda2 s,
+    Upsilon_2' = -k sat(Upsilon_2 / boundary) - q Upsilon_2 (boundary layer of half-width ``boundary``)."""
+    for name, value in (("lambda1", lambda1), ("lambda2", lambda2), ("k", k), ("boundary", boundary)):
+        require(name, value, value > 0.0, "> 0")
+    require("q", q, q >= 0.0, ">= 0")
+    return SlidingLaw(laws, params, reference, lambda s: PhiValue(lambda1 * s, lambda1, 0.0),
+                      lambda s: PhiValue(lambda2 * s, lambda2, 0.0),
+                      lambda s: -k * saturate(s / boundary, 1.0) - q * s, u_max)
+
+
+class LQROutput(NamedTuple):
+    """One sample of the LQR."""
+
+    u: float  # the input, after saturation
+    error: float  # q_1 - y*
+
+
+class LQRController:
+    """LQR on the linearisation at the equilibrium: U = U* - K e, e = (q1 - y*, q1' - y*', qn - qn*, qn'),
+    Q = diag(q), R = r."""
+
+    def __init__(self, laws: ModuleType, params: Any, reference: Reference, q: Sequence[float], r: float,
+                 u_max: float = 0.0) -> None:
+        rates = [name for name, rate, _, _ in laws.COORDINATES for name in (name, rate)]
+        if len(q) != 4:
+            raise ValueError(f"LQR state weights: expected 4 (one per state {', '.join(rates)}), received {len(q)}")
+        for name, value in zip(rates, q):
+            require(f"q_{name}", value, value >= 0.0, ">= 0")
+        require(f"r_{laws.INPUT[0]}", r, r > 0.0, "> 0")
+        require(f"{laws.INPUT[0]}_max", u_max, u_max >= 0.0, ">= 0 (0: no saturation)")
+        a, b, u_eq = laws.linearisation(params)
+        self.reference, self.u_max, self.u_eq = reference, u_max, float(u_eq)
+        self.target = laws.EQUILIBRIUM[2]
+        self.gain = tuple(float(k) for k in lqr_gain(np.array(a, dtype=float).reshape(4, 4),
+                                                     np.array(b, dtype=float).reshape(4, 1), np.diag(q),
+                                                     np.array([[r]]))[0])
+
+    def step(self, t: float, state: Sequence[float], dt: float) -> LQROutput:
+        """Sample the state at t; the input is held over [t, t + dt]."""
+        q1, q1d, qn, qnd = state
+        r0, r1, *_ = self.reference.derivatives(t)
+        k1, k2, k3, k4 = self.gain
+        e0 = q1 - r0
+        u = self.u_eq - (k1 * e0 + k2 * (q1d - r1) + k3 * (qn - self.target) + k4 * qnd)
+        return LQROutput(saturate(u, self.u_max), e0)
+
+
+def per_second(unit: str, power: int = 1) -> str:
+    """``unit``/s^power as the FMUs write units: ``m`` -> ``m/s``, ``1`` -> ``1/s``, ``rad`` (2) -> ``rad/s2``."""
+    suffix = "s" if power == 1 else f"s{power}"
+    return f"1/{suffix}" if unit == "1" else f"{unit}/{suffix}"
+
+
+_SHAPE = Interval(0.0, 2.0, low_open=False, high_open=False)
+_G_LOW = Interval(0.0, 1.0, high_open=False)
+_G_HIGH = Interval(low=1.0, low_open=False)
+_NODES_RANGE = Interval(low=1.0, low_open=False)
+
+
+@lru_cache(maxsize=None)
+def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
+    """The controller FMUs' parameter tables of the plant ``laws``, defaults from its ``GAINS`` and ``REFERENCE``.
+
+    Every kind has the nominal model (``<parameter>_nom``, declared as the plant's parameter),
+    the reference and the input limit; then its own gains.
+    """
+    (q1, q1d, q1_unit, _), (z, zd, z_unit, _) = laws.COORDINATES
+    u, u_unit, _ = laws.INPUT
+    y_unit = q1_unit
+    gains, ref = laws.GAINS, laws.REFERENCE
+    common = {f"{name}_nom": par._replace(description=f"nominal {par.description} of the controller's model")
+              for name, par in laws.PARAMETERS.items()}
+    common |= {
+        "y_ref": Parameter(ref["y_ref"], y_unit, f"reference y* of the output y = {q1} - psi_1({z}) (4): constant part"),
+        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)", _SHAPE),
+        "ref_amplitude": Parameter(ref["ref_amplitude"], y_unit, "sine amplitude or smooth-step height"),
+        "ref_period": Parameter(ref["ref_period"], "s", "sine period or smooth-step duration, > 0", POSITIVE),
+        "ref_start": Parameter(ref["ref_start"], "s", "time at which the sine or the step begins"),
+        f"{u}_max": Parameter(0.0, u_unit, f"input saturation |{u}| <= {u}_max; 0: none", NON_NEGATIVE),
+    }
+
+    def fixed_time(suffix: str, what: str, values: Mapping[str, float]) -> dict[str, Parameter]:
+        rows = fixed_time_parameters(suffix, what, values["alpha"], values["beta"])
+        return {k: row._replace(default=values[k.removesuffix(suffix)]) for k, row in rows.items()}
+
+    r = gains["reaching"]
+    reaching = {k: row._replace(default={"mu_bar": r["mu"], "eta_bar": r["eta"]}.get(k, row.default))
+                for k, row in reaching_parameters("", "reaching law (17)", r["alpha"], r["beta"]).items()}
+    rbf = gains["rbf"]
+    rbf_rows = {
+        "rbf_on": Parameter(rbf["on"], "", "RBF estimator of Fbar_n, Gbar_n (29) (off: nominal model only)"),
+        "rbf_nodes": Parameter(rbf["nodes"], "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all", _NODES_RANGE),
+        f"rbf_span_{z}": Parameter(rbf["spans"][0], z_unit, f"RBF centres span [-span, span] in {z}", POSITIVE),
+        f"rbf_span_{zd}": Parameter(rbf["spans"][1], per_second(z_unit), f"RBF centres span [-span, span] in {zd}",
+                                    POSITIVE),
+        "rbf_width": Parameter(rbf["width"], "1", "Gaussian width b_j in span units (30)", POSITIVE),
+        "rbf_gamma_f": Parameter(rbf["gamma_f"], "1", "adaptation rate of W_F (39)", NON_NEGATIVE),
+        "rbf_gamma_g": Parameter(rbf["gamma_g"], "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_n",
+                                 NON_NEGATIVE),
+        "rbf_sigma": Parameter(rbf["sigma"], "1/s", "sigma-modification leakage", NON_NEGATIVE),
+        "rbf_w_max": Parameter(rbf["w_max"], "1", "bound on the norm of each weight vector (projection)", POSITIVE),
+        "rbf_g_low": Parameter(rbf["g_low"], "1", "lower bound of Ghat / Gbar_n nominal, in (0, 1]", _G_LOW),
+        "rbf_g_high": Parameter(rbf["g_high"], "1", "upper bound of Ghat / Gbar_n nominal, >= 1", _G_HIGH),
+    }
+    s = gains["smc"]
+    states = ((q1, q1_unit), (q1d, per_second(q1_unit)), (z, z_unit), (zd, per_second(z_unit)))
+    lqr = {f"q_{name}": Parameter(w, f"1/({unit})2" if unit != "1" else "1", f"LQR state weight on {name} - {name}*",
+                                  NON_NEGATIVE)
+           for (name, unit), w in zip(states, gains["lqr"]["q"])}
+    lqr[f"r_{u}"] = Parameter(gains["lqr"]["r"], f"1/({u_unit})2", f"LQR input weight on {u}, > 0", POSITIVE)
+    return {
+        "nstsmc": {**common, **fixed_time("1", "manifold varpi (8)", gains["manifold"]),
+                   **fixed_time("2", "attractor Upsilon_2 (15)", gains["attractor"]), **reaching, **rbf_rows},
+        "smc": {**common,
+                "lambda1": Parameter(s["lambda1"], "1/s", "linear manifold varpi = xi' + lambda1 xi, > 0", POSITIVE),
+                "lambda2": Parameter(s["lambda2"], "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0",
+                                     POSITIVE),
+                "k": Parameter(s["k"], "1/s2", "switching gain of the saturated reaching law, > 0", POSITIVE),
+                "q": Parameter(s["q"], "1/s", "proportional gain of the reaching law, >= 0", NON_NEGATIVE),
+                "boundary": Parameter(s["boundary"], "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0",
+                                      POSITIVE)},
+        "lqr": {**common, **lqr},
+    }
+
+
+def parameters(laws: ModuleType, kind: str) -> dict[str, Parameter]:
+    """The parameter table of one controller kind (``nstsmc``, ``smc``, ``lqr``) of the plant ``laws``."""
+    return table_of(tables(laws), kind)
+
+
+def law(laws: ModuleType, kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
+    """Build a controller of ``kind`` for the plant ``laws`` from parameter values (defaults for those not given).
+
+    Raises:
+        GainError: an unknown kind or parameter name, or a value outside its declared range
+            (named as the FMU parameter).
+    """
+    p = resolve(tables(laws), kind, values)
+    params = model(laws, **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})
+    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    (q1, q1d, _, _), (z, zd, _, _) = laws.COORDINATES
+    u = laws.INPUT[0]
+    u_max = p[f"{u}_max"]
+    if kind == "nstsmc":
+        rbf = RBFSettings(spans=(p[f"rbf_span_{z}"], p[f"rbf_span_{zd}"]), nodes=p["rbf_nodes"], width=p["rbf_width"],
+                          gamma_f=p["rbf_gamma_f"], gamma_g=p["rbf_gamma_g"], sigma=p["rbf_sigma"],
+                          w_max=p["rbf_w_max"], g_low=p["rbf_g_low"], g_high=p["rbf_g_high"]) if p["rbf_on"] else None
+        return nstsmc(laws, params, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""),
+                      u_max, rbf=rbf)
+    if kind == "smc":
+        return linear_smc(laws, params, reference, p["lambda1"], p["lambda2"], p["k"], p["q"], p["boundary"], u_max)
+    weights = tuple(p[f"q_{name}"] for name in (q1, q1d, z, zd))
+    return LQRController(laws, params, reference, weights, p[f"r_{u}"], u_max)
