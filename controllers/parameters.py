@@ -18,7 +18,7 @@ from typing import Mapping, NamedTuple
 from .errors import GainError
 from .fixed_time import FixedTimeGains, ReachingGains
 
-__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "Parameter", "check_value", "table_of", "resolve",
+__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "REFERENCE_SHAPES", "G_LOW", "Parameter", "check_value", "table_of", "resolve",
            "fixed_time_parameters", "reaching_parameters", "fixed_time_gains", "reaching_gains"]
 
 
@@ -71,6 +71,11 @@ ANY = Interval()
 """Every finite real."""
 POSITIVE = Interval(low=0.0)
 NON_NEGATIVE = Interval(low=0.0, low_open=False)
+AT_LEAST_ONE = Interval(low=1.0, low_open=False)
+REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
+"""The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
+G_LOW = Interval(0.0, 1.0, high_open=False)
+"""The RBF estimator's ``rbf_g_low``, (0, 1]."""
 
 _ABOVE_ONE = Interval(low=1.0)
 _UNIT = Interval(0.0, 1.0)  # the open unit interval

@@ -23,7 +23,6 @@ form (52); ``exact``: divided by b + d), U = (z'' - Fbar_n)/Gbar_n (5), saturate
 from __future__ import annotations
 
 import dataclasses
-import math
 from functools import lru_cache
 from types import ModuleType
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
@@ -32,8 +31,8 @@ import numpy as np
 
 from .errors import require
 from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
-from .parameters import (NON_NEGATIVE, POSITIVE, Interval, Parameter, check_value, fixed_time_gains,
-                         fixed_time_parameters, reaching_gains, reaching_parameters, resolve, table_of)
+from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value,
+                         fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters, resolve, table_of)
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
 
@@ -252,12 +251,6 @@ def per_second(unit: str, power: int = 1) -> str:
     return f"1/{suffix}" if unit == "1" else f"{unit}/{suffix}"
 
 
-_SHAPE = Interval(0.0, 2.0, low_open=False, high_open=False)
-_G_LOW = Interval(0.0, 1.0, high_open=False)
-_G_HIGH = Interval(low=1.0, low_open=False)
-_NODES_RANGE = Interval(low=1.0, low_open=False)
-
-
 @lru_cache(maxsize=None)
 def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
     """The controller FMUs' parameter tables of the plant ``laws``, defaults from its ``GAINS`` and ``REFERENCE``.
@@ -273,7 +266,7 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
               for name, par in laws.PARAMETERS.items()}
     common |= {
         "y_ref": Parameter(ref["y_ref"], y_unit, f"reference y* of the output y = {q1} - psi_1({z}) (4): constant part"),
-        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)", _SHAPE),
+        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)", REFERENCE_SHAPES),
         "ref_amplitude": Parameter(ref["ref_amplitude"], y_unit, "sine amplitude or smooth-step height"),
         "ref_period": Parameter(ref["ref_period"], "s", "sine period or smooth-step duration, > 0", POSITIVE),
         "ref_start": Parameter(ref["ref_start"], "s", "time at which the sine or the step begins"),
@@ -290,7 +283,7 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
     rbf = gains["rbf"]
     rbf_rows = {
         "rbf_on": Parameter(rbf["on"], "", "RBF estimator of Fbar_n, Gbar_n (29) (off: nominal model only)"),
-        "rbf_nodes": Parameter(rbf["nodes"], "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all", _NODES_RANGE),
+        "rbf_nodes": Parameter(rbf["nodes"], "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all", AT_LEAST_ONE),
         f"rbf_span_{z}": Parameter(rbf["spans"][0], z_unit, f"RBF centres span [-span, span] in {z}", POSITIVE),
         f"rbf_span_{zd}": Parameter(rbf["spans"][1], per_second(z_unit), f"RBF centres span [-span, span] in {zd}",
                                     POSITIVE),
@@ -300,8 +293,8 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
                                  NON_NEGATIVE),
         "rbf_sigma": Parameter(rbf["sigma"], "1/s", "sigma-modification leakage", NON_NEGATIVE),
         "rbf_w_max": Parameter(rbf["w_max"], "1", "bound on the norm of each weight vector (projection)", POSITIVE),
-        "rbf_g_low": Parameter(rbf["g_low"], "1", "lower bound of Ghat / Gbar_n nominal, in (0, 1]", _G_LOW),
-        "rbf_g_high": Parameter(rbf["g_high"], "1", "upper bound of Ghat / Gbar_n nominal, >= 1", _G_HIGH),
+        "rbf_g_low": Parameter(rbf["g_low"], "1", "lower bound of Ghat / Gbar_n nominal, in (0, 1]", G_LOW),
+        "rbf_g_high": Parameter(rbf["g_high"], "1", "upper bound of Ghat / Gbar_n nominal, >= 1", AT_LEAST_ONE),
     }
     s = gains["smc"]
     states = ((q1, q1_unit), (q1d, per_second(q1_unit)), (z, z_unit), (zd, per_second(z_unit)))

@@ -20,6 +20,7 @@ from typing import Any
 
 from fmus.sensor import Sensor, SensorParams
 from fmus.slave import Kit, guard, keep_state
+from fmus.validation import NON_NEGATIVE
 
 __all__ = ["CHANNELS", "SensorAdapter"]
 
@@ -49,15 +50,16 @@ class SensorAdapter:
                      getter=lambda i=i: 0.0 if self._out is None else self._out[i - 1])
         for i in channels:
             kit.real(slave, f"sigma{i}", "parameter", 0.0, "1",
-                     f"standard deviation of channel {i}'s Gaussian noise, in u{i}'s unit, >= 0")
+                     f"standard deviation of channel {i}'s Gaussian noise, in u{i}'s unit, >= 0", valid=NON_NEGATIVE)
         for i in channels:
             kit.real(slave, f"quantum{i}", "parameter", 0.0, "1",
-                     f"quantisation step of channel {i}, in u{i}'s unit, >= 0 (0: none)")
+                     f"quantisation step of channel {i}, in u{i}'s unit, >= 0 (0: none)", valid=NON_NEGATIVE)
         for i in channels:
             kit.real(slave, f"tau{i}", "parameter", 0.0, "s",
-                     f"time constant of channel {i}'s first-order low-pass filter, >= 0 (0: none)")
-        kit.integer(slave, "delay_steps", "parameter", 0, "delay of every channel in whole communication steps, >= 0")
-        kit.integer(slave, "seed", "parameter", 0, "seed of the noise generator (numpy PCG64), >= 0")
+                     f"time constant of channel {i}'s first-order low-pass filter, >= 0 (0: none)", valid=NON_NEGATIVE)
+        kit.integer(slave, "delay_steps", "parameter", 0, "delay of every channel in whole communication steps, >= 0",
+                    NON_NEGATIVE)
+        kit.integer(slave, "seed", "parameter", 0, "seed of the noise generator (numpy PCG64), >= 0", NON_NEGATIVE)
         keep_state(slave, self, ("_sensor", "_out"))
         kit.fast_reals(slave)
 

@@ -19,6 +19,7 @@ from controllers.cart_pendulum import CartPendulumModel, LQRController
 from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
 from controllers.design.derivation import R
+from controllers import regular_form as rf
 from fmus.inprocess import simulate_closed_loop
 from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 from pathlib import Path
@@ -39,6 +40,11 @@ def design(tmp_path_factory):
     der = derive(plant)
     plant_path, law_path = write_modules(der, tmp_path_factory.mktemp("generated"))
     return plant, der, import_generated(plant_path), import_generated(law_path)
+
+
+def plant_params(laws, *values, **named):
+    """The generated plant's parameters: its declarations (PARAMETERS) made a checked dataclass by the runtime."""
+    return rf.parameter_type("Params", laws.PARAMETERS)(*values, **named)
 
 
 def random_states(n, seed):
@@ -63,8 +69,8 @@ def test_form_3_is_the_papers_42(design):
 
 @pytest.mark.parametrize("state", random_states(25, seed=3))
 def test_generated_plant_is_the_hand_written_one_with_friction(design, state):
-    _, _, plant, _ = design
-    ours = plant.CartPendulumParams(friction_cart=0.7, friction_pivot=0.05)
+    _, _, plant, laws = design
+    ours = plant_params(laws, friction_cart=0.7, friction_pivot=0.05)
     theirs = CartPendulumParams(friction_cart=0.7, friction_pivot=0.05)
     for force in (-40.0, 0.0, 25.0):
         np.testing.assert_allclose(plant.dynamics(0.0, state, force, ours), dynamics(0.0, state, force, theirs),
@@ -106,13 +112,13 @@ def run_hand(kind, reference=Reference(), n_steps=8000):
 @pytest.mark.parametrize("kind", ["nstsmc", "smc", "lqr"])
 def test_generated_law_gives_the_hand_written_force_along_a_run(design, kind):
     plant, _, _, laws = design
-    model = laws.CartPendulumModel()
+    model = rf.model(laws)
     g = plant.gains
     law = {
-        "nstsmc": lambda: laws.nstsmc(model, plant.reference, g.manifold, g.attractor, g.reaching),
-        "smc": lambda: laws.linear_smc(model, plant.reference, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q,
-                                       g.smc.boundary),
-        "lqr": lambda: laws.LQRController(model, plant.reference, g.lqr.q, g.lqr.r),
+        "nstsmc": lambda: rf.nstsmc(laws, model, plant.reference, g.manifold, g.attractor, g.reaching),
+        "smc": lambda: rf.linear_smc(laws, model, plant.reference, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q,
+                                     g.smc.boundary),
+        "lqr": lambda: rf.LQRController(laws, model, plant.reference, g.lqr.q, g.lqr.r),
     }[kind]()
     run = run_hand(kind)
     ours = np.array([law.step(t, s, STEP).u for t, s in zip(run.time[:-1], run.states[:-1])])
@@ -123,10 +129,11 @@ def test_generated_law_gives_the_hand_written_force_along_a_run(design, kind):
 
 def test_lqr_linearisation_is_the_hand_written_one(design):
     _, _, _, laws = design
-    a, b = laws.linearisation(laws.CartPendulumModel())
+    a, b, u_eq = laws.linearisation(rf.model(laws))
     a_hand, b_hand = LQRController.linearisation(CartPendulumModel())
-    np.testing.assert_allclose(a, a_hand, rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(b, b_hand, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(np.reshape(a, (4, 4)), a_hand, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(np.reshape(b, (4, 1)), b_hand, rtol=1e-14, atol=1e-15)
+    assert u_eq == 0.0
 
 
 def flow_derivative(fn, t, state, u, plant, params):
@@ -147,15 +154,15 @@ def test_tracking_chain_leaves_exactly_the_documented_terms(design, friction, fo
     # Upsilon_1' = dups1 (no input in it), xi'' = Phi (Upsilon_1 - varpi) + E with
     # E = (Phi/Phi_0 - 1) y*'' + W, and Upsilon_2' - reaching = d z''.
     plant, der, gen_plant, laws = design
-    params = gen_plant.CartPendulumParams(*plant_values(plant, friction))
-    model = laws.CartPendulumModel(*plant_values(plant, friction))
+    params = plant_params(laws, *plant_values(plant, friction))
+    model = rf.model(laws, **dict(zip(laws.PARAMETERS, plant_values(plant, friction))))
     values = {p.symbol: v for p, v in zip(plant.parameters, plant_values(plant, friction))}
     gain = sp.lambdify(der.state, der.phi_gain.subs(values))  # Phi(q, q'), from sympy: a second route
     g = plant.gains
     if form == "paper":
-        law = laws.nstsmc(model, TRACKING, g.manifold, g.attractor, g.reaching)
+        law = rf.nstsmc(laws, model, TRACKING, g.manifold, g.attractor, g.reaching)
     else:
-        law = laws.linear_smc(model, TRACKING, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q, g.smc.boundary)
+        law = rf.linear_smc(laws, model, TRACKING, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q, g.smc.boundary)
     run = simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, params, (0.5, 0.0, 0.3, 0.0),
                                step_size=STEP, n_steps=3000, max_substep=STEP)
     assert np.max(np.abs(run.states[:, 2])) < 1.2  # the checks run inside the operating region
@@ -193,8 +200,8 @@ def plant_values(plant, friction):
 def test_tracking_closes_the_loop(design):
     plant, _, gen_plant, laws = design
     g = plant.gains
-    law = laws.nstsmc(laws.CartPendulumModel(), TRACKING, g.manifold, g.attractor, g.reaching)
-    run = simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, gen_plant.CartPendulumParams(),
+    law = rf.nstsmc(laws, rf.model(laws), TRACKING, g.manifold, g.attractor, g.reaching)
+    run = simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, plant_params(laws),
                                (0.5, 0.0, 0.3, 0.0), step_size=STEP, n_steps=20000, max_substep=STEP)
     tail = slice(15000, None)
     assert np.max(np.abs([o.xi for o in run.outputs[tail]])) < 1e-2  # |y - y*| after 15 s
@@ -210,7 +217,7 @@ def test_exact_form_is_singular_where_the_notes_say(design):
     l = next(p.symbol for p in plant.parameters if p.name == "l")
     assert float(der.singular_set[0].subs({der.q[1]: theta, l: 0.36})) == pytest.approx(omega, rel=1e-12)
     g = plant.gains
-    out = laws.nstsmc(laws.CartPendulumModel(), Reference(), g.manifold, g.attractor, g.reaching).step(
+    out = rf.nstsmc(laws, rf.model(laws), Reference(), g.manifold, g.attractor, g.reaching).step(
         0.0, (0.0, 0.0, theta, omega), STEP)
     assert out.b + out.d == pytest.approx(0.0, abs=1e-12)
     assert out.b >= 1.0
@@ -243,9 +250,9 @@ def test_build_writes_modules_that_run_without_sympy(tmp_path, monkeypatch):
     assert [p.name for p in paths] == ["cart_pendulum_plant.py", "cart_pendulum_laws.py", "cart_pendulum_derivation.md"]
     monkeypatch.setitem(sys.modules, "sympy", None)  # any import of sympy now raises ImportError
     plant, laws = (import_generated(p) for p in paths[:2])
-    out = laws.nstsmc(laws.CartPendulumModel(), Reference(), *(lambda g: (g.manifold, g.attractor, g.reaching))(
+    out = rf.nstsmc(laws, rf.model(laws), Reference(), *(lambda g: (g.manifold, g.attractor, g.reaching))(
         load(EXAMPLE).gains)).step(0.0, (0.5, 0.0, 0.3, 0.0), STEP)
-    assert math.isfinite(out.u) and len(plant.dynamics(0.0, (0.5, 0.0, 0.3, 0.0), out.u, plant.CartPendulumParams())) == 4
+    assert math.isfinite(out.u) and len(plant.dynamics(0.0, (0.5, 0.0, 0.3, 0.0), out.u, plant_params(laws))) == 4
 
 
 def test_a_refused_description_writes_nothing(tmp_path):
@@ -277,15 +284,15 @@ def test_psi_without_closed_form_is_a_quadrature_within_its_bound(tmp_path):
     assert der.psi.error_bound <= 1e-12 * max(1.0, 0.36 * 1.2)
     _, law_path = write_modules(der, tmp_path)
     laws = import_generated(law_path)
-    model = laws.CartPendulumModel()
+    model = rf.model(laws)
     for theta in (-1.2, -0.7, -1e-3, 0.0, 0.4, 1.2):
         exact, quad_error = quad(lambda s: -0.36 / math.sqrt(1 + math.cos(s) ** 2 / 4), 0.0, theta, epsabs=1e-15)
-        assert abs(laws._psi(theta, model) - exact) <= der.psi.error_bound + quad_error + 1e-15
+        assert abs(laws.psi(theta, model) - exact) <= der.psi.error_bound + quad_error + 1e-15
 
 
 def rbf_run(laws, gen_plant, plant, rbf, params):
     g = plant.gains
-    law = laws.nstsmc(laws.CartPendulumModel(), plant.reference, g.manifold, g.attractor, g.reaching, rbf=rbf)
+    law = rf.nstsmc(laws, rf.model(laws), plant.reference, g.manifold, g.attractor, g.reaching, rbf=rbf)
     return simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, params, plant.initial,
                                 step_size=STEP, n_steps=10000, max_substep=STEP)
 
@@ -296,9 +303,10 @@ def test_rbf_estimator_that_does_not_adapt_is_the_nominal_law(design):
     from controllers.design.description import loads
 
     plant, _, gen_plant, laws = design
-    rbf = loads(EXAMPLE.read_text() + "\n[gains.rbf]\ngamma_f = 0.0\ngamma_g = 0.0\n", "x.toml").gains.rbf
-    assert dataclasses.replace(rbf, gamma_f=20.0) == loads(EXAMPLE.read_text() + "\n[gains.rbf]\n", "x.toml").gains.rbf
-    params = gen_plant.CartPendulumParams()
+    rbf = loads(EXAMPLE.read_text().replace("[gains.rbf]\n", "[gains.rbf]\ngamma_f = 0.0\ngamma_g = 0.0\n"),
+                "x.toml").gains.rbf
+    assert dataclasses.replace(rbf, gamma_f=20.0) == load(EXAMPLE).gains.rbf
+    params = plant_params(laws)
     with_rbf = rbf_run(laws, gen_plant, plant, rbf, params)
     without = rbf_run(laws, gen_plant, plant, None, params)
     np.testing.assert_array_equal(with_rbf.inputs, without.inputs)
@@ -310,11 +318,43 @@ def test_rbf_estimator_cuts_the_error_under_mass_mismatch(design):
     from controllers.design.description import loads
 
     plant, _, gen_plant, laws = design
-    rbf = loads(EXAMPLE.read_text() + "\n[gains.rbf]\n", "x.toml").gains.rbf
-    heavy = gen_plant.CartPendulumParams(M=2.5 * 1.2, m=0.23 * 1.2)
+    rbf = load(EXAMPLE).gains.rbf
+    heavy = plant_params(laws, M=2.5 * 1.2, m=0.23 * 1.2)
     runs = {name: rbf_run(laws, gen_plant, plant, r, heavy) for name, r in (("rbf", rbf), ("nominal", None))}
     iae = {name: np.sum(np.abs(run.states[:, 2])) * STEP for name, run in runs.items()}
     peak = {name: np.max(np.abs(run.inputs)) for name, run in runs.items()}
     assert iae["rbf"] < 0.95 * iae["nominal"]  # measured 0.145 against 0.160 rad s
     assert peak["rbf"] <= 1.01 * peak["nominal"]
     assert np.max(np.abs(runs["rbf"].states[-1000:, [0, 2]])) < 1e-3  # settled in the last second
+
+
+SATURATION_CASES = {"regulation": Reference(), "sine 0.3 m, 5 s": Reference(0.0, Shape.SINE, 0.3, 5.0)}
+
+
+@pytest.mark.parametrize("case", list(SATURATION_CASES))
+@pytest.mark.parametrize("f_max", [12.0, 15.0, 20.0])
+def test_generated_nstsmc_with_rbf_gives_the_hand_written_force_under_saturation(design, f_max, case):
+    # Issue 25: with the force limited the old generated estimator adapted during saturation and
+    # wound up (the rod past pi/2 at F_max = 12 and 15 N). The runtime holds the weights while
+    # the input saturates, as the hand-written law does; both laws, RBF on at the cart's defaults,
+    # are stepped along the hand-written closed loop and must give its force to 1e-12 of the peak.
+    plant, _, _, laws = design
+    reference = SATURATION_CASES[case]
+    ref = {"x_ref": reference.offset, "ref_shape": int(reference.shape), "ref_amplitude": reference.amplitude,
+           "ref_period": reference.period}
+    hand = cart_pendulum_law("nstsmc", F_max=f_max, **ref)
+    run = simulate_closed_loop(hand.step, lambda o: o.F, dynamics, CartPendulumParams(), (0.5, 0.0, 0.3, 0.0),
+                               step_size=STEP, n_steps=8000, max_substep=STEP)
+    ours = rf.law(laws, "nstsmc", F_max=f_max, **{("y_ref" if k == "x_ref" else k): v for k, v in ref.items()})
+    assert ours.estimator is not None  # the designed cart's default: RBF on, as the hand-written one's
+    outputs = [ours.step(t, s, STEP) for t, s in zip(run.time[:-1], run.states[:-1])]
+    forces = np.array([o.u for o in outputs])
+    worst = np.max(np.abs(forces - run.inputs)) / np.max(np.abs(run.inputs))
+    print(f"F_max {f_max} N, {case}: max |F_generated - F_hand| / max |F_hand| = {worst:.2e}")
+    assert worst <= AGREE
+    saturated = np.abs(run.inputs) == f_max
+    assert saturated.sum() >= 10  # the limit is active, where the weights are held
+    assert np.max(np.abs(run.states[:, 2])) < 1.2  # the rod stays in the operating region
+    np.testing.assert_allclose(ours.estimator.w_f, hand.estimator.w_f, rtol=AGREE, atol=AGREE)  # adapted alike, held alike
+    if reference.shape == Shape.CONSTANT:
+        assert np.max(np.abs(run.states[-1, [0, 2]])) < 1e-2  # settled

@@ -1,8 +1,8 @@
 """``orchestrate design PLANT.toml``: description file -> FMUs that close the loop (issue 17).
 
 - The cart-pendulum through the command gives FMUs whose closed loop is the hand-written
-  CartPendulum + CartPendulumNSTSMC's (RBF off: test_design_cosim.py says why), in regulation
-  and tracking a sine, to the round-off the loop itself amplifies.
+  CartPendulum + CartPendulumNSTSMC's, both at their defaults (RBF on), in regulation and
+  tracking a sine, to the round-off the loop itself amplifies.
 - The crane, the TORA and the inertia-wheel pendulum each close the loop through their
   generated FMUs from their files' initial states, and track a moving y*.
 - A refused description exits 2 with one message and writes nothing.
@@ -30,12 +30,12 @@ STEP = 1e-3  # [s], the generated systems' step
 CART_STOP = 6.0  # [s]
 STATE = ("plant.x", "plant.v", "plant.theta", "plant.omega")
 # The designed and the hand-written cart loops, compared signal by signal (max difference over
-# the run relative to the signal's peak). Not 1e-12 as the law alone (test_design_cosim.py): the
-# fixed-time terms |s|^eta (eta < 1) amplify round-off in closed loop; the hand-written loop
-# against itself with x0 moved by 1e-15 m differs by about 7e-6 of the peak force (asserted
-# below as ROUNDOFF_FLOOR), so the designed loop is asked to agree within ten times that.
-AGREE = 1e-4
-ROUNDOFF_FLOOR = 1e-6
+# the run relative to the signal's peak), asked to agree within ten times what the hand-written
+# loop gives against itself with x0 moved by 1e-15 m (the closed loop's own amplification of
+# round-off, measured in the same run), and never looser than AGREE. With the RBF estimator on
+# (both defaults) the loop amplifies little: measured 5.5e-15 for F in regulation, the nudged
+# loop 3.2e-15. (RBF off, the fixed-time terms |s|^eta, eta < 1, amplified it to about 7e-6.)
+AGREE = 1e-12
 SYMPY_IMPORT = re.compile(rb"^\s*(import|from) sympy\b", re.M)
 SINE = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0}
 
@@ -70,16 +70,15 @@ def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones
                                                                                      output_interval=STEP)
     theirs = load_system("cart_pendulum_nstsmc").with_settings(stop_time=CART_STOP, output_interval=STEP)
     with Simulator(ours, record) as designed, Simulator(theirs, record) as hand_written:
-        a = designed.run(starts)  # the designed NSTSMC has no [gains.rbf]: the nominal model
-        b = hand_written.run({**starts, "controller.rbf_on": False})
-        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, "controller.rbf_on": False})
+        a = designed.run(starts)  # both at their defaults: the RBF estimator on
+        b = hand_written.run(starts)
+        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15})
     worst = relative_differences(a, b, record)
     floor = relative_differences(nudged, b, ["controller.F"])["controller.F"]
     print(f"{case}: designed vs hand-written, max difference / peak: "
           + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()) + f"; hand-written nudged by 1e-15 m: F {floor:.2e}")
     assert len(a.time) == round(CART_STOP / STEP) + 1
-    assert max(worst.values()) <= AGREE
-    assert floor >= ROUNDOFF_FLOOR  # the round-off amplification AGREE allows for is there
+    assert max(worst.values()) <= max(AGREE, 10 * floor)
     if "controller.ref_shape" not in starts:
         assert np.max(np.abs([a["plant.x"][-1], a["plant.theta"][-1]])) < 5e-2  # converging
     else:

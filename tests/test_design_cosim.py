@@ -1,11 +1,12 @@
 """The cart-pendulum through the designer gives the hand-written controller FMUs' force (issue 17).
 
-Routes compared: the controller FMUs CartPendulumNSTSMC and CartPendulumSMC (the hand-written
-laws of controllers/cart_pendulum/law.py, RBF off: the generated law puts the centrifugal terms in
-Fbar_n, the hand-written one in U, so with the estimator on the two would estimate different
-functions) closing the loop on the CartPendulum FMU through the orchestrator, against the
-law the designer generates from controllers/design/examples/cart_pendulum.toml with the same
-gains, evaluated on the recorded plant states. Under Gauss-Seidel (controller, plant) the
+Routes compared: the controller FMUs CartPendulumNSTSMC (RBF on, its default) and
+CartPendulumSMC (the hand-written laws of controllers/cart_pendulum/law.py) closing the loop on
+the CartPendulum FMU through the orchestrator, against the law the designer generates from
+controllers/design/examples/cart_pendulum.toml with the same gains (its defaults, RBF on),
+stepped along the recorded plant states, its estimator adapting as it goes. The generated law
+puts the centrifugal terms in Fbar_n, the hand-written one in U; at rbf_gamma_g = 0 (the
+default) the two inputs are the same, and under a force limit both hold the weights. Under Gauss-Seidel (controller, plant) the
 controller samples the state at t_k and its F is recorded in the row of t_(k+1), so F in row
 k + 1 is compared with the generated law at (t_k, state of row k); every row is recorded.
 Regulation from (0.5 m, 0.3 rad), and tracking from rest at the origin, where the whole force
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 
 from controllers import Reference, Shape
+from controllers import regular_form as rf
 from controllers.design import derive, import_generated, load, write_modules
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.loader import load_system
@@ -23,13 +25,18 @@ from pathlib import Path
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples" / "cart_pendulum.toml"
 AGREE = 1e-12  # max |F_generated - F_FMU| over a run, relative to max |F_FMU| (issue 17)
+# With the estimator on, its weights integrate the two laws' round-off in Upsilon_2 over the
+# whole run (6000 updates), so the agreement of the inputs is looser by that sum: measured
+# 3.1e-12 on the smooth step, 2.7e-14 on the sine, 7.1e-16 in regulation.
+AGREE_RBF = 1e-11
 STEP = 1e-3  # [s], the systems' step; recorded at every step
 STOP = 6.0  # [s]
 STATE = ("plant.x", "plant.v", "plant.theta", "plant.omega")
-CASES = {  # name -> (reference, initial x0, theta0)
-    "regulation": (Reference(), (0.5, 0.3)),
-    "sine 0.3 m, 5 s": (Reference(0.0, Shape.SINE, 0.3, 5.0), (0.0, 0.0)),
-    "smooth step 1 m in 3 s": (Reference(0.0, Shape.SMOOTH_STEP, 1.0, 3.0, start=0.5), (0.0, 0.0)),
+CASES = {  # name -> (reference, initial x0, theta0, F_max)
+    "regulation": (Reference(), (0.5, 0.3), 0.0),
+    "sine 0.3 m, 5 s": (Reference(0.0, Shape.SINE, 0.3, 5.0), (0.0, 0.0), 0.0),
+    "smooth step 1 m in 3 s": (Reference(0.0, Shape.SMOOTH_STEP, 1.0, 3.0, start=0.5), (0.0, 0.0), 0.0),
+    "regulation, F_max 15 N": (Reference(), (0.5, 0.3), 15.0),
 }
 
 
@@ -40,11 +47,9 @@ def generated(tmp_path_factory):
     return plant, import_generated(law_path)
 
 
-def generated_law(kind, plant, laws, reference):
-    g, model = plant.gains, laws.CartPendulumModel()
-    if kind == "nstsmc":
-        return laws.nstsmc(model, reference, g.manifold, g.attractor, g.reaching)
-    return laws.linear_smc(model, reference, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q, g.smc.boundary)
+def generated_law(kind, laws, reference, f_max):
+    return rf.law(laws, kind, y_ref=reference.offset, ref_shape=int(reference.shape), ref_amplitude=reference.amplitude,
+                  ref_period=reference.period, ref_start=reference.start, F_max=f_max)
 
 
 @pytest.fixture(scope="module")
@@ -59,12 +64,11 @@ def cosimulated(built):
                     built(name)
                 system = load_system(f"cart_pendulum_{kind}").with_settings(stop_time=STOP, output_interval=STEP)
                 simulators[kind] = Simulator(system, record=[*STATE, "controller.F"])
-            reference, (x0, theta0) = CASES[case]
+            reference, (x0, theta0), f_max = CASES[case]
             starts = {"plant.x0": x0, "plant.theta0": theta0, "controller.x_ref": reference.offset,
                       "controller.ref_shape": int(reference.shape), "controller.ref_amplitude": reference.amplitude,
-                      "controller.ref_period": reference.period, "controller.ref_start": reference.start}
-            if kind == "nstsmc":
-                starts["controller.rbf_on"] = False
+                      "controller.ref_period": reference.period, "controller.ref_start": reference.start,
+                      "controller.F_max": f_max}
             cache[kind, case] = simulators[kind].run(starts)
         return cache[kind, case]
 
@@ -77,16 +81,18 @@ def cosimulated(built):
 @pytest.mark.parametrize("kind", ["nstsmc", "smc"])
 def test_generated_law_gives_the_fmus_force_along_a_cosimulated_run(generated, cosimulated, kind, case):
     plant, laws = generated
-    reference = CASES[case][0]
+    reference, _, f_max = CASES[case]
     r = cosimulated(kind, case)
     states = np.column_stack([r[name] for name in STATE])
-    law = generated_law(kind, plant, laws, reference)
+    law = generated_law(kind, laws, reference, f_max)
     outputs = [law.step(float(t), tuple(s), STEP) for t, s in zip(r.time[:-1], states[:-1])]
     ours, theirs = np.array([o.u for o in outputs]), r["controller.F"][1:]
     worst = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
     print(f"{kind}, {case}: max |F_generated - F_FMU| / max |F_FMU| = {worst:.2e}")
-    assert worst <= AGREE
+    assert worst <= (AGREE_RBF if kind == "nstsmc" else AGREE)
     assert len(ours) == round(STOP / STEP)  # every step compared
+    if f_max:
+        assert np.sum(np.abs(theirs) == f_max) >= 10  # the limit was active
     if reference.shape == Shape.CONSTANT:  # a converging loop, not a diverging one
         assert np.max(np.abs(states[-1, [0, 2]])) < 5e-2
     else:

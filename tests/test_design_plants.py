@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers import regular_form as rf
 from controllers.design import derive, import_generated, load, write_modules
 from fmus.inprocess import simulate_closed_loop
 
@@ -19,8 +20,8 @@ def closed_loop(name, seconds, tmp_path):
     plant_path, law_path = write_modules(der, tmp_path)
     gen_plant, laws = import_generated(plant_path), import_generated(law_path)
     g = plant.gains
-    law = laws.nstsmc(getattr(laws, f"{plant.name}Model")(), plant.reference, g.manifold, g.attractor, g.reaching)
-    run = simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, getattr(gen_plant, f"{plant.name}Params")(),
+    law = rf.nstsmc(laws, rf.model(laws), plant.reference, g.manifold, g.attractor, g.reaching)
+    run = simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, rf.parameter_type("P", laws.PARAMETERS)(),
                                plant.initial, step_size=STEP, n_steps=round(seconds / STEP), max_substep=STEP)
     tail = slice(round(seconds / STEP * 2 / 3), None)  # the last third of the run
     return plant, der, run, np.array([o.xi for o in run.outputs]), tail

@@ -34,8 +34,8 @@ the command that gives them.
 
 from __future__ import annotations
 
-from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
-                          resolve, table_of)
+from ..parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, fixed_time_gains, fixed_time_parameters,
+                          reaching_gains, reaching_parameters, resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
@@ -43,30 +43,30 @@ from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsm
 __all__ = ["KINDS", "parameters", "cart_pendulum_law"]
 
 _COMMON = {
-    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model"),
-    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model"),
-    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model"),
-    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model"),
+    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", POSITIVE),
+    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model", POSITIVE),
+    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model", POSITIVE),
+    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model", POSITIVE),
     "x_ref": Parameter(0.0, "m", "reference y* of the output y (43), the cart position at rest: constant part"),
-    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)"),
+    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)", REFERENCE_SHAPES),
     "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
-    "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0"),
+    "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0", POSITIVE),
     "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
-    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none"),
+    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none", NON_NEGATIVE),
 }
 
 _RBF = {
     "rbf_on": Parameter(True, "", "RBF estimator of Fbar_2, Gbar_2 on (off: nominal model only) (29)"),
-    "rbf_nodes": Parameter(5, "1", "RBF centres per input (theta, omega); nodes^2 in all"),
-    "rbf_span_theta": Parameter(0.5, "rad", "RBF centres span [-span, span] in theta"),
-    "rbf_span_omega": Parameter(2.0, "rad/s", "RBF centres span [-span, span] in omega"),
-    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)"),
-    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)"),
-    "rbf_gamma_g": Parameter(0.0, "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_2"),
-    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage"),
-    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)"),
-    "rbf_g_low": Parameter(0.5, "1", "lower bound of Ghat / Gbar_2 nominal, in (0, 1]"),
-    "rbf_g_high": Parameter(2.0, "1", "upper bound of Ghat / Gbar_2 nominal, >= 1"),
+    "rbf_nodes": Parameter(5, "1", "RBF centres per input (theta, omega); nodes^2 in all", AT_LEAST_ONE),
+    "rbf_span_theta": Parameter(0.5, "rad", "RBF centres span [-span, span] in theta", POSITIVE),
+    "rbf_span_omega": Parameter(2.0, "rad/s", "RBF centres span [-span, span] in omega", POSITIVE),
+    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)", POSITIVE),
+    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)", NON_NEGATIVE),
+    "rbf_gamma_g": Parameter(0.0, "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_2", NON_NEGATIVE),
+    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage", NON_NEGATIVE),
+    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)", POSITIVE),
+    "rbf_g_low": Parameter(0.5, "1", "lower bound of Ghat / Gbar_2 nominal, in (0, 1]", G_LOW),
+    "rbf_g_high": Parameter(2.0, "1", "upper bound of Ghat / Gbar_2 nominal, >= 1", AT_LEAST_ONE),
 }
 
 _TABLES: dict[str, dict[str, Parameter]] = {
@@ -79,25 +79,25 @@ _TABLES: dict[str, dict[str, Parameter]] = {
     },
     "smc": {
         **_COMMON,
-        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0"),
-        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0"),
-        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0"),
-        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0"),
-        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0"),
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", POSITIVE),
+        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0", POSITIVE),
+        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0", POSITIVE),
+        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0", NON_NEGATIVE),
+        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0", POSITIVE),
     },
     "twisting": {
         **_COMMON,
-        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0"),
-        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2"),
-        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0"),
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", POSITIVE),
+        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2", POSITIVE),
+        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0", POSITIVE),
     },
     "lqr": {
         **_COMMON,
-        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*"),
-        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'"),
-        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta"),
-        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega"),
-        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0"),
+        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*", NON_NEGATIVE),
+        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'", NON_NEGATIVE),
+        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta", NON_NEGATIVE),
+        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega", NON_NEGATIVE),
+        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0", POSITIVE),
     },
 }
 

@@ -25,7 +25,15 @@ from typing import Sequence
 
 from fmus.validation import FINITE, NON_NEGATIVE, POSITIVE, check_fields
 
-__all__ = ["CartPendulumParams", "dynamics", "energy"]
+__all__ = ["RANGES", "CartPendulumParams", "dynamics", "energy"]
+
+RANGES = {
+    "M": POSITIVE, "m": POSITIVE, "l": POSITIVE, "g": NON_NEGATIVE,
+    "friction_cart": NON_NEGATIVE, "friction_pivot": NON_NEGATIVE,
+    "disturbance_amplitude": FINITE, "disturbance_frequency": NON_NEGATIVE,
+    "pivot_disturbance_amplitude": FINITE, "pivot_disturbance_frequency": NON_NEGATIVE,
+}
+"""Each parameter's valid range: the dataclass's check and the plant FMU's min/max (fmus/cart_pendulum/plant.py)."""
 
 
 @dataclass(frozen=True)
@@ -48,12 +56,7 @@ class CartPendulumParams:
     pivot_disturbance_frequency: float = 0.0  # frequency f_p of the pivot torque disturbance [Hz], >= 0
 
     def __post_init__(self) -> None:
-        check_fields(self, {
-            "M": POSITIVE, "m": POSITIVE, "l": POSITIVE, "g": NON_NEGATIVE,
-            "friction_cart": NON_NEGATIVE, "friction_pivot": NON_NEGATIVE,
-            "disturbance_amplitude": FINITE, "disturbance_frequency": NON_NEGATIVE,
-            "pivot_disturbance_amplitude": FINITE, "pivot_disturbance_frequency": NON_NEGATIVE,
-        })
+        check_fields(self, RANGES)
 
     @property
     def pivot_inertia(self) -> float:

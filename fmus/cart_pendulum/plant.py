@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
+from fmus.cart_pendulum.physics import RANGES, CartPendulumParams, dynamics
 from fmus.slave import Kit, PlantAdapter, Var
 
 __all__ = ["STATES", "cart_plant"]
@@ -29,18 +29,18 @@ def cart_plant(slave: Any, kit: Kit) -> PlantAdapter:
         slave, dynamics, CartPendulumParams,
         inputs=[Var("F", "N", "horizontal force on the cart")],
         states=STATES,
-        params=[
-            Var("M", "kg", "cart mass, > 0"),
-            Var("m", "kg", "rod mass, > 0"),
-            Var("l", "m", "rod half-length (pivot to centre of mass), > 0"),
-            Var("g", "m/s2", "gravitational acceleration, >= 0"),
-            Var("friction_cart", "N.s/m", "viscous friction coefficient of the cart, >= 0"),
-            Var("friction_pivot", "N.m.s/rad", "viscous friction coefficient at the pivot, >= 0"),
-            Var("disturbance_amplitude", "N", "amplitude A of the force disturbance A sin(2 pi f t)"),
-            Var("disturbance_frequency", "Hz", "frequency f of the force disturbance, >= 0"),
-            Var("pivot_disturbance_amplitude", "N.m", "amplitude A_p of the unmatched pivot torque A_p sin(2 pi f_p t)"),
-            Var("pivot_disturbance_frequency", "Hz", "frequency f_p of the unmatched pivot torque, >= 0"),
-        ],
+        params=[Var(name, unit, f"{description}, in {RANGES[name]}", RANGES[name]) for name, unit, description in (
+            ("M", "kg", "cart mass"),
+            ("m", "kg", "rod mass"),
+            ("l", "m", "rod half-length (pivot to centre of mass)"),
+            ("g", "m/s2", "gravitational acceleration"),
+            ("friction_cart", "N.s/m", "viscous friction coefficient of the cart"),
+            ("friction_pivot", "N.m.s/rad", "viscous friction coefficient at the pivot"),
+            ("disturbance_amplitude", "N", "amplitude A of the force disturbance A sin(2 pi f t)"),
+            ("disturbance_frequency", "Hz", "frequency f of the force disturbance"),
+            ("pivot_disturbance_amplitude", "N.m", "amplitude A_p of the unmatched pivot torque A_p sin(2 pi f_p t)"),
+            ("pivot_disturbance_frequency", "Hz", "frequency f_p of the unmatched pivot torque"),
+        )],
         max_substep=1e-3,
         kit=kit,
     )

@@ -18,6 +18,7 @@ from fmpy.model_description import ScalarVariable
 from ..errors import ConfigError
 from .fmu import Model
 from .model import INT32, StartValue
+from .ranges import declared_range, range_text
 
 __all__ = ["EXPECTED", "parse_text", "coerce", "check_start"]
 
@@ -90,12 +91,6 @@ def coerce(kind: str, value: object, qualified: str, strings: Literal["parse", "
     )
 
 
-def _declared(variable: ScalarVariable, bound: str) -> str | None:
-    # A variable's own min/max, else its declared type's (FMI 2.0, 2.2.3: the type's apply unless overridden).
-    own = getattr(variable, bound, None)
-    return own if own is not None or variable.declaredType is None else getattr(variable.declaredType, bound, None)
-
-
 def _check_range(variable: ScalarVariable, value: StartValue, qualified: str) -> None:
     """Refuse a number that the FMU would wrap, round or reject: outside its type's range or its declared min/max."""
     kind = variable.type
@@ -111,14 +106,12 @@ def _check_range(variable: ScalarVariable, value: StartValue, qualified: str) ->
     else:
         return
     try:
-        low, high = (None if text is None else parse(text) for text in (_declared(variable, "min"),
-                                                                          _declared(variable, "max")))
+        low, high = declared_range(variable, parse)
     except ValueError:  # a malformed bound in the model description limits nothing that can be checked
         return
     if (low is not None and value < low) or (high is not None and value > high):
-        shown = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-        raise ConfigError(f"start value of {qualified} ({kind}): expected a value in {shown} (its declared min and "
-                          f"max), received {value!r}")
+        raise ConfigError(f"start value of {qualified} ({kind}): expected a value in {range_text(low, high)} (its "
+                          f"declared min and max), received {value!r}")
 
 
 def check_start(model: Model, instance: str, name: str, value: object, where: str = "",
