@@ -49,6 +49,16 @@ class Interval:
     def __str__(self) -> str:
         return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
 
+    def expected(self) -> str:
+        """The range in words, as the laws' messages say it: ``> 0``, ``>= 0``, ``in (0, 1]``, ``finite``."""
+        if math.isfinite(self.low) and math.isfinite(self.high):
+            return f"in {self}"
+        if math.isfinite(self.low):
+            return f"{'>' if self.low_open else '>='} {self.low:g}"
+        if math.isfinite(self.high):
+            return f"{'<' if self.high_open else '<='} {self.high:g}"
+        return "finite"
+
     def bounds(self, integer: bool = False) -> tuple[float | int | None, float | int | None]:
         """(min, max) of the closed range of doubles (``integer``: of integers) equal to this one; None: unbounded.
 
@@ -102,11 +112,11 @@ class Parameter(NamedTuple):
 def check_value(name: str, value: object, valid: Interval) -> None:
     """Raise :class:`GainError` naming ``name`` unless ``value`` is a real number in ``valid``.
 
-    The message is the one every FMU of ours gives: ``parameter NAME: expected a value in
-    RANGE, received VALUE``.
+    The message is the laws' own (:func:`controllers.errors.require`): ``alpha1 must be > 0,
+    received -1.0``, the name as the FMU parameter.
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in valid:
-        raise GainError(f"parameter {name}: expected a value in {valid}, received {value!r}")
+        raise GainError(f"{name} must be {valid.expected()}, received {value!r}")
 
 
 def table_of(tables: Mapping[str, Mapping[str, Parameter]], kind: str) -> dict[str, Parameter]:

@@ -16,6 +16,7 @@ from fmus.inprocess import simulate_closed_loop
 from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 from orchestrator.engine.simulator import Simulator
 from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
 from orchestrator.system.loader import load_system
 from settling import settling_time
 
@@ -194,6 +195,7 @@ def test_derivation_along_the_cosimulation(built, reference):
 
 
 def test_bad_gain_is_refused_with_its_name(nstsmc):
-    with pytest.raises(SimulationError, match=r"mu1 must be > 1, received 0\.9"):
+    # Before the run, from the model description's min (the declared range mu1 > 1; tests/test_parameter_ranges.py).
+    with pytest.raises(ConfigError, match=r"controller\.mu1 \(Real\): expected a value in \(1\.0, inf\) .*received 0\.9"):
         nstsmc.run({"controller.mu1": 0.9})
     assert settling_time(nstsmc.run()) <= SETTLE_TIME  # the simulator recovers for the next run

@@ -21,6 +21,7 @@ from fmus.build import build_script
 from orchestrator import cli
 from orchestrator.api import read_sweep, read_tune
 from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.loader import load_system
 from test_design_refusals import CASES, DERIVE_CASES
@@ -203,12 +204,66 @@ def test_an_overlay_may_not_replace_a_project_file(tmp_path):
         build_script(script, tmp_path / "dist", overlay=tmp_path / "overlay")
 
 
-@pytest.mark.parametrize("start, message", [
-    ({"plant.l": -1.0}, r"plant: parameter l: expected a value in \(0, inf\), received -1\.0"),
-    ({"controller.alpha1": -1.0}, r"controller: alpha1 must be > 0, received -1\.0"),
-    ({"controller.l_nom": 0.0}, r"controller: parameter l: expected a value in \(0, inf\), received 0\.0"),
-])
-def test_the_designed_fmus_refuse_a_bad_parameter_when_initialization_ends(cart_design, start, message):
-    system = load_system(str(cart_design / "cart_pendulum_nstsmc.toml")).with_settings(stop_time=0.01)
-    with Simulator(system, ["plant.x"]) as simulator, pytest.raises(SimulationError, match=message):
+DESIGNED_REFUSALS = [  # (system, start value, the declared range as the orchestrator shows it)
+    ("nstsmc", {"plant.l": -1.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"plant.m": -1.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"plant.friction_cart": -0.1}, r"\[0\.0, inf\)"),
+    ("nstsmc", {"controller.alpha1": -1.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"controller.eta2": 1.0}, r"\(0\.0, 1\.0\)"),
+    ("nstsmc", {"controller.l_nom": 0.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"controller.F_max": -1.0}, r"\[0\.0, inf\)"),
+    ("nstsmc", {"controller.ref_shape": 3}, r"\[0, 2\]"),
+    ("nstsmc", {"controller.ref_period": 0.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"controller.rbf_nodes": 0}, r"\[1, inf\)"),
+    ("nstsmc", {"controller.rbf_g_low": 1.5}, r"\(0\.0, 1\.0\]"),
+    ("smc", {"controller.boundary": 0.0}, r"\(0\.0, inf\)"),
+    ("lqr", {"controller.r_F": 0.0}, r"\(0\.0, inf\)"),
+    ("lqr", {"controller.q_theta": -1.0}, r"\[0\.0, inf\)"),
+]
+
+
+@pytest.mark.parametrize("kind, start, shown", DESIGNED_REFUSALS)
+def test_the_orchestrator_refuses_a_designed_fmus_bad_parameter_before_the_first_step(cart_design, kind, start, shown):
+    # The range declared once (the description's parameters, controllers.regular_form's tables)
+    # is the model description's min/max, which the orchestrator checks before it instantiates.
+    (name, value), = start.items()
+    system = load_system(str(cart_design / f"cart_pendulum_{kind}.toml")).with_settings(stop_time=0.01)
+    with Simulator(system, ["plant.x"]) as simulator, pytest.raises(
+            ConfigError, match=rf"start value of {re.escape(name)} \((Real|Integer)\): expected a value in {shown} "
+                               rf"\(its declared min and max\), received {re.escape(repr(value))}"):
         simulator.run(start)
+
+
+@pytest.mark.parametrize("fmu, name, value, message", [
+    ("CartPendulum", "l", -1.0, r"l must be > 0, received -1\.0"),
+    ("CartPendulumNSTSMC", "alpha1", -1.0, r"alpha1 must be > 0, received -1\.0"),
+    ("CartPendulumNSTSMC", "l_nom", 0.0, r"l_nom must be > 0, received 0\.0"),
+    ("CartPendulumNSTSMC", "F_max", -1.0, r"F_max must be >= 0, received -1\.0"),
+    ("CartPendulumLQR", "r_F", 0.0, r"r_F must be > 0, received 0\.0"),
+])
+def test_the_designed_fmus_refuse_a_bad_parameter_themselves(cart_design, fmu, name, value, message):
+    # A host that ignores min/max: the FMU's own check when initialization ends names the
+    # parameter as the user sets it (F_max, not u_max; r_F, not "LQR weights").
+    from fmpy import calloc, extract, free, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    path = cart_design / f"{fmu}.fmu"
+    md = read_model_description(path)
+    messages = []
+    logger = fmi2CallbackLoggerTYPE(lambda env, instance, status, category, text: messages.append(text.decode()))
+    callbacks = fmi2CallbackFunctions(logger=logger, allocateMemory=fmi2CallbackAllocateMemoryTYPE(calloc),
+                                      freeMemory=fmi2CallbackFreeMemoryTYPE(free))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="it")
+    slave.instantiate(callbacks=callbacks)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave.setReal([vr[name]], [value])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    with pytest.raises(FMICallException) as failed:
+        slave.exitInitializationMode()
+    assert failed.value.status == 3  # fmi2Error
+    assert len(messages) == 1 and re.fullmatch(f"it: {message}", messages[0]), messages
+    slave.freeInstance()

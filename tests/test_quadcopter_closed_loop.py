@@ -16,6 +16,7 @@ from fmus.quadcopter.physics import QuadcopterParams, dynamics
 from orchestrator.engine.simulator import Simulator
 from orchestrator.study.metrics import tracking_metrics
 from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
 from orchestrator.system.loader import load_system
 
 STOP = 12.0  # [s]
@@ -201,7 +202,9 @@ def test_sliding_variables_follow_the_derivation_along_a_cosimulated_trajectory(
 def test_a_bad_gain_is_named_at_initialization():
     system = load_system("quadcopter_nstsmc", {"stop_time": 0.01})
     with Simulator(system) as simulator:
-        with pytest.raises(SimulationError, match=r"alpha_bar_x must be > 0, received -2.0"):
+        # Before the run, from the model description's min (the declared range alpha_bar_x > 0).
+        with pytest.raises(ConfigError, match=r"controller\.alpha_bar_x \(Real\): expected a value in \(0\.0, inf\) "
+                                              r".*received -2\.0"):
             simulator.run({"controller.alpha_bar_x": -2.0})
 
 
