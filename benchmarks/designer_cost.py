@@ -1,8 +1,8 @@
 """Designer cost: the generated cart-pendulum law and plant against the hand-written ones, per call.
 
 The cart-pendulum description (controllers/design/examples/cart_pendulum.toml) is derived and
-its modules generated into a temporary folder; then the hand-written NSTSMC (RBF off, as the
-generated law has no estimator), the generated NSTSMC, and both plant functions each run over
+its modules generated into a temporary folder; then the hand-written NSTSMC and the generated
+one run by the runtime (controllers/regular_form.py), both RBF off, and both plant functions each run over
 the same states of one closed-loop run (regulation from (0.5 m, 0.3 rad), 1 ms step), in
 interleaved rounds of CPU time (benchmarks/common.py). The generated plant carries the
 friction terms the hand-written one also has; the generated law carries them too (W in E, and in d).
@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from common import interleaved, options, print_table, ratio
+from controllers import regular_form
 from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
 from fmus.inprocess import simulate_closed_loop
@@ -37,11 +38,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         gen_plant, laws = import_generated(plant_path), import_generated(law_path)
     hand = cart_pendulum_law("nstsmc", rbf_on=False)
     g = plant.gains
-    generated = laws.nstsmc(laws.CartPendulumModel(), plant.reference, g.manifold, g.attractor, g.reaching)
+    generated = regular_form.nstsmc(laws, regular_form.model(laws), plant.reference, g.manifold, g.attractor,
+                                    g.reaching)
     run = simulate_closed_loop(hand.step, lambda o: o.F, dynamics, CartPendulumParams(), plant.initial,
                                step_size=1e-3, n_steps=n_steps, max_substep=1e-3)
     samples = list(zip(run.time[:-1].tolist(), [tuple(s) for s in run.states[:-1].tolist()], run.inputs.tolist()))
-    hand_params, gen_params = CartPendulumParams(), gen_plant.CartPendulumParams()
+    hand_params, gen_params = CartPendulumParams(), regular_form.parameter_type("Params", laws.PARAMETERS)()
     variants = {
         "hand-written law": lambda: [hand.step(t, s, 1e-3) for t, s, _ in samples],
         "generated law": lambda: [generated.step(t, s, 1e-3) for t, s, _ in samples],

@@ -419,7 +419,8 @@ class PlantAdapter:
             real(slave, v.name, "parameter", defaults[v.name], v.unit, v.description, valid=v.valid)
         for name, v in zip(self._initial, states):
             real(slave, name, "parameter", 0.0, v.unit, f"initial value of {v.name}: {v.description}")
-        real(slave, "max_substep", "parameter", max_substep, "s", "longest RK4 substep within a communication step")
+        real(slave, "max_substep", "parameter", max_substep, "s", "longest RK4 substep within a communication step",
+             valid=POSITIVE)
         keep_state(slave, self, ("_state", "_params"))
         kit.fast_reals(slave)
 

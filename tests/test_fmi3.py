@@ -84,7 +84,32 @@ def test_fmi_version_key_of_a_system_file(tmp_path, reference):
 
 
 def test_fmi3_bad_parameter_is_reported_and_the_instance_stays_resettable():
+    # The orchestrator refuses it first (the model description's min); a host that does not:
+    # fmi3Error when initialization ends, the message naming the gain, and reset works.
     with Simulator(with_versions({"controller": "3.0", "plant": "3.0"})) as simulator:
-        with pytest.raises(SimulationError, match=r"controller at t = 0\.0: fmi3ExitInitializationMode .*alpha1"):
+        with pytest.raises(ConfigError, match=r"controller\.alpha1 \(Real\): expected a value in \(0\.0, inf\)"):
             simulator.run({"controller.alpha1": -1.0})
         assert simulator.run().complete
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi3 import FMU3Slave
+
+    path = ensure_built("CartPendulumNSTSMC", fmi_version="3.0")
+    md = read_model_description(path)
+    messages = []
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="it")
+    slave.instantiate(logMessage=lambda env, status, category, text: messages.append(text.decode()))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave.setFloat64([vr["alpha1"]], [-1.0])
+    slave.enterInitializationMode()
+    with pytest.raises(FMICallException) as failed:
+        slave.exitInitializationMode()
+    assert failed.value.status == 3  # fmi3Error
+    assert any("alpha1 must be > 0, received -1.0" in m for m in messages), messages
+    slave.reset()
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    slave.doStep(0.0, 1e-3)
+    slave.terminate()
+    slave.freeInstance()

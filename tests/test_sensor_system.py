@@ -87,14 +87,18 @@ def test_the_exported_ssp_reruns_to_the_same_numbers(tmp_path):
 
 
 @pytest.mark.parametrize("setting, message", [
-    ("sensor.sigma2=-0.01", r"parameter sigma2: expected a value in [0, inf), received -0.01"),
-    ("sensor.tau1=-0.002", r"parameter tau1: expected a value in [0, inf), received -0.002"),
-    ("sensor.delay_steps=-1", r"parameter delay_steps: expected a value in [0, 2.14748e+09], received -1"),
+    ("sensor.sigma2=-0.01", "sensor.sigma2 (Real): expected a value in [0.0, inf) (its declared min and max), "
+                            "received -0.01"),
+    ("sensor.tau1=-0.002", "sensor.tau1 (Real): expected a value in [0.0, inf) (its declared min and max), "
+                           "received -0.002"),
+    ("sensor.delay_steps=-1", "sensor.delay_steps (Integer): expected a value in [0, inf) (its declared min and "
+                              "max), received -1"),
 ])
 def test_a_bad_sensor_parameter_is_refused_naming_it(setting, message):
+    # Before the run (exit 2, bad input): the ranges are the Sensor's model-description min/max.
     done = orchestrate("run", "cart_pendulum_nstsmc_sensor", "--stop-time", 0.01, "--set", setting)
-    assert done.returncode == 1
-    assert message in done.stderr + done.stdout
+    assert done.returncode == 2
+    assert message in done.stderr and done.stderr.count("\n") == 1
 
 
 def total_variation(system, start_values=None):

@@ -1,0 +1,108 @@
+"""A parameter's range is declared once and refused everywhere: the law, the FMU, the orchestrator's plan.
+
+- ``Interval.bounds`` turns open bounds into the next double (integer) inside, which admits
+  exactly the values the open interval does: the model description's min/max lose nothing.
+- The orchestrator reads them back (``orchestrator.system.ranges``) and shows open bounds open.
+- ``run --set`` and a sweep with a value outside its range exit 2 before the first run, with
+  one line naming the parameter as the user wrote it, the value and the range, and write nothing:
+  the cart-pendulum's plant and controllers and the Sensor (the designed FMUs:
+  tests/test_design_command.py).
+"""
+
+import math
+
+import pytest
+
+from controllers import GainError
+from controllers.cart_pendulum.params import cart_pendulum_law
+from controllers.parameters import AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, Interval, check_value
+from orchestrator import cli
+from orchestrator.system.ranges import range_text
+
+INTERVALS = [POSITIVE, NON_NEGATIVE, AT_LEAST_ONE, G_LOW, Interval(0.0, 1.0), Interval(1.0, 2.0), Interval(-3.5, 0.25),
+             Interval(high=-1.0), Interval(high=2.0, high_open=False)]
+
+
+def probes(interval):
+    for bound in (interval.low, interval.high):
+        if math.isfinite(bound):
+            yield from (bound, math.nextafter(bound, -math.inf), math.nextafter(bound, math.inf), bound - 0.5,
+                        bound + 0.5)
+
+
+@pytest.mark.parametrize("interval", INTERVALS, ids=str)
+def test_min_and_max_admit_exactly_the_declared_values(interval):
+    low, high = interval.bounds()
+    for value in probes(interval):
+        inside = (low is None or value >= low) and (high is None or value <= high)
+        assert inside == (value in interval), (interval, value)
+
+
+@pytest.mark.parametrize("interval", INTERVALS, ids=str)
+def test_integer_bounds_admit_exactly_the_declared_integers(interval):
+    low, high = interval.bounds(integer=True)
+    for value in range(-6, 7):
+        inside = (low is None or value >= low) and (high is None or value <= high)
+        assert inside == (value in interval), (interval, value)
+
+
+@pytest.mark.parametrize("interval, shown", [(POSITIVE, "(0.0, inf)"), (NON_NEGATIVE, "[0.0, inf)"),
+                                             (G_LOW, "(0.0, 1.0]"), (Interval(1.0, 2.0), "(1.0, 2.0)"),
+                                             (Interval(0.5, 10.0, False, False), "[0.5, 10.0]"),
+                                             (Interval(high=-1.0), "(-inf, -1.0)")], ids=str)
+def test_the_orchestrator_shows_an_open_bound_open(interval, shown):
+    assert range_text(*interval.bounds()) == shown
+
+
+def test_a_value_outside_its_declaration_is_named_as_the_user_sets_it():
+    with pytest.raises(GainError, match=r"^eta1 must be in \(0, 1\), received 1\.0$"):
+        check_value("eta1", 1.0, Interval(0.0, 1.0))
+    with pytest.raises(GainError, match=r"^F_max must be >= 0, received -1\.0$"):
+        cart_pendulum_law("nstsmc", F_max=-1.0)
+    with pytest.raises(GainError, match=r"^r_F must be > 0, received 0\.0$"):
+        cart_pendulum_law("lqr", r_F=0.0)
+    with pytest.raises(GainError, match=r"^ref_shape must be in \[0, 2\], received 3$"):
+        cart_pendulum_law("smc", ref_shape=3)
+
+
+def orchestrate(capsys, *argv):
+    status = cli.main(list(argv))
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+@pytest.mark.parametrize("system, name, value, shown", [
+    ("cart_pendulum_nstsmc", "controller.alpha1", "-1", r"\(0\.0, inf\)"),
+    ("cart_pendulum_nstsmc", "controller.F_max", "-1", r"\[0\.0, inf\)"),
+    ("cart_pendulum_nstsmc", "controller.ref_shape", "7", r"\[0, 2\]"),
+    ("cart_pendulum_nstsmc", "plant.m", "-1", r"\(0\.0, inf\)"),
+    ("cart_pendulum_lqr", "controller.r_F", "0", r"\(0\.0, inf\)"),
+    ("cart_pendulum_smc", "controller.boundary", "0", r"\(0\.0, inf\)"),
+    ("cart_pendulum_nstsmc_sensor", "sensor.sigma1", "-1", r"\[0\.0, inf\)"),
+    ("cart_pendulum_nstsmc_sensor", "sensor.quantum2", "-0.1", r"\[0\.0, inf\)"),
+    ("cart_pendulum_nstsmc_sensor", "sensor.tau3", "-1", r"\[0\.0, inf\)"),
+    ("cart_pendulum_nstsmc_sensor", "sensor.delay_steps", "-1", r"\[0, inf\)"),
+    ("cart_pendulum_nstsmc_sensor", "sensor.seed", "-1", r"\[0, inf\)"),
+])
+def test_run_set_outside_the_range_exits_2_before_the_first_step(capsys, tmp_path, system, name, value, shown):
+    out = tmp_path / "out"
+    status, stdout, stderr = orchestrate(capsys, "run", system, "--set", f"{name}={value}", "--out", str(out))
+    assert status == 2
+    lines = [line for line in stderr.splitlines() if line.startswith("orchestrate: error")]
+    assert len(lines) == 1, stderr
+    assert f"{name} (" in lines[0] and shown.replace("\\", "") in lines[0]
+    assert f"received {float(value)!r}" in lines[0] or f"received {int(float(value))}" in lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("axis, values", [("plant.m", "[0.23, -1.0]"), ("controller.alpha1", "[0.3, -1.0]")])
+def test_a_sweep_with_a_value_outside_its_range_is_refused_at_plan_time(capsys, tmp_path, axis, values):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'name = "bad"\nsystem = "cart_pendulum_nstsmc"\n\n[sweep]\nmode = "grid"\n\n[sweep.axes]\n'
+                     f'"{axis}" = {{ values = {values} }}\n', encoding="utf-8")
+    out = tmp_path / "results"
+    status, _, stderr = orchestrate(capsys, str(sweep), "--out", str(out))
+    assert status == 2
+    assert stderr.count("\n") == 1 and f"start value of {axis} (Real): expected a value in (0.0, inf)" in stderr
+    assert "received -1.0" in stderr
+    assert not out.exists()
