@@ -3,8 +3,7 @@
 The cart-pendulum description (controllers/design/examples/cart_pendulum.toml) is designed
 into a temporary folder (fmus.design.design, no check run); then four closed loops run through
 the engine (Gauss-Seidel (controller, plant), 1 ms step, regulation from (0.5 m, 0.3 rad)),
-each plant FMU with each NSTSMC FMU, the hand-written NSTSMC with RBF off as the designed one
-has no estimator. Swapping one FMU at a time gives the ratio of one FMU's do_step: the plant's
+each plant FMU with each NSTSMC FMU, both at their default, the RBF estimator on. Swapping one FMU at a time gives the ratio of one FMU's do_step: the plant's
 from the loops with the hand-written controller, the law's from those with the hand-written
 plant. Interleaved rounds of CPU time (benchmarks/common.py); per communication step.
 
@@ -42,7 +41,6 @@ theta0 = 0.3
 
 [components.controller]
 fmu = "{controller}"
-{rbf}
 ''' + "".join(f'\n[[connections]]\nfrom = "plant.{s}"\nto = "controller.{s}"\n' for s in ("x", "v", "theta", "omega")) + '''
 [[connections]]
 from = "controller.F"
@@ -64,8 +62,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         for plant in fmus:
             for law in fmus:
                 path = folder / f"{plant}-{law}.toml"
-                rbf = "[components.controller.start]\nrbf_on = false\n" if law == "hand-written" else ""
-                path.write_text(SYSTEM.format(stop=stop, plant=fmus[plant]["plant"], controller=fmus[law]["law"], rbf=rbf))
+                path.write_text(SYSTEM.format(stop=stop, plant=fmus[plant]["plant"], controller=fmus[law]["law"]))
                 simulators[f"{plant} plant, {law} law"] = Simulator(load_system(str(path)), ["plant.x", "controller.F"])
         finals = {name: s.run().final() for name, s in simulators.items()}
         reference = finals["hand-written plant, hand-written law"]
