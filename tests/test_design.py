@@ -315,8 +315,6 @@ def test_rbf_estimator_that_does_not_adapt_is_the_nominal_law(design):
 def test_rbf_estimator_cuts_the_error_under_mass_mismatch(design):
     # Both masses 20 % above the controller's nominal model; the estimator (defaults of the
     # cart-pendulum's rbf_* parameters, gamma_f = 20) lowers the IAE of theta at the same peak force.
-    from controllers.design.description import loads
-
     plant, _, gen_plant, laws = design
     rbf = load(EXAMPLE).gains.rbf
     heavy = plant_params(laws, M=2.5 * 1.2, m=0.23 * 1.2)
