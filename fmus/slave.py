@@ -76,7 +76,8 @@ def ranged(base: type, element: str | None = None) -> type:
                     target.set(key, repr(value))
             return node
 
-    Ranged.__name__ = Ranged.__qualname__ = f"Ranged{base.__name__}"
+    # The package's own name: a Real with a range is still a Real to whoever asks (benchmarks/fmi_price.py).
+    Ranged.__name__, Ranged.__qualname__ = base.__name__, base.__qualname__
     return Ranged
 
 

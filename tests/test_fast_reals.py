@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.util
 
 import pytest
+from pythonfmu import Integer
 
 from fmus.build import available, script
 
@@ -43,7 +44,7 @@ def test_get_and_set_equal_the_packages_for_every_real(name: str) -> None:
 def test_other_value_references_get_the_packages_errors() -> None:
     slave = slave_of("QuadcopterNSTSMC")
     package = type(slave)
-    integer = next(vr for vr, v in slave.vars.items() if type(v).__name__ == "Integer")
+    integer = next(vr for vr, v in slave.vars.items() if isinstance(v, Integer))
     output = reals(slave, "output")[0]
     for call in (slave.get_real, lambda vrs: package.get_real(slave, vrs)):
         with pytest.raises(TypeError, match=f"valueReference={integer} is not of type Real"):
