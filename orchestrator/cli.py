@@ -15,18 +15,23 @@ Exit status: 0 on success; 1 when a run fails (SimulationError: the partial resu
 written to ``--out``), for a sweep when some runs failed (each is recorded with its
 reason), or when results could not be written (OutputError: what was written is kept); 2
 for an invalid system, sweep file, name, value, output location or usage (ConfigError),
-with nothing run and nothing written (``design``: a refused plant description, too); 130 for a sweep interrupted by Ctrl-C (the finished runs
-are kept: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
+with nothing run and nothing written (``design``: a refused plant description, too); 130 for any
+command interrupted by Ctrl-C (SIGINT), 143 for one ended by SIGTERM, each with one line and no
+temporary file left behind (a sweep or tuning keeps its finished runs: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
 when none was. A first argument that is not a command is a sweep file.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import logging
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from importlib.metadata import version
 from pathlib import Path
 
@@ -40,9 +45,11 @@ from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
 COMMANDS = ("build", "design", "run", "tune", "report", "export", "export-ssp", "export-fmu")
+DONE, FAILED, BAD_INPUT, INTERRUPTED, TERMINATED = 0, 1, 2, 130, 143
+"""The exit statuses (module docstring): 130 is 128 + SIGINT, 143 is 128 + SIGTERM, as a shell reports them."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -238,15 +245,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
     plan = read_sweep(args.sweep, args.out).plan
-    try:
+    with _kept(plan.out, "finish the sweep"):
         outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
-    except KeyboardInterrupt:
-        print(f"orchestrate: interrupted; the finished runs are kept in {plan.out}: run the same command again "
-              f"to finish the sweep", file=sys.stderr)
-        return 130
-    except OutputError as exc:
-        raise OutputError(f"{exc}; the finished runs are kept in {plan.out}: make it writable (or free space) and run "
-                          f"the same command again to finish the sweep") from None
     print(f"{plan.spec.name}: {counted(outcome.total, 'run')}, {outcome.ok} ok, {outcome.failed} failed "
           f"({counted(outcome.ran, 'run')} now in {outcome.seconds:.1f} s); results in {outcome.out}")
     if outcome.failed:
@@ -262,15 +262,8 @@ def _tune(args: argparse.Namespace) -> int:
     from .run.tune import run_tune
 
     plan = read_tune(args.file, args.out).plan
-    try:
+    with _kept(plan.out, "resume the tuning"):
         outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
-    except KeyboardInterrupt:
-        print(f"orchestrate: interrupted; the finished runs are kept in {plan.out}: run the same command again "
-              f"to resume the tuning", file=sys.stderr)
-        return 130
-    except OutputError as exc:
-        raise OutputError(f"{exc}; the finished runs are kept in {plan.out}: make it writable (or free space) and run "
-                          f"the same command again to resume the tuning") from None
     best, default = outcome.best, outcome.default
     values = ", ".join(f"{key} = {value:.6g}" for key, value in best.values.items())
     print(f"{plan.spec.sweep.name}: {counted(outcome.candidates, 'candidate')} ({counted(outcome.ran, 'run')} now in "
@@ -303,6 +296,75 @@ def _export_fmu(args: argparse.Namespace) -> int:
     return 0
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt, so that every cleanup runs alike."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Within: SIGTERM raises :class:`Terminated` (the main thread only; elsewhere signals cannot be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _kept(folder: Path, finish: str) -> Iterator[None]:
+    """Say, when a sweep or a tuning is interrupted or cannot write, that its finished runs are kept and how to go on."""
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        exc.add_note(f"the finished runs are kept in {folder}: run the same command again to {finish}")
+        raise
+    except OutputError as exc:
+        exc.add_note(f"the finished runs are kept in {folder}: make it writable (or free space) and run the same "
+                     f"command again to {finish}")
+        raise
+
+
+def _line(exc: BaseException, text: str) -> str:
+    return "; ".join([text, *getattr(exc, "__notes__", ())])
+
+
+def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """The one error handler of every command: each error the project raises, Ctrl-C and SIGTERM become one
+    line on stderr and the exit status of the module docstring."""
+
+    @functools.wraps(handler)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            with _sigterm_raises():
+                return handler(args)
+        except KeyboardInterrupt as exc:
+            terminated = isinstance(exc, Terminated)
+            print(f"orchestrate: {_line(exc, 'terminated (SIGTERM)' if terminated else 'interrupted')}", file=sys.stderr)
+            return TERMINATED if terminated else INTERRUPTED
+        except ConfigError as exc:
+            print(f"orchestrate: error: {_line(exc, str(exc))}", file=sys.stderr)
+            return BAD_INPUT
+        except OutputError as exc:
+            print(f"orchestrate: error: {_line(exc, str(exc))}", file=sys.stderr)
+            return FAILED
+        except SimulationError as exc:
+            print(f"orchestrate: simulation failed: {_line(exc, str(exc))}", file=sys.stderr)
+            return FAILED
+        except OSError as exc:  # the file system failed where no check could foresee it (a full disk, say)
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(f"orchestrate: error: {where}{exc.strerror or exc}; what was written before is kept", file=sys.stderr)
+            return FAILED
+
+    return run
+
+
 class _BuildNotes(logging.Handler):
     """The builder's notes (which FMU an automatic build makes, and why) on the current stderr."""
 
@@ -326,21 +388,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         namespace.handler = _sweep
     else:
         namespace = _parser().parse_args(args)
-    try:
-        return namespace.handler(namespace)
-    except ConfigError as exc:
-        print(f"orchestrate: error: {exc}", file=sys.stderr)
-        return 2
-    except OutputError as exc:
-        print(f"orchestrate: error: {exc}", file=sys.stderr)
-        return 1
-    except SimulationError as exc:
-        print(f"orchestrate: simulation failed: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # the file system failed where no check could foresee it (a full disk, say)
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"orchestrate: error: {where}{exc.strerror or exc}; what was written before is kept", file=sys.stderr)
-        return 1
+    return _reported(namespace.handler)(namespace)
 
 
 if __name__ == "__main__":
