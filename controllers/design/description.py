@@ -62,6 +62,7 @@ from ..rbf import RBFSettings
 from ..reference import Reference, Shape
 from .errors import ClassError, DescriptionError, DimensionError, closest
 from .expressions import FUNCTIONS, Quantity, parse_expression
+from .limits import check_description, check_name
 from .units import Dim, parse_unit
 
 __all__ = [
@@ -243,6 +244,7 @@ def _number(value: Any, where: str) -> float:
 def _identifier(value: str, where: str, taken: Mapping[str, str]) -> str:
     if not value.isidentifier() or keyword.iskeyword(value):
         raise DescriptionError(f"{where}: {value!r} is not a valid name (letters, digits, _, not a Python keyword)")
+    check_name(value, where)
     if value.startswith("_"):
         raise DescriptionError(f"{where}: {value!r} begins with '_', which is kept for the designer's own names")
     if value in FUNCTIONS or value == "t":
@@ -400,6 +402,7 @@ def loads(text: str, source: str = "<string>") -> PlantDescription:
     top = _keys(data, source, ("name", "coordinates", "input", "parameters", "dynamics"),
                 ("description", "stop_time", "equilibrium", "initial", "reference", "gains"))
     name = _string(top, "name", source)
+    check_name(name, "name")
     if not name.isidentifier() or not name[0].isupper():
         raise DescriptionError(f"name: expected a CamelCase identifier (it names modules and classes), received {name!r}")
     taken: dict[str, str] = {}
@@ -474,16 +477,27 @@ def loads(text: str, source: str = "<string>") -> PlantDescription:
     stop_time = _number(top.get("stop_time", 15.0), "stop_time")
     if not stop_time > 1.0:  # the check judges the run's last second
         raise DescriptionError(f"stop_time: expected a run length > 1 s, received {stop_time!r}")
-    return PlantDescription(name, _string(top, "description", source, ""), coords, inp, params, dynamics, equilibrium,
-                            initial, _reference(top.get("reference")), _gains(top.get("gains"), len(coords)), source,
-                            stop_time)
+    plant = PlantDescription(name, _string(top, "description", source, ""), coords, inp, params, dynamics, equilibrium,
+                             initial, _reference(top.get("reference")), _gains(top.get("gains"), len(coords)), source,
+                             stop_time)
+    check_description(plant)
+    return plant
 
 
 def load(path: str | Path) -> PlantDescription:
     """Load a plant description file; see :func:`loads`."""
     path = Path(path)
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as e:
         raise DescriptionError(f"cannot read plant description {str(path)!r}: {e.strerror}") from None
-    return loads(text, str(path))
+    return loads(_utf8(data, path), str(path))
+
+
+def _utf8(data: bytes, path: Path) -> str:
+    """The text of a description file, which TOML requires to be UTF-8 (a UTF-8 byte-order mark is dropped)."""
+    try:
+        return data.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as e:
+        raise DescriptionError(f"{path}: not UTF-8 (byte {e.start} is {data[e.start:e.start + 1]!r}); expected a TOML "
+                               f"file in UTF-8 (save it as UTF-8)") from None

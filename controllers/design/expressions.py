@@ -25,6 +25,7 @@ from typing import Mapping
 import sympy as sp
 
 from .errors import DimensionError, ExpressionError, closest
+from .limits import MAX_DEPTH, check_expression_text, check_number, check_power
 from .units import DIMENSIONLESS, Dim
 
 __all__ = ["FUNCTIONS", "Quantity", "parse_expression"]
@@ -64,10 +65,12 @@ class _Parser:
             self.tokens.append((kind, value, match.start(kind)))
             pos = match.end()
         self.i = 0
+        self.depth = 0  # levels of unary(): every nesting (parentheses, signs, powers) passes through it
 
     def fail(self, message: str, column: int | None = None, cls: type = ExpressionError) -> None:
         at = f", column {column + 1}" if column is not None else ""
-        raise cls(f"{self.where}{at} of {self.text!r}: {message}")
+        shown = self.text if len(self.text) <= 80 else f"{self.text[:60]}...{self.text[-10:]}"  # one readable line
+        raise cls(f"{self.where}{at} of {shown!r}: {message}")
 
     def peek(self) -> tuple[str, str, int] | None:
         return self.tokens[self.i] if self.i < len(self.tokens) else None
@@ -124,7 +127,17 @@ class _Parser:
         return q
 
     def unary(self) -> Quantity:
+        self.depth += 1
+        try:
+            return self.signed()
+        finally:
+            self.depth -= 1
+
+    def signed(self) -> Quantity:
         token = self.peek()
+        if self.depth > MAX_DEPTH:
+            self.fail(f"nested more than {MAX_DEPTH} levels deep (parentheses, signs and powers); expected at most "
+                      f"{MAX_DEPTH}", None if token is None else token[2])
         if token is not None and token[1] in "+-":
             self.take()
             q = self.unary()
@@ -140,6 +153,10 @@ class _Parser:
         exponent = self.unary()
         if exponent.dim not in (None, DIMENSIONLESS):
             self.fail(f"an exponent must be dimensionless, this one is {exponent.dim}", token[2], DimensionError)
+        try:
+            check_power(base.expr, exponent.expr, "")
+        except ExpressionError as exc:
+            self.fail(str(exc).removeprefix(": "), token[2])
         if base.dim in (None, DIMENSIONLESS):
             return Quantity(base.expr**exponent.expr, base.dim)
         if not exponent.expr.is_Rational:
@@ -151,6 +168,10 @@ class _Parser:
     def atom(self) -> Quantity:
         kind, value, column = self.take()
         if kind == "number":
+            try:
+                check_number(value, "")
+            except ExpressionError as exc:
+                self.fail(str(exc).removeprefix(": "), column)
             fraction = Fraction(value)
             return Quantity(sp.Rational(fraction.numerator, fraction.denominator), None if fraction == 0 else DIMENSIONLESS)
         if value == "(":
@@ -194,4 +215,5 @@ def parse_expression(text: str, symbols: Mapping[str, Quantity], where: str) -> 
     """
     if not isinstance(text, str):
         raise ExpressionError(f"{where}: expected an expression as a string, received {type(text).__name__} {text!r}")
+    check_expression_text(text, where)
     return _Parser(text, symbols, where).parse()
