@@ -571,6 +571,15 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     return texts
 
 
+def _keep_input(description: Path, written: list[Path]) -> None:
+    """Refuse a design that would write over its own description (by resolved path, or inode: a hard link)."""
+    for path in written:
+        if path.resolve() == description.resolve() or (path.exists() and path.samefile(description)):
+            raise DesignError(f"--out {path.parent}: the design would overwrite its description {description} with "
+                              f"its {path.name}; expected a design folder that does not hold the description there "
+                              f"(give another --out, or move the description)")
+
+
 def design(description: str | Path, out: str | Path | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
@@ -580,8 +589,11 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
             replaced; a file where the folder should be is refused.
 
     Raises:
-        DesignError: the description is refused, or ``out`` is not a folder; nothing is written.
+        DesignError: the description is refused, ``out`` is empty or not a folder, or the design
+            would overwrite the description; nothing is written.
     """
+    if out is not None and str(out) == "":  # Path("") would be the current folder
+        raise DesignError("--out: received an empty path; expected a folder name for the design")
     plant = load(description)
     folder = Path(out) if out is not None else Path(_snake(plant.name))
     if folder.exists() and not folder.is_dir():
@@ -589,10 +601,11 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
                                f"location")
     p = _Plant(plant, derive(plant))
     texts = _texts(p, folder.as_posix())
+    scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
+    _keep_input(Path(description), [*(folder / rel for rel in texts), *(folder / f"{s.stem}.fmu" for s in scripts)])
     for rel, text in texts.items():
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
         replace_text(folder / rel, text)
-    scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
     return Design(
         name=p.name, folder=folder, fmus=fmus,

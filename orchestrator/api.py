@@ -43,6 +43,7 @@ import pandas as pd
 from .engine import simulator
 from .engine.result import Result
 from .errors import ConfigError, counted
+from .paths import output_path
 from .results.folder import read_run, read_summary
 from .results.schema import CANDIDATES, RUNS, TUNE_RESULT, read_manifest, run_stem
 from .study.sweep import SweepPlan, load_sweep, prepare
@@ -338,7 +339,7 @@ def read_sweep(path: PathLike, out: PathLike | None = None) -> Sweep:
         ConfigError: anything wrong in the file (unknown keys, types, names against the
             FMUs' model descriptions, with the closest names), or an unusable results folder.
     """
-    return Sweep(prepare(load_sweep(path), None if out is None else Path(out)))
+    return Sweep(prepare(load_sweep(path), None if out is None else output_path(out, "out")))
 
 
 def read_tune(path: PathLike, out: PathLike | None = None) -> Tuning:
@@ -351,7 +352,7 @@ def read_tune(path: PathLike, out: PathLike | None = None) -> Tuning:
     Raises:
         ConfigError: anything wrong in the file or its names, or an unusable results folder.
     """
-    return Tuning(prepare_tune(load_tune(path), None if out is None else Path(out)))
+    return Tuning(prepare_tune(load_tune(path), None if out is None else output_path(out, "out")))
 
 
 def read_results(folder: PathLike) -> Results:

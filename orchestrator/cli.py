@@ -40,10 +40,11 @@ from fmus import build
 from .engine.result import Result, SimulationError
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
-from .paths import check_file_target
+from .paths import check_distinct, check_file_target, check_folder_target
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
+from .system.model import System
 
 __all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
@@ -143,7 +144,9 @@ def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
 
     try:
-        made = designer.design(args.description, args.out)
+        out = designer.default_folder(args.description) if args.out is None else args.out
+        check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
+        made = designer.design(args.description, out)
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     print(f"designed {made.name}: {made.report}")
@@ -179,6 +182,11 @@ def _check_design(made, window: float) -> int:
     return 0
 
 
+def _inputs(source: str, system: System) -> list[Path]:
+    """What a command that runs or exports ``system`` reads: its file (unless built in) and its components' FMUs."""
+    return [*([Path(source)] if Path(source).is_file() else []), *(c.fmu for c in system.components)]
+
+
 def _overrides(assignments: Sequence[str]) -> dict[str, str]:
     overrides = {}
     for assignment in assignments:
@@ -202,21 +210,23 @@ def _summary(name: str, result: Result, seconds: float) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     given = {"stop_time": args.stop_time, "step_size": args.step_size, "output_interval": args.output_interval}
-    if args.out:
-        check_file_target(Path(args.out), "--out", "result.csv")  # before the run: a bad path must not cost it
+    if args.out is not None:
+        check_file_target(args.out, "--out", "result.csv")  # before the run: a bad path must not cost it
     system = load_system(args.system, {key: value for key, value in given.items() if value is not None})
+    if args.out is not None:
+        check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
     start = time.perf_counter()
     with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
         try:
             result = simulator.run(overrides)
         except SimulationError as exc:
-            if args.out:
+            if args.out is not None:
                 exc.result.to_csv(args.out)
                 print(f"orchestrate: partial result ({len(exc.result.time)} rows) written to {args.out}",
                       file=sys.stderr)
             raise
-    if args.out:
+    if args.out is not None:
         result.to_csv(args.out)
     print(_summary(system.name, result, time.perf_counter() - start))
     return 0
@@ -283,7 +293,8 @@ def _tune(args: argparse.Namespace) -> int:
 def _export_ssp(args: argparse.Namespace) -> int:
     from .study.sources import export_source
 
-    check_file_target(Path(args.out), "OUT.ssp", "system.ssp")
+    check_file_target(args.out, "OUT.ssp", "system.ssp")
+    check_distinct([args.out], [args.source] if Path(args.source).is_file() else [], "OUT.ssp")
     print(export_source(args.source, args.out))
     return 0
 
@@ -291,8 +302,10 @@ def _export_ssp(args: argparse.Namespace) -> int:
 def _export_fmu(args: argparse.Namespace) -> int:
     from .system.container import export_fmu
 
-    check_file_target(Path(args.out), "OUT.fmu", "system.fmu")
-    print(export_fmu(load_system(args.system), args.out))
+    check_file_target(args.out, "OUT.fmu", "system.fmu")
+    system = load_system(args.system)
+    check_distinct([args.out], _inputs(args.system, system), "OUT.fmu")
+    print(export_fmu(system, args.out))
     return 0
 
 

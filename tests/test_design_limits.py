@@ -8,6 +8,7 @@ initial states outside their coordinate's range.
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -115,3 +116,43 @@ def test_orchestrate_design_refuses_with_exit_2_one_line_and_writes_nothing(case
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("orchestrate: error: ") and "Traceback" not in err, err
     assert sorted(tmp_path.iterdir()) == before
+
+
+DESIGN_OUTPUTS = {
+    # case: (--out, preparation, message)
+    "the empty string": ("", None, r"--out: received an empty path; expected a file or folder name"),
+    "a dangling link": ("gone", lambda d: (d / "gone").symlink_to(d / "nowhere"),
+                        r"--out gone: gone is a symbolic link to .*nowhere, which does not exist"),
+    "under a file": ("plant.toml/out", None, r"--out plant\.toml/out cannot be created: .*plant\.toml is a file"),
+    "on procfs": ("/proc/design", None, r"--out /proc/design cannot be written: /proc is on the kernel's virtual file "
+                                        r"system proc"),
+}
+
+
+@pytest.mark.parametrize("case", DESIGN_OUTPUTS)
+def test_an_unusable_design_folder_is_refused_before_the_derivation(case: str, tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    out, prepare, message = DESIGN_OUTPUTS[case]
+    (tmp_path / "plant.toml").write_text(EXAMPLE, encoding="utf-8")
+    if prepare:
+        prepare(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    start = time.monotonic()
+    assert main(["design", "plant.toml", "--out", out]) == 2
+    assert time.monotonic() - start < PATIENCE  # no derivation ran (it takes some 10 s)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(message, err), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_a_design_never_overwrites_its_own_description(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    # The case: design out/tune.toml --out out would have replaced the description with the tune file.
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "tune.toml").write_text(EXAMPLE, encoding="utf-8")
+    assert main(["design", str(tmp_path / "out" / "tune.toml"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert re.search(r"the design would overwrite its description .*out/tune\.toml with its tune\.toml", err), err
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["tune.toml"]
+    assert (tmp_path / "out" / "tune.toml").read_text(encoding="utf-8") == EXAMPLE

@@ -455,6 +455,10 @@ def _folder(name: str) -> Callable[[Path], None]:
     return lambda case: (case / name).mkdir()
 
 
+def _dangling(name: str) -> Callable[[Path], None]:
+    return lambda case: (case / name).symlink_to(case / "nowhere")
+
+
 OUTPUTS = {
     # case: (preparation, read-only folder or None, arguments, message)
     "sweep --out under a file": (
@@ -490,6 +494,30 @@ OUTPUTS = {
     "export-fmu onto a folder": (
         _folder("folder"), None, ("export-fmu", "sys.toml", "folder"),
         r"OUT\.fmu folder is a folder; expected a file name, e\.g\. folder/system\.fmu"),
+    # the empty string, a dangling link, a virtual file system: each refused before the run (issue 29, part 2)
+    **{f"{command[0]} {option} the empty string": (lambda case: None, None, (*command, option, ""),
+                                                   rf"{re.escape(shown)}: received an empty path; expected a file or "
+                                                   rf"folder name")
+       for command, option, shown in ((("s.toml",), "--out", "out"), (("tune", "t.toml"), "--out", "out"),
+                                      (("run", "sys.toml"), "--out", "--out"))},
+    "export-fmu onto the empty string": (lambda case: None, None, ("export-fmu", "sys.toml", ""),
+                                         r"OUT\.fmu: received an empty path"),
+    "sweep --out a dangling link": (_dangling("gone"), None, ("s.toml", "--out", "gone"),
+                                    r"out gone: gone is a symbolic link to .*nowhere, which does not exist"),
+    "sweep --out under a dangling link": (_dangling("gone"), None, ("s.toml", "--out", "gone/res"),
+                                          r"out gone/res: gone is a symbolic link to .*nowhere, which does not exist"),
+    "run --out a dangling link": (_dangling("r.csv"), None, ("run", "sys.toml", "--out", "r.csv"),
+                                  r"--out r\.csv: r\.csv is a symbolic link to .*nowhere, which does not exist"),
+    "export-ssp onto a dangling link": (_dangling("x.ssp"), None, ("export-ssp", "sys.toml", "x.ssp"),
+                                        r"OUT\.ssp x\.ssp: x\.ssp is a symbolic link to .*nowhere"),
+    "sweep --out on procfs": (lambda case: None, None, ("s.toml", "--out", "/proc/res"),
+                              r"results folder /proc/res cannot be written: /proc is on the kernel's virtual file "
+                              r"system proc; expected a folder on a disk"),
+    "run --out on sysfs": (lambda case: None, None, ("run", "sys.toml", "--out", "/sys/kernel/r.csv"),
+                           r"--out /sys/kernel/r\.csv cannot be written: /sys/kernel is on the kernel's virtual file "
+                           r"system sysfs"),
+    "export-fmu into procfs": (lambda case: None, None, ("export-fmu", "sys.toml", "/proc/self/x.fmu"),
+                               r"OUT\.fmu /proc/self/x\.fmu cannot be written: .* virtual file system proc"),
 }
 
 
@@ -503,6 +531,29 @@ def test_an_unusable_output_location_is_refused_before_simulating(case: str, fmu
     prepare(tmp_path)
     with read_only(tmp_path / locked) if locked else contextlib.nullcontext():
         refused(args, tmp_path, pattern)
+
+
+OVERWRITES = {
+    # case: (arguments, the input named in the message); the system file sys.toml runs the FMU f.fmu
+    "run --out the system file": (("run", "sys.toml", "--out", "sys.toml"), "sys.toml"),
+    "run --out the component's FMU": (("run", "sys.toml", "--out", "f.fmu"), "f.fmu"),
+    "run --out a hard link to the FMU": (("run", "sys.toml", "--out", "hard.csv"), "f.fmu"),
+    "run --out a symbolic link to the FMU": (("run", "sys.toml", "--out", "soft.csv"), "f.fmu"),
+    "export-fmu onto its component": (("export-fmu", "sys.toml", "f.fmu"), "f.fmu"),
+    "export-fmu onto the system file": (("export-fmu", "sys.toml", "sys.toml"), "sys.toml"),
+    "export-ssp onto its source": (("export-ssp", "sys.toml", "sys.toml"), "sys.toml"),
+}
+
+
+@pytest.mark.parametrize("case", OVERWRITES)
+def test_no_command_overwrites_its_own_inputs(case: str, fmus: dict[str, Path], tmp_path: Path) -> None:
+    args, victim = OVERWRITES[case]
+    shutil.copy(fmus["faulty"], tmp_path / "f.fmu")
+    os.link(tmp_path / "f.fmu", tmp_path / "hard.csv")
+    (tmp_path / "soft.csv").symlink_to("f.fmu")
+    (tmp_path / "sys.toml").write_text(system(Path("f.fmu")))
+    refused(args, tmp_path, rf"would overwrite the input .*{re.escape(victim)}; expected an output apart from the "
+                            rf"command's inputs")
 
 
 @pytest.mark.parametrize("command", [("report", "res"), ("export", "res", "--mat")], ids=["report", "export"])
@@ -678,6 +729,29 @@ DAMAGES = {
                                           r"res: its manifest\.json was not written by a sweep \(expected a JSON "
                                           r"object with format 1 and a fingerprint\)"),
 }
+
+
+OVERWRITES = {
+    # case: (arguments, the input named in the message); the system file sys.toml runs the FMU f.fmu
+    "run --out the system file": (("run", "sys.toml", "--out", "sys.toml"), "sys.toml"),
+    "run --out the component's FMU": (("run", "sys.toml", "--out", "f.fmu"), "f.fmu"),
+    "run --out a hard link to the FMU": (("run", "sys.toml", "--out", "hard.csv"), "f.fmu"),
+    "run --out a symbolic link to the FMU": (("run", "sys.toml", "--out", "soft.csv"), "f.fmu"),
+    "export-fmu onto its component": (("export-fmu", "sys.toml", "f.fmu"), "f.fmu"),
+    "export-fmu onto the system file": (("export-fmu", "sys.toml", "sys.toml"), "sys.toml"),
+    "export-ssp onto its source": (("export-ssp", "sys.toml", "sys.toml"), "sys.toml"),
+}
+
+
+@pytest.mark.parametrize("case", OVERWRITES)
+def test_no_command_overwrites_its_own_inputs(case: str, fmus: dict[str, Path], tmp_path: Path) -> None:
+    args, victim = OVERWRITES[case]
+    shutil.copy(fmus["faulty"], tmp_path / "f.fmu")
+    os.link(tmp_path / "f.fmu", tmp_path / "hard.csv")
+    (tmp_path / "soft.csv").symlink_to("f.fmu")
+    (tmp_path / "sys.toml").write_text(system(Path("f.fmu")))
+    refused(args, tmp_path, rf"would overwrite the input .*{re.escape(victim)}; expected an output apart from the "
+                            rf"command's inputs")
 
 
 @pytest.mark.parametrize("command", [("report", "res"), ("export", "res", "--mat")], ids=["report", "export"])
