@@ -66,6 +66,8 @@ import hashlib
 import json
 import logging
 import os
+import re
+import shutil
 import sys
 import tempfile
 import zipfile
@@ -264,8 +266,39 @@ def _options(link_python: bool, strict: bool, handles_state: bool) -> str:
 def replace_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically, as UTF-8 (temporary file in the same folder, then rename)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:  # an error, Ctrl-C or SIGTERM: no temporary file stays behind
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+_TEMP = ".build-"
+"""Prefix of a build's temporary folder in its destination: ``.build-<pid>-<random>``, removed on every exit."""
+_ORPHAN = re.compile(rf"{re.escape(_TEMP)}(\d+)-.+")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def _sweep_orphans(dest: Path) -> None:
+    """Remove the temporary folders in ``dest`` that builds killed outright (kill -9) left behind.
+
+    Only those whose owner process is gone: a parallel build's folder is in use. A folder of a
+    process whose id was reused since stays (until that process ends too): it is never one in use.
+    """
+    for entry in dest.iterdir():
+        match = _ORPHAN.fullmatch(entry.name)
+        if match and entry.is_dir() and not entry.is_symlink() and not _alive(int(match.group(1))):
+            shutil.rmtree(entry, ignore_errors=True)  # another sweep may be removing it at the same time
 
 
 def build_script(script_path: str | Path, dest: str | Path, *, root: Path = ROOT, strict: bool = False,
@@ -308,7 +341,8 @@ def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str,
     module, namespace = private_names(script.stem, inputs.key)
     when = generation_time()
     dest.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=dest) as tmp:
+    _sweep_orphans(dest)
+    with tempfile.TemporaryDirectory(prefix=f"{_TEMP}{os.getpid()}-", dir=dest) as tmp:
         work = Path(tmp)
         staging = work / "script"
         private = staging / namespace
