@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
+import numbers
 import operator
 import os
 from collections.abc import Iterator, Mapping, Sequence
@@ -69,9 +71,62 @@ class _Images(HTMLParser):
             self.sources += [value for name, value in attrs if name == "src" and value]
 
 
-def _names(names: str | Sequence[str] | None) -> list[str] | None:
-    """One name or several, as a list (a lone string is one name, not its characters)."""
-    return [names] if isinstance(names, str) else None if names is None else list(names)
+def _names(names: str | Sequence[str] | None, what: str) -> list[str] | None:
+    """One name or several, as a list (a lone string is one name, not its characters).
+
+    Raises:
+        TypeError: ``names`` is neither None, a string nor an iterable of strings (naming ``what``).
+    """
+    if names is None or isinstance(names, str):
+        return None if names is None else [names]
+    try:
+        listed = list(names)
+    except TypeError:
+        listed = None
+    if listed is None or not all(isinstance(name, str) for name in listed):
+        raise TypeError(f"{what}: expected a name or a sequence of names (strings), received "
+                        f"{type(names).__name__} {names!r}")
+    return listed
+
+
+def _flag(value: object, what: str) -> bool:
+    if not isinstance(value, bool):
+        raise TypeError(f"{what}: expected True or False, received {type(value).__name__} {value!r}")
+    return value
+
+
+def _workers(workers: object) -> int | None:
+    """``workers`` checked where it enters: None, or a whole number of processes >= 1."""
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not hasattr(type(workers), "__index__"):  # numpy integers are whole numbers too
+        raise TypeError(f"workers: expected a whole number of processes or None, received "
+                        f"{type(workers).__name__} {workers!r}")
+    workers = operator.index(workers)
+    if workers < 1:
+        raise ConfigError(f"workers: expected at least 1 worker process, received {workers}")
+    return int(workers)
+
+
+def _seconds(value: object, what: str) -> float | None:
+    """A master setting in seconds, checked where it enters: None, or a finite real number."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{what}: expected a number of seconds or None, received {type(value).__name__} {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{what}: expected a finite number of seconds, received {value!r}")
+    return float(value)
+
+
+def _path(value: object, what: str, optional: bool = False) -> Path | None:
+    """A file or folder argument, checked where it enters: a str or os.PathLike (None only when ``optional``)."""
+    if value is None and optional:
+        return None
+    if not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{what}: expected a path (str or os.PathLike){' or None' if optional else ''}, received "
+                        f"{type(value).__name__} {value!r}")
+    return Path(value)
 
 
 class Results:
@@ -152,12 +207,13 @@ class Results:
             The paths of the PNG figures that report.html shows, in page order.
 
         Raises:
+            TypeError: ``signals`` is not a name or a sequence of names.
             ConfigError: the sweep has not finished, the folder is damaged or cannot be
                 written, or an unknown signal (with the closest names).
         """
         from .results.report import write_report  # late: matplotlib is needed only here
 
-        page = write_report(self.folder, _names(signals))
+        page = write_report(self.folder, _names(signals, "signals"))
         images = _Images()
         images.feed(page.read_text(encoding="utf-8"))
         return [page.parent / source for source in images.sources]
@@ -261,12 +317,14 @@ class Sweep:
             The results folder.
 
         Raises:
+            TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not a bool.
             ConfigError: ``workers`` < 1, or the folder holds another sweep or is in use.
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept.
         """
         from .run.sweep import run_sweep  # late: the executors import Dask
 
+        workers, fresh, progress = _workers(workers), _flag(fresh, "fresh"), _flag(progress, "progress")
         with _progress(progress) as stream:
             run_sweep(self.plan, fresh=fresh, workers=workers, stream=stream)
         return Results(self.out)
@@ -316,12 +374,14 @@ class Tuning:
             The results folder; ``.tune["best"]`` is the best candidate, ``.candidates`` all of them.
 
         Raises:
+            TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not a bool.
             ConfigError: ``workers`` < 1, or the folder holds another sweep or tuning or is in use.
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept, and a re-run resumes.
         """
         from .run.tune import run_tune
 
+        workers, fresh, progress = _workers(workers), _flag(fresh, "fresh"), _flag(progress, "progress")
         with _progress(progress) as stream:
             run_tune(self.plan, fresh=fresh, workers=workers, stream=stream)
         return Results(self.out)
@@ -339,6 +399,7 @@ def read_sweep(path: PathLike, out: PathLike | None = None) -> Sweep:
         ConfigError: anything wrong in the file (unknown keys, types, names against the
             FMUs' model descriptions, with the closest names), or an unusable results folder.
     """
+    _path(path, "path"), _path(out, "out", optional=True)
     return Sweep(prepare(load_sweep(path), None if out is None else output_path(out, "out")))
 
 
@@ -352,6 +413,7 @@ def read_tune(path: PathLike, out: PathLike | None = None) -> Tuning:
     Raises:
         ConfigError: anything wrong in the file or its names, or an unusable results folder.
     """
+    _path(path, "path"), _path(out, "out", optional=True)
     return Tuning(prepare_tune(load_tune(path), None if out is None else output_path(out, "out")))
 
 
@@ -361,7 +423,7 @@ def read_results(folder: PathLike) -> Results:
     Raises:
         ConfigError: ``folder`` is not a results folder.
     """
-    return Results(folder)
+    return Results(_path(folder, "folder"))
 
 
 def simulate(system: System | PathLike, start_values: Mapping[str, StartValue] | None = None,
@@ -384,15 +446,24 @@ def simulate(system: System | PathLike, start_values: Mapping[str, StartValue] |
         signal, ``result.log`` the FMUs' log messages.
 
     Raises:
+        TypeError: an argument of the wrong type, named: ``start_values`` not a mapping of
+            names, ``record`` not a name or names, a setting not a number, ``system`` not a path.
         ConfigError: an unknown system, instance or variable (with the closest names), or a
             bad value or setting; nothing ran.
         SimulationError: the run failed; ``.result`` holds every row recorded before.
     """
-    settings = {key: value for key, value in {"start_time": start_time, "stop_time": stop_time,
-                                              "step_size": step_size, "output_interval": output_interval}.items()
-                if value is not None}
+    given = {"start_time": start_time, "stop_time": stop_time, "step_size": step_size,
+             "output_interval": output_interval}
+    checked = {key: _seconds(value, key) for key, value in given.items()}
+    settings = {key: value for key, value in checked.items() if value is not None}
+    if start_values is not None and not isinstance(start_values, Mapping):
+        raise TypeError(f"start_values: expected a mapping 'instance.variable' -> value or None, received "
+                        f"{type(start_values).__name__} {start_values!r}")
+    if start_values is not None and not all(isinstance(name, str) for name in start_values):
+        raise TypeError(f"start_values: expected 'instance.variable' strings as keys, received {list(start_values)!r}")
+    names = _names(record, "record")
     if isinstance(system, System):  # checked by the Simulator
-        return simulator.simulate(system.with_settings(**settings) if settings else system, start_values,
-                                  _names(record))
+        return simulator.simulate(system.with_settings(**settings) if settings else system, start_values, names)
+    _path(system, "system")
     system = load_system(system, settings)
-    return simulator.simulate(system, start_values, _names(record), models=models_of(system))  # checked on loading
+    return simulator.simulate(system, start_values, names, models=models_of(system))  # checked on loading
