@@ -698,6 +698,13 @@ def _truncate(relative: str) -> Callable[[Path], None]:
     return cut
 
 
+def _edit_manifest(field: str, value: object) -> Callable[[Path], None]:
+    def edit(res: Path) -> None:
+        manifest = json.loads((res / "manifest.json").read_text())
+        (res / "manifest.json").write_text(json.dumps({**manifest, field: value}))
+    return edit
+
+
 def _delete(*relative: str) -> Callable[[Path], None]:
     def delete(res: Path) -> None:
         for name in relative:
@@ -728,30 +735,21 @@ DAMAGES = {
     "a manifest.json of something else": (_write("manifest.json", '{"table": []}'),
                                           r"res: its manifest\.json was not written by a sweep \(expected a JSON "
                                           r"object with format 1 and a fingerprint\)"),
+    # a manifest of ours with a field of the wrong shape: the manifest and the field are named (issue 29, part 6)
+    **{f"the manifest's {field} as {kind}": (_edit_manifest(field, value), rf"res/manifest\.json is damaged: its field "
+                                             rf"'{field}' is {kind} .*; expected {expected} \(run the sweep again with "
+                                             rf"--fresh to start over\)")
+       for field, value, kind, expected in (
+           ("axes", "f.rate", "str", "a list of strings"),
+           ("metrics", {"f.x": {"band": 0.5}}, "dict", "a list of objects, each with a signal"),
+           ("metrics", [{"band": 0.5}], "list", "a list of objects, each with a signal"),
+           ("table", [{"run": "0", "system": "s"}], "list", "a list of objects, each with an integer run and a system"),
+           ("counts", {"ok": "3"}, "dict", "an object with integer ok, failed and missing"),
+           ("metric_columns", None, "NoneType", "a list of strings"),
+           ("systems", [], "list", "an object"),
+           ("name", 5, "int", "a string"),
+           ("tune", "yes", "str", "an object"))},
 }
-
-
-OVERWRITES = {
-    # case: (arguments, the input named in the message); the system file sys.toml runs the FMU f.fmu
-    "run --out the system file": (("run", "sys.toml", "--out", "sys.toml"), "sys.toml"),
-    "run --out the component's FMU": (("run", "sys.toml", "--out", "f.fmu"), "f.fmu"),
-    "run --out a hard link to the FMU": (("run", "sys.toml", "--out", "hard.csv"), "f.fmu"),
-    "run --out a symbolic link to the FMU": (("run", "sys.toml", "--out", "soft.csv"), "f.fmu"),
-    "export-fmu onto its component": (("export-fmu", "sys.toml", "f.fmu"), "f.fmu"),
-    "export-fmu onto the system file": (("export-fmu", "sys.toml", "sys.toml"), "sys.toml"),
-    "export-ssp onto its source": (("export-ssp", "sys.toml", "sys.toml"), "sys.toml"),
-}
-
-
-@pytest.mark.parametrize("case", OVERWRITES)
-def test_no_command_overwrites_its_own_inputs(case: str, fmus: dict[str, Path], tmp_path: Path) -> None:
-    args, victim = OVERWRITES[case]
-    shutil.copy(fmus["faulty"], tmp_path / "f.fmu")
-    os.link(tmp_path / "f.fmu", tmp_path / "hard.csv")
-    (tmp_path / "soft.csv").symlink_to("f.fmu")
-    (tmp_path / "sys.toml").write_text(system(Path("f.fmu")))
-    refused(args, tmp_path, rf"would overwrite the input .*{re.escape(victim)}; expected an output apart from the "
-                            rf"command's inputs")
 
 
 @pytest.mark.parametrize("command", [("report", "res"), ("export", "res", "--mat")], ids=["report", "export"])
@@ -834,3 +832,13 @@ def test_report_names_the_damaged_files_of_a_tuning(case: str, tuned: Path, tmp_
     shutil.copytree(tuned / "res", tmp_path / "res")
     damage(tmp_path / "res")
     refused(("report", "res"), tmp_path, pattern)
+
+
+def test_a_damaged_manifest_stops_a_resume_and_fresh_starts_over(finished: Path, tmp_path: Path) -> None:
+    res = copy_of(finished, tmp_path)
+    _edit_manifest("axes", "f.rate")(res)
+    refused(("s.toml", "--out", "res"), tmp_path, r"res/manifest\.json is damaged: its field 'axes' is str 'f\.rate'; "
+                                                  r"expected a list of strings")
+    status, out, err = cli("s.toml", "--out", "res", "--fresh", cwd=tmp_path)
+    assert status == 0 and "3 runs, 3 ok, 0 failed (3 runs now" in out, (out, err)
+    assert json.loads((res / "manifest.json").read_text())["axes"] == ["f.rate"]

@@ -65,6 +65,7 @@ from .schema import (
     SUMMARY,
     SUMMARY_CSV,
     TUNE_RESULT,
+    ManifestError,
     load_manifest,
     run_stem,
     write_manifest,
@@ -184,10 +185,18 @@ def read_run(folder: Path, run: int) -> pd.DataFrame:
     return pd.read_parquet(Path(folder) / RUNS / f"{run_stem(run)}.parquet")
 
 
-def _our_manifest(folder: Path) -> Manifest | None:
-    """The folder's manifest if a sweep of ours wrote it (format 1, a fingerprint), else None."""
+def _our_manifest(folder: Path, damaged: bool = False) -> Manifest | None:
+    """The folder's manifest if a sweep of ours wrote it (format 1, a fingerprint), else None.
+
+    A manifest of ours with a damaged field raises :class:`ManifestError`, unless ``damaged``
+    (--fresh, which replaces it): then it is an empty Manifest.
+    """
     try:
         return load_manifest(folder)
+    except ManifestError:
+        if damaged:
+            return Manifest()
+        raise
     except ConfigError:
         return None
 
@@ -234,7 +243,7 @@ def check_folder(plan: SweepPlan, fresh: bool) -> None:
     """
     if not (plan.out / MANIFEST).exists():
         return  # a new or empty folder (prepare refused a non-empty one without a manifest)
-    manifest = _our_manifest(plan.out)
+    manifest = _our_manifest(plan.out, damaged=fresh)
     if manifest is None:
         raise ConfigError(f"results folder {plan.out} holds a {MANIFEST} that no sweep wrote (expected a JSON object "
                           f"with format 1 and a fingerprint), so it is not a sweep's results folder; expected a "

@@ -24,7 +24,7 @@ from .atomic import atomic_write
 __all__ = [
     "MANIFEST", "SUMMARY", "SUMMARY_CSV", "RUNS", "CANDIDATES", "CANDIDATES_CSV", "TUNE_RESULT", "REPORT",
     "REPORT_MARK", "PLOTS", "MAT", "LOCK", "OURS_TOP", "OURS_IN", "MANIFEST_FORMAT",
-    "run_stem", "is_our_manifest", "Manifest", "load_manifest", "read_manifest", "write_manifest",
+    "run_stem", "is_our_manifest", "ManifestError", "Manifest", "load_manifest", "read_manifest", "write_manifest",
 ]
 
 MANIFEST = "manifest.json"
@@ -62,11 +62,65 @@ def is_our_manifest(manifest: object) -> bool:
         and isinstance(manifest.get("fingerprint"), str)
 
 
+class ManifestError(ConfigError):
+    """A manifest.json that a sweep of ours wrote (format 1, a fingerprint) with a field of the wrong shape."""
+
+
+def _strings(value: object) -> bool:
+    return isinstance(value, list) and all(isinstance(item, str) for item in value)
+
+
+def _tables(*keys: str) -> Any:
+    """A list of JSON objects, each with ``keys`` (``run`` an integer, the others strings)."""
+    def check(value: object) -> bool:
+        return isinstance(value, list) and all(
+            isinstance(item, dict) and all(isinstance(item.get(key), int if key == "run" else str) for key in keys)
+            for item in value)
+    return check
+
+
+def _optional(kind: type) -> Any:
+    return lambda value: value is None or (isinstance(value, kind) and not isinstance(value, bool))
+
+
+_FIELDS: dict[str, tuple[Any, str]] = {
+    # field: (check, what it must be, for the message); types as the writer makes them (Manifest)
+    **{name: (lambda value: isinstance(value, str), "a string")
+       for name in ("name", "description", "fingerprint", "sweep_file", "sweep_text", "mode", "status")},
+    "samples": (_optional(int), "an integer or null"),
+    "seed": (_optional(int), "an integer or null"),
+    "started": (_optional(str), "a string or null"),
+    "finished": (_optional(str), "a string or null"),
+    **{name: (_strings, "a list of strings") for name in ("axes", "record", "metric_columns")},
+    "metrics": (_tables("signal"), "a list of objects, each with a signal"),
+    "table": (_tables("run", "system"), "a list of objects, each with an integer run and a system"),
+    "sessions": (_tables(), "a list of objects"),
+    **{name: (lambda value: isinstance(value, dict), "an object") for name in ("fixed_parameters", "systems", "versions")},
+    "fmus": (lambda value: isinstance(value, dict) and all(isinstance(v, str) for v in value.values()),
+             "an object of FMU path -> sha256"),
+    "counts": (lambda value: isinstance(value, dict) and all(
+        isinstance(value.get(key), int) for key in ("ok", "failed", "missing")),
+               "an object with integer ok, failed and missing"),
+    "tune": (_optional(dict), "an object"),
+}
+
+
+def _check_fields(manifest: dict[str, Any], path: Path) -> None:
+    """Refuse a manifest whose fields have not the shape the writer gives them, naming the first such field."""
+    for name, (check, expected) in _FIELDS.items():
+        if name in manifest and not check(manifest[name]):
+            value = manifest[name]
+            shown = repr(value) if len(repr(value)) <= 60 else f"{repr(value)[:57]}..."
+            raise ManifestError(f"{path} is damaged: its field {name!r} is {type(value).__name__} {shown}; expected "
+                                f"{expected} (run the sweep again with --fresh to start over)")
+
+
 def read_manifest(folder: Path) -> dict[str, Any]:
-    """The manifest of a results folder.
+    """The manifest of a results folder, every field checked for the shape the writer gives it.
 
     Raises:
         ConfigError: no readable manifest.json: not a sweep's results folder.
+        ManifestError: a manifest of ours (a ConfigError) with a damaged field, named.
     """
     try:
         manifest = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
@@ -75,6 +129,7 @@ def read_manifest(folder: Path) -> dict[str, Any]:
     if not is_our_manifest(manifest):
         raise ConfigError(f"{folder}: its {MANIFEST} was not written by a sweep (expected a JSON object with format 1 "
                           f"and a fingerprint); expected a sweep's results folder")
+    _check_fields(manifest, Path(folder) / MANIFEST)
     return manifest
 
 
