@@ -370,6 +370,10 @@ def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argpars
         except SimulationError as exc:
             print(f"orchestrate: simulation failed: {_line(exc, str(exc))}", file=sys.stderr)
             return FAILED
+        except MemoryError:
+            print("orchestrate: error: out of memory; what was written before is kept (a shorter run, fewer "
+                  "recorded signals or fewer workers need less)", file=sys.stderr)
+            return FAILED
         except OSError as exc:  # the file system failed where no check could foresee it (a full disk, say)
             where = f"{exc.filename}: " if exc.filename else ""
             print(f"orchestrate: error: {where}{exc.strerror or exc}; what was written before is kept", file=sys.stderr)

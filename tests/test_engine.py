@@ -223,6 +223,11 @@ def test_settings_errors() -> None:
         MasterSettings(stop_time=1.0, step_size="big")
     with pytest.raises(ConfigError, match=r"unknown coupling 'jacoby'; did you mean 'jacobi'"):
         MasterSettings(stop_time=1.0, step_size=1e-3, coupling="jacoby")
+    # A recording that could not be allocated is refused before anything runs (issue 29): 1e12 s every 10 ms.
+    with pytest.raises(ConfigError, match=r"^stop_time: a run of 100,000,000,000,001 recorded rows \(from 0\.0 to "
+                                          r"1000000000000\.0 s every 0\.01 s\); expected at most 10,000,000"):
+        MasterSettings(stop_time=1e12, step_size=1e-3, output_interval=1e-2)
+    assert MasterSettings(stop_time=1e12, step_size=1e-3, output_interval=1e6).n_outputs == 1_000_001
 
 
 def test_structure_errors(fmu_dir: Path) -> None:

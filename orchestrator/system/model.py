@@ -21,6 +21,7 @@ from ..tables import check_keys
 
 __all__ = [
     "COUPLINGS",
+    "MAX_OUTPUTS",
     "FMI_VERSIONS",
     "TRANSFER_TYPES",
     "INT32",
@@ -38,6 +39,8 @@ StartValue = float | int | bool | str
 INT32 = (-2**31, 2**31 - 1)
 """The range of an FMI Integer (and of an FMI 3.0 Int32): what the FMU's C API holds."""
 COUPLINGS = ("gauss-seidel", "jacobi")
+MAX_OUTPUTS = 10_000_000
+"""Recorded rows of one run at most: the recording is allocated before the first step (8 bytes per signal per row)."""
 FMI_VERSIONS = ("2.0", "3.0")
 # FMI types the engine can connect and record; Enumeration travels through the Integer API.
 TRANSFER_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
@@ -117,6 +120,10 @@ class MasterSettings:
             raise ConfigError(
                 f"stop_time - start_time must be >= output_interval = {interval!r}, received {stop - start!r}"
             )
+        if (rows := (steps - steps % every) // every + 1) > MAX_OUTPUTS:  # the recording is allocated up front
+            raise ConfigError(f"stop_time: a run of {rows:,} recorded rows (from {start!r} to {stop!r} s every "
+                              f"{interval!r} s); expected at most {MAX_OUTPUTS:,} (a shorter run or a longer "
+                              f"output_interval)")
         if self.coupling not in COUPLINGS:
             raise unknown_name("coupling", str(self.coupling), COUPLINGS)
         if isinstance(self.order, str) or not all(isinstance(n, str) for n in self.order):
