@@ -82,7 +82,7 @@ from fmus.builder.archive import archive, complete_model_description, generation
 from fmus.builder.private import PACKAGES, import_state_restored, private_imports, private_names, with_preamble
 
 __all__ = ["ROOT", "DIST", "FMI_VERSIONS", "available", "script", "dist", "build", "build_all", "build_script",
-           "ensure_built", "update", "replace_text", "private_names", "private_imports", "main"]
+           "ensure_built", "update", "replace_text", "temporary_folder", "private_names", "private_imports", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
 """The project root: it holds the packages that travel inside the FMUs."""
@@ -279,6 +279,30 @@ _TEMP = ".build-"
 _ORPHAN = re.compile(rf"{re.escape(_TEMP)}(\d+)-.+")
 
 
+@contextlib.contextmanager
+def temporary_folder(parent: Path, prefix: str) -> Iterator[Path]:
+    """A new folder ``parent/<prefix><pid>-<random>`` for the duration, removed on every exit.
+
+    On an error, Ctrl-C or SIGTERM too; an interrupt that lands while the folder is being removed
+    (a second Ctrl-C, or the first one just as the work ended) is raised once it is gone, so
+    that no half-removed folder stays behind.
+    """
+    folder = Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-", dir=parent))
+    try:
+        yield folder
+    finally:
+        interrupted: BaseException | None = None
+        while os.path.lexists(folder):
+            try:
+                shutil.rmtree(folder)
+            except KeyboardInterrupt as exc:  # SIGTERM's Terminated included
+                interrupted = exc
+            except OSError:  # a folder turned read-only, say: a build's is removed by the next build there
+                break
+        if interrupted is not None:
+            raise interrupted
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -342,8 +366,7 @@ def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str,
     when = generation_time()
     dest.mkdir(parents=True, exist_ok=True)
     _sweep_orphans(dest)
-    with tempfile.TemporaryDirectory(prefix=f"{_TEMP}{os.getpid()}-", dir=dest) as tmp:
-        work = Path(tmp)
+    with temporary_folder(dest, _TEMP) as work:
         staging = work / "script"
         private = staging / namespace
         for rel, data in inputs.files:

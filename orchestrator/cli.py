@@ -34,6 +34,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from importlib.metadata import version
 from pathlib import Path
+from typing import Any
 
 from fmus import build
 
@@ -317,17 +318,41 @@ def _terminate(signum: int, frame: object) -> None:
     raise Terminated
 
 
+_LOST: list[KeyboardInterrupt] = []
+"""An interrupt that landed in a finaliser (``__del__``), where Python prints it and goes on, until it is raised again."""
+_AGAIN = 0.05  # [s] after the finaliser, the lost interrupt is raised again (from SIGALRM) where the command runs
+
+
+def _lost(unraisable: Any) -> None:
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        _LOST.append(unraisable.exc_value)
+        signal.setitimer(signal.ITIMER_REAL, _AGAIN)
+    else:
+        sys.__unraisablehook__(unraisable)
+
+
+def _raise_lost(signum: int, frame: object) -> None:
+    if _LOST:
+        raise _LOST.pop()
+
+
 @contextlib.contextmanager
 def _sigterm_raises() -> Iterator[None]:
-    """Within: SIGTERM raises :class:`Terminated` (the main thread only; elsewhere signals cannot be set)."""
+    """Within: SIGTERM raises :class:`Terminated`, and no interrupt is lost in a finaliser (the main thread only;
+    elsewhere signals cannot be set)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, _terminate), signal.signal(signal.SIGALRM, _raise_lost)
+    hook, sys.unraisablehook = sys.unraisablehook, _lost
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGTERM, previous[0])
+        signal.signal(signal.SIGALRM, previous[1])
+        sys.unraisablehook = hook
+        _LOST.clear()
 
 
 @contextlib.contextmanager

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 import uuid
 from collections.abc import Mapping
 from pathlib import Path
@@ -130,8 +129,10 @@ def export_fmu(system: System, out: str | os.PathLike[str]) -> Path:
                                   components=list(components.values()), connections=connections,
                                   variableMappings=mappings)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".container-", dir=out.parent) as work:
-        partial, unzipped = Path(work) / "Container.fmu", Path(work) / "unzipped"
+    from fmus.build import temporary_folder  # the builder's: removed on every exit, an interrupt's too
+
+    with temporary_folder(out.parent, ".container-") as work:
+        partial, unzipped = work / "Container.fmu", work / "unzipped"
         unzipped.mkdir()  # fmpy empties it first
         create_container_fmu(configuration, unzipped, partial)
         shutil.move(partial, out)
