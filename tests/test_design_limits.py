@@ -156,3 +156,18 @@ def test_a_design_never_overwrites_its_own_description(tmp_path: Path, capsys: p
     assert re.search(r"the design would overwrite its description .*out/tune\.toml with its tune\.toml", err), err
     assert [p.name for p in (tmp_path / "out").iterdir()] == ["tune.toml"]
     assert (tmp_path / "out" / "tune.toml").read_text(encoding="utf-8") == EXAMPLE
+
+
+@pytest.mark.parametrize("name, message", [
+    ("Import", r"^name: 'Import' makes the generated params\.py invalid Python \(invalid syntax\)"),
+    ("FMI2", r"^name: 'FMI2' makes the generated FMI2\.py define 'FMI2', a name it imports"),
+])
+def test_a_name_that_breaks_a_generated_module_is_refused_before_writing(name: str, message: str,
+                                                                         tmp_path: Path) -> None:
+    # Found by compiling what would be written: a package named after a keyword, a class over an import.
+    from fmus.design import DesignError, design
+
+    (tmp_path / "plant.toml").write_text(edit(NAME, f'name = "{name}"'), encoding="utf-8")
+    with pytest.raises(DesignError, match=message):
+        design(tmp_path / "plant.toml", tmp_path / "out")
+    assert [p.name for p in tmp_path.iterdir()] == ["plant.toml"]
