@@ -29,7 +29,6 @@ the others use, so they are written side by side.
 
 from __future__ import annotations
 
-import ast
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from controllers.design import DesignError, derive, law_module, load, module_nam
 from controllers.design.derivation import Derivation
 from controllers.design.description import PlantDescription
 from controllers.design.errors import DescriptionError
+from controllers.design.limits import check_generated
 from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
@@ -572,25 +572,6 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     return texts
 
 
-def _compiles(texts: dict[str, str], name: str) -> None:
-    """Refuse a name that makes a generated module invalid: a syntax error (``Import`` names the package
-    ``import``), or a class of the plant's that replaces a name the module imports (``FMI2``)."""
-    for rel, text in texts.items():
-        if not rel.endswith(".py"):
-            continue
-        try:
-            tree = ast.parse(text, rel)
-        except SyntaxError as exc:
-            raise DescriptionError(f"name: {name!r} makes the generated {Path(rel).name} invalid Python ({exc.msg}); "
-                                   f"choose another name") from None
-        imported = {alias.asname or alias.name.split(".")[0] for node in tree.body
-                    if isinstance(node, (ast.Import, ast.ImportFrom)) for alias in node.names}
-        defined = {node.name for node in tree.body if isinstance(node, (ast.ClassDef, ast.FunctionDef))}
-        if clash := sorted(imported & defined):
-            raise DescriptionError(f"name: {name!r} makes the generated {Path(rel).name} define {clash[0]!r}, a name "
-                                   f"it imports; choose another name")
-
-
 def _keep_input(description: Path, written: list[Path]) -> None:
     """Refuse a design that would write over its own description (by resolved path, or inode: a hard link)."""
     for path in written:
@@ -621,7 +602,7 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
                                f"location")
     p = _Plant(plant, derive(plant))
     texts = _texts(p, folder.as_posix())
-    _compiles(texts, plant.name)
+    check_generated(texts, plant.name)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     _keep_input(Path(description), [*(folder / rel for rel in texts), *(folder / f"{s.stem}.fmu" for s in scripts)])
     for rel, text in texts.items():

@@ -15,15 +15,20 @@ otherwise fail later (a traceback, a hang, a half-written design folder):
   anything else within ``±MAX_EXPONENT`` (sympy expands ``(x + 1)^p`` term by term);
 - the run: ``stop_time`` at most :data:`MAX_STOP_TIME` (the generated systems step at 1 ms and
   record every 10 ms; the check runs it once while you wait);
-- the initial state inside each coordinate's declared ``range``.
+- the initial state inside each coordinate's declared ``range``;
+- and, once the modules are generated (before they are written), a name that makes one of
+  them invalid Python or lets a class of the plant replace a name it imports
+  (:func:`check_generated`).
 """
 
 from __future__ import annotations
 
+import ast
 import builtins
 import keyword
 import math
 import re
+from pathlib import PurePosixPath
 from typing import TYPE_CHECKING
 
 import sympy as sp
@@ -34,7 +39,8 @@ if TYPE_CHECKING:  # description.py imports this module
     from .description import PlantDescription
 
 __all__ = ["MAX_NAME", "MAX_EXPRESSION", "MAX_DEPTH", "MAX_MAGNITUDE", "MAX_EXPONENT", "MAX_STOP_TIME",
-           "check_name", "check_expression_text", "check_number", "check_power", "check_description"]
+           "check_name", "check_expression_text", "check_number", "check_power", "check_description",
+           "check_generated"]
 
 MAX_NAME = 64
 """Characters of any name (the plant's, a coordinate's, a rate's, a parameter's, the input's)."""
@@ -125,3 +131,31 @@ def check_description(plant: PlantDescription) -> None:
             if not low <= value <= high:
                 raise DescriptionError(f"{table}.{coordinate.name}: expected a value in coordinates.range "
                                        f"[{low:g}, {high:g}] of {coordinate.name!r}, received {value!r}")
+
+
+def check_generated(texts: dict[str, str], name: str) -> None:
+    """Refuse a plant name that makes a generated module invalid: a syntax error (``Import`` names the package
+    ``import``), or a class of the plant's that replaces a name the module imports (``FMI2``).
+
+    Args:
+        texts: relative path -> text of every file of the design folder.
+        name: the plant's name.
+
+    Raises:
+        DescriptionError: naming the key ``name`` and the module.
+    """
+    for rel, text in texts.items():
+        if not rel.endswith(".py"):
+            continue
+        module = PurePosixPath(rel).name
+        try:
+            tree = ast.parse(text, rel)
+        except SyntaxError as exc:
+            raise DescriptionError(f"name: {name!r} makes the generated {module} invalid Python ({exc.msg}); "
+                                   f"choose another name") from None
+        imported = {alias.asname or alias.name.split(".")[0] for node in tree.body
+                    if isinstance(node, (ast.Import, ast.ImportFrom)) for alias in node.names}
+        defined = {node.name for node in tree.body if isinstance(node, (ast.ClassDef, ast.FunctionDef))}
+        if clash := sorted(imported & defined):
+            raise DescriptionError(f"name: {name!r} makes the generated {module} define {clash[0]!r}, a name it "
+                                   f"imports; choose another name")
