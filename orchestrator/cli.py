@@ -17,8 +17,10 @@ reason), or when results could not be written (OutputError: what was written is 
 for an invalid system, sweep file, name, value, output location or usage (ConfigError),
 with nothing run and nothing written (``design``: a refused plant description, too); 130 for any
 command interrupted by Ctrl-C (SIGINT), 143 for one ended by SIGTERM, each with one line and no
-temporary file left behind (a sweep or tuning keeps its finished runs: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
-when none was. A first argument that is not a command is a sweep file.
+temporary file left behind (a sweep or tuning keeps its finished runs: run it again to finish
+it). A tuning exits 0 when it found a feasible candidate, 1 when none was. A first argument
+that is not a command is a sweep file. One handler (:func:`_reported`) turns every error into
+its line and status; a command's handler only raises.
 """
 
 from __future__ import annotations
