@@ -174,7 +174,8 @@ def test_a_refused_description_exits_2_with_one_message_and_writes_nothing(capsy
 def test_a_file_where_the_folder_should_be_exits_2(capsys, tmp_path):
     (tmp_path / "taken").write_text("")
     status, out, err = design(capsys, EXAMPLES / "gantry_crane.toml", tmp_path / "taken")
-    assert status == 2 and "--out" in err and "expected a folder for the design, received a file" in err
+    assert status == 2 and f"--out {tmp_path / 'taken'} is a file; expected a folder (remove the file or give --out " \
+                           f"DIR)" in err, err
 
 
 def test_the_sweep_and_tune_files_check_against_the_designed_fmus(cart_design, tmp_path):
