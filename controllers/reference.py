@@ -1,7 +1,8 @@
 """Reference trajectories with exact time derivatives, for tracking laws.
 
 A law of relative degree r needs the reference and its first r derivatives; every
-shape here returns derivatives up to order 4 in closed form.
+shape here returns derivatives up to order 4 in closed form. :mod:`controllers.shaping`
+turns one of these, meant for the actuated coordinate, into the y* a law tracks.
 """
 
 from __future__ import annotations
@@ -15,6 +16,19 @@ from .errors import require
 __all__ = ["Shape", "Reference"]
 
 ORDER = 4  # highest derivative any law of this package needs (the cart-pendulum's y*'''' in (52))
+STEP_SMOOTHNESS = 6  # the smooth step's derivatives up to this order vanish at both ends
+
+
+def _step_coefficients(n: int) -> tuple[float, ...]:
+    """Monomial coefficients (u^0 .. u^(2n+1)) of u^(n+1) sum_j C(n+j, j) (1-u)^j, the C^n step."""
+    c = [0] * (2 * n + 2)
+    for j in range(n + 1):
+        for i in range(j + 1):
+            c[n + 1 + i] += math.comb(n + j, j) * math.comb(j, i) * (-1) ** i
+    return tuple(float(v) for v in c)
+
+
+_STEP = _step_coefficients(STEP_SMOOTHNESS)
 
 
 class Shape(IntEnum):
@@ -61,19 +75,18 @@ class Reference:
         return self._smooth_step(tau)
 
     def _smooth_step(self, tau: float) -> tuple[float, float, float, float, float]:
-        # The degree-9 polynomial with zero derivatives up to order 4 at both ends: C4, so
-        # every derivative a law needs is continuous.
+        # The degree-13 polynomial with zero derivatives up to order 6 at both ends (C6). A law
+        # needs y*(4) continuous; a shaped y* (controllers.shaping) is a Fourier series whose
+        # four derivatives converge fast only on a smoother x* than C4.
         T, a = self.period, self.amplitude
         if tau >= T:
             return (self.offset + a, 0.0, 0.0, 0.0, 0.0)
         s = tau / T
-        coeffs = (126.0, -420.0, 540.0, -315.0, 70.0)  # s^5 .. s^9
         out = []
         for order in range(ORDER + 1):
             total = 0.0
-            for i, c in enumerate(coeffs):
-                p = 5 + i
-                if p >= order:
+            for p, c in enumerate(_STEP):
+                if c and p >= order:
                     total += c * math.perm(p, order) * s ** (p - order)
             out.append(a * total / T**order)
         out[0] += self.offset

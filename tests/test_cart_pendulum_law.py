@@ -25,10 +25,11 @@ PLANT = CartPendulumParams()
 TRACKING = Reference(offset=0.2, shape=Shape.SINE, amplitude=0.3, period=5.0)
 STEP = Reference(offset=-0.1, shape=Shape.SMOOTH_STEP, amplitude=0.8, period=2.0, start=1.0)
 NO_RBF = {"nstsmc": {"rbf_on": False}, "smc": {}, "twisting": {}}
-REFERENCE_PARAMS = {
+REFERENCE_PARAMS = {  # ref_target = 1: the derivation is checked on y* itself (shaping: tests/test_shaping.py)
     Reference(): {},
-    TRACKING: dict(x_ref=0.2, ref_shape=int(Shape.SINE), ref_amplitude=0.3, ref_period=5.0),
-    STEP: dict(x_ref=-0.1, ref_shape=int(Shape.SMOOTH_STEP), ref_amplitude=0.8, ref_period=2.0, ref_start=1.0),
+    TRACKING: dict(x_ref=0.2, ref_shape=int(Shape.SINE), ref_amplitude=0.3, ref_period=5.0, ref_target=1),
+    STEP: dict(x_ref=-0.1, ref_shape=int(Shape.SMOOTH_STEP), ref_amplitude=0.8, ref_period=2.0, ref_start=1.0,
+               ref_target=1),
 }
 
 

@@ -71,8 +71,9 @@ def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones
     theirs = load_system("cart_pendulum_nstsmc").with_settings(stop_time=CART_STOP, output_interval=STEP)
     with Simulator(ours, record) as designed, Simulator(theirs, record) as hand_written:
         a = designed.run(starts)  # the designed NSTSMC has no [gains.rbf]: the nominal model
-        b = hand_written.run({**starts, "controller.rbf_on": False})
-        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, "controller.rbf_on": False})
+        paper = {"controller.rbf_on": False, "controller.ref_target": 1}  # the designed law's y*: not shaped
+        b = hand_written.run({**starts, **paper})
+        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, **paper})
     worst = relative_differences(a, b, record)
     floor = relative_differences(nudged, b, ["controller.F"])["controller.F"]
     print(f"{case}: designed vs hand-written, max difference / peak: "

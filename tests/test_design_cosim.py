@@ -62,7 +62,8 @@ def cosimulated(built):
             reference, (x0, theta0) = CASES[case]
             starts = {"plant.x0": x0, "plant.theta0": theta0, "controller.x_ref": reference.offset,
                       "controller.ref_shape": int(reference.shape), "controller.ref_amplitude": reference.amplitude,
-                      "controller.ref_period": reference.period, "controller.ref_start": reference.start}
+                      "controller.ref_period": reference.period, "controller.ref_start": reference.start,
+                      "controller.ref_target": 1}  # the generated law's y*: the paper's output, not shaped
             if kind == "nstsmc":
                 starts["controller.rbf_on"] = False
             cache[kind, case] = simulators[kind].run(starts)

@@ -64,6 +64,7 @@ from ..errors import require
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
+from ..shaping import ZeroDynamics
 
 __all__ = [
     "CartPendulumModel",
@@ -125,6 +126,17 @@ class CartPendulumModel:
     def transformed_position(self, x: float, theta: float) -> float:
         """y of (43): x + (4l/3) ln|sec + tan| = x + (4l/3) artanh(sin theta) [m]."""
         return x + self.k * math.atanh(math.sin(theta))
+
+    def zero_dynamics(self) -> ZeroDynamics:
+        """The rod's motion while the cart is held on x*(t): k theta'' = g sin(theta) - x*'' cos(theta).
+
+        The rod's row of (42) with x'' = x*''; psi(theta) = -k artanh(sin theta) ((43) is
+        y = x - psi), Phi_0 = g, so a^2 = k/g: unstable, the upright rod.
+        """
+        k, g = self.k, self.g
+        return ZeroDynamics(psi=lambda theta: -k * np.arctanh(np.sin(theta)),
+                            accel=lambda theta, omega, x, v, a: (g * np.sin(theta) - a * np.cos(theta)) / k,
+                            a2=k / g)
 
 
 class SurfaceTerms(NamedTuple):

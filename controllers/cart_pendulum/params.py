@@ -34,10 +34,12 @@ the command that gives them.
 
 from __future__ import annotations
 
+from ..errors import require
 from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
                           resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
+from ..shaping import shape_reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
 __all__ = ["KINDS", "parameters", "cart_pendulum_law"]
@@ -47,8 +49,11 @@ _COMMON = {
     "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model"),
     "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model"),
     "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model"),
-    "x_ref": Parameter(0.0, "m", "reference y* of the output y (43), the cart position at rest: constant part"),
-    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)"),
+    "x_ref": Parameter(0.0, "m", "constant part of the reference: of the cart position x* (ref_target 0), "
+                                 "of the output y* of (43) (ref_target 1)"),
+    "ref_target": Parameter(0, "1", "what the reference is for: 0 the cart position x (y* shaped so that x "
+                                    "follows x*), 1 the paper's output y (43)"),
+    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)"),
     "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
     "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0"),
     "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
@@ -102,6 +107,8 @@ _TABLES: dict[str, dict[str, Parameter]] = {
 }
 
 KINDS = tuple(_TABLES)
+CART, OUTPUT = 0, 1  # ref_target: the reference is for the cart position x, or for the output y of (43)
+REF_TARGETS = (CART, OUTPUT)
 
 
 def parameters(kind: str) -> dict[str, Parameter]:
@@ -119,6 +126,9 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     p = resolve(_TABLES, kind, values)
     model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
     reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS, "0 (the cart position x) or 1 (the output y)")
+    if p["ref_target"] == CART:
+        reference = shape_reference(reference, model.zero_dynamics())
     f_max = p["F_max"]
     if kind == "nstsmc":
         rbf = None

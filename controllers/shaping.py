@@ -1,0 +1,189 @@
+"""Reference shaping: the y* on which the actuated coordinate follows its own reference x*.
+
+A law on the regular form (4)-(5) tracks y = q1 - psi(z), not the actuated coordinate q1
+(the cart position, the trolley position). Holding q1 on a moving x*(t) needs the
+unactuated coordinate on the motion z*(t) its zero dynamics impose,
+
+    z'' = accel(z, z', x*, x*', x*'')        (for the cart: k theta'' = g sin(theta) - x*'' cos(theta)),
+
+and then y* = x* - psi(z*) is the output reference on which the nominal plant's q1 is x*
+exactly (y determines the whole state, so y = y* puts q1 on x*). Where the zero dynamics are
+unstable (the upright rod: a^2 > 0 below) the only bounded z* is non-causal: the rod leans
+before the reference moves. The built-in references are closed-form and known in advance, so
+z* is computed once, when the law is built, as the bounded solution of that two-point
+boundary-value problem:
+
+- a sine: its periodic solution, on one period;
+- a smooth step: the solution that decays at both ends, on a window of the step plus
+  ``MARGIN`` time constants a on each side (it decays like exp(-|t|/a) there, so the window's
+  ends hold it at e^-25 ~ 1e-11 of its peak), treated as periodic too.
+
+Both are solved by Fourier collocation with a chord iteration (Newton with the Jacobian of the
+linearisation, z'' - z/a^2, which Fourier diagonalises): z <- L^-1 [accel(z) - z/a^2]. Its
+first iterate from z = 0 is the linearised solution (the convolution of x*'' with
+exp(-|t|/a)/(2a), up to the factor of accel); it contracts by about (3/2) max|z*|^2 per
+iteration for the cart. numpy only (the controller FMUs carry no scipy): an FFT does each
+iteration. The grid is refined until the top half of the spectrum is below ``TAIL`` of its
+peak, and the zero-dynamics residual off the grid (:attr:`ShapedReference.residual`) is kept
+for the docs. y* and its four derivatives are then the closed-form x* jet plus the Fourier
+series of -psi(z*): the law gets y*'''' as smooth as x* allows.
+
+A sine starts at ``start`` with a jump in velocity; its shaped y* is the periodic solution from
+there on, so the first seconds are a transient, as they are for y* itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .errors import GainError, require
+from .reference import ORDER, Reference, Shape
+
+__all__ = ["ZeroDynamics", "ShapedReference", "shape_reference"]
+
+MARGIN = 25.0  # window margin on each side of a step, in time constants a = sqrt(a^2)
+TAIL = 1e-13  # refine the grid until the upper half of the spectrum of z* is below this share of its peak
+TOLERANCE = 1e-14  # chord iteration: stop when the update is below this (absolute, in z's unit) ...
+MAX_ITERATIONS = 200
+KEEP = 1e-17  # modes of -psi(z*) below this share of the largest are dropped: below round-off
+MAX_POINTS = 2**16
+POINTS_PER_CONSTANT = 16  # initial grid: a/16 and T/64 at least
+
+
+@dataclass(frozen=True)
+class ZeroDynamics:
+    """What shaping needs of a plant of class (3) with one unactuated coordinate z.
+
+    Attributes:
+        psi: psi(z) of (4), vectorised: y = q1 - psi(z) [unit of q1].
+        accel: z'' = accel(z, z', x, x', x'') while q1 moves on x(t), vectorised [unit of z / s^2].
+        a2: a^2 = -psi'(0) / Phi_0 [s^2], Phi_0 = d Fbar_1 / d z at rest: on the linearisation
+            q1 = y - a^2 y''. > 0: unstable zero dynamics (a non-minimum-phase q1), the case
+            shaping handles.
+    """
+
+    psi: Callable[[np.ndarray], np.ndarray]
+    accel: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    a2: float
+
+
+class ShapedReference:
+    """y*(t) with its four derivatives, shaped so that q1 follows ``base`` (x*) on the nominal model.
+
+    The same interface as :class:`~controllers.reference.Reference` (``derivatives``), so every
+    law takes either. Build it with :func:`shape_reference`.
+
+    Attributes:
+        base: the reference of the actuated coordinate, x*.
+        tilt: max |z*| along the reference [unit of z].
+        residual: max |z*'' - accel(z*, ...)| between the collocation points [unit of z / s^2].
+        points: collocation points of the final grid.
+    """
+
+    def __init__(self, base: Reference, dynamics: ZeroDynamics) -> None:
+        require("a^2 of the zero dynamics", dynamics.a2, dynamics.a2 > 0.0,
+                "> 0 (shaping solves unstable zero dynamics: an upright rod)")
+        self.base = base
+        a = math.sqrt(dynamics.a2)
+        if base.shape is Shape.SINE:
+            self._first, self._length, self._periodic = base.start, base.period, True
+        else:
+            margin = MARGIN * a
+            self._first, self._length, self._periodic = base.start - margin, base.period + 2.0 * margin, False
+        points = 2 ** math.ceil(math.log2(max(64.0, POINTS_PER_CONSTANT * self._length / min(a, base.period / 4.0))))
+        while True:
+            z_hat, grid_origin = self._solve(dynamics, points)
+            spectrum = np.abs(z_hat)
+            if spectrum[points // 4:].max() <= TAIL * max(spectrum.max(), 1e-300):
+                break
+            if points >= MAX_POINTS:
+                raise GainError(f"reference shaping: z* is not resolved on {MAX_POINTS} points; expected a "
+                                f"smoother reference (longer ref_period), received ref_period = {base.period!r}")
+            points *= 2
+        self.points = points
+        self._origin = grid_origin
+        self._omega = 2.0 * np.pi * np.fft.rfftfreq(points, self._length / points)
+        z = np.fft.irfft(z_hat, points)
+        self.tilt = float(np.abs(z).max())
+        self.residual = self._residual(dynamics, z_hat, points)
+        w_hat = np.fft.rfft(-dynamics.psi(z)) / points
+        w_hat[-1] = 0.0  # the Nyquist mode: resolved to zero by the tail test, and not differentiable
+        w_hat[1:] *= 2.0  # a real series: c_0 + 2 Re sum_m c_m e^{i omega_m t}
+        # Only the modes that count: the tail holds subnormal numbers, which are slow to multiply.
+        modes = int(np.nonzero(np.abs(w_hat) > KEEP * np.abs(w_hat).max())[0].max()) + 1
+        self._omega = self._omega[:modes]
+        self._coefficients = np.array([w_hat[:modes] * (1j * self._omega) ** n for n in range(ORDER + 1)])
+
+    def _grid(self, points: int, shift: float) -> np.ndarray:
+        return self._first + self._length * (np.arange(points) + shift) / points
+
+    def _jets(self, times: np.ndarray) -> np.ndarray:
+        return np.array([self.base.derivatives(float(t))[:3] for t in times]).T
+
+    def _solve(self, dynamics: ZeroDynamics, points: int) -> tuple[np.ndarray, float]:
+        """Fourier coefficients of the bounded z* on ``points`` collocation points, and the grid's origin."""
+        # Grid on the half-points: the sine's jump at its start falls between two of them.
+        times = self._grid(points, 0.5)
+        x, dx, ddx = self._jets(times)
+        omega = 2.0 * np.pi * np.fft.rfftfreq(points, self._length / points)
+        inverse = -1.0 / (omega**2 + 1.0 / dynamics.a2)  # L^-1 of L = d^2/dt^2 - 1/a^2
+        z_hat = np.zeros(omega.size, complex)
+        z = np.zeros(points)
+        previous = math.inf
+        for _ in range(MAX_ITERATIONS):
+            dz = np.fft.irfft(1j * omega * z_hat, points)
+            rhs = dynamics.accel(z, dz, x, dx, ddx) - z / dynamics.a2
+            z_hat = np.fft.rfft(rhs) * inverse
+            new = np.fft.irfft(z_hat, points)
+            if not np.all(np.isfinite(new)):
+                break
+            change = float(np.abs(new - z).max())
+            z = new
+            if change <= TOLERANCE * max(1.0, float(np.abs(z).max())):
+                return z_hat, times[0]
+            if change > previous:  # the chord iteration diverges: no small bounded z* here
+                break
+            previous = change
+        raise GainError(f"reference shaping found no bounded motion of the unactuated coordinate that holds the "
+                        f"actuated one on this reference (the chord iteration diverges near max |z| = "
+                        f"{np.abs(z).max():.3g}: a large lean); expected a gentler reference, received "
+                        f"ref_amplitude = {self.base.amplitude!r}, ref_period = {self.base.period!r}")
+
+    def _residual(self, dynamics: ZeroDynamics, z_hat: np.ndarray, points: int) -> float:
+        """max |z'' - accel| at the midpoints between collocation points (the Fourier interpolant there)."""
+        omega = 2.0 * np.pi * np.fft.rfftfreq(points, self._length / points)
+        shifted = z_hat * np.exp(1j * omega * self._length / (2 * points))
+        z, dz, ddz = (np.fft.irfft(shifted * (1j * omega) ** n, points) for n in range(3))
+        x, dx, ddx = self._jets(self._grid(points, 1.0))
+        return float(np.abs(ddz - dynamics.accel(z, dz, x, dx, ddx)).max())
+
+    def derivatives(self, t: float) -> tuple[float, float, float, float, float]:
+        """y*(t) and its derivatives y*', y*'', y*''', y*''''."""
+        jet = self.base.derivatives(t)
+        phase = t - self._origin
+        if self._periodic:
+            if t <= self.base.start:
+                return jet
+        elif not 0.0 <= t - self._first < self._length:
+            return jet
+        # einsum, not @: a BLAS matrix-vector product may wake its threads for this small sum,
+        # milliseconds on a busy machine.
+        correction = np.einsum("nm,m->n", self._coefficients, np.exp(1j * self._omega * phase)).real
+        return tuple(float(r + c) for r, c in zip(jet, correction))
+
+
+def shape_reference(reference: Reference, dynamics: ZeroDynamics) -> Reference | ShapedReference:
+    """The y* on which the actuated coordinate follows ``reference`` (x*); a constant is its own y*.
+
+    Raises:
+        GainError: the chord iteration finds no bounded motion of z (a reference that asks for
+            a large lean; the message names the reference's parameters), or the zero dynamics
+            are not unstable.
+    """
+    if reference.shape is Shape.CONSTANT or reference.amplitude == 0.0:
+        return reference
+    return ShapedReference(reference, dynamics)

@@ -1,0 +1,145 @@
+"""Reference shaping (controllers.shaping): the y* on which the cart follows x*, checked by other routes.
+
+- scipy's solve_bvp (not available inside the FMUs, which carry numpy only) solves the same
+  two-point problem for the rod's zero dynamics: the two bounded solutions agree;
+- in the small-amplitude limit y* is the linearised shaping: a sine's gain 1/(1 + a^2 Omega^2),
+  a step's convolution of x* with exp(-|t|/a)/(2a);
+- y*'s four derivatives are those of its values (finite differences);
+- along y*, the rod angle the jet implies (y'' = Fbar_1 tan theta) and x = y - k artanh(sin theta)
+  give back x*.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_bvp
+
+from controllers import GainError, Reference, Shape
+from controllers.cart_pendulum import CartPendulumModel
+from controllers.cart_pendulum.params import cart_pendulum_law
+from controllers.reference import _STEP, STEP_SMOOTHNESS
+from controllers.shaping import ShapedReference, ZeroDynamics, shape_reference
+
+MODEL = CartPendulumModel()
+ZERO = MODEL.zero_dynamics()
+A = math.sqrt(MODEL.k / MODEL.g)  # [s], the zero dynamics' time constant
+SINE = Reference(0.2, Shape.SINE, 0.3, 5.0, start=0.5)
+STEP = Reference(-0.1, Shape.SMOOTH_STEP, 1.0, 3.0, start=1.0)
+BVP_TOL = 1e-6  # [m]: y* from solve_bvp (tol 1e-8 on theta) against ours
+RESIDUAL_TOL = 1e-8  # [rad/s^2]: zero-dynamics residual between the collocation points
+FD_STEP, FD_RTOL, FD_ATOL = 1e-4, 1e-6, 1e-5  # central differences: O(FD_STEP^2) of the next derivatives
+LINEAR_RTOL = 1e-3  # a 1 mm reference: the nonlinear terms are O(theta^2) ~ 1e-7 of it
+CONVOLUTION_TOL = 1e-9  # [m] on a 1 mm step (y* - x* peaks at 2.3e-6 m): the Riemann sum, O(h^2/a^2) of it
+CONSISTENCY_TOL = 1e-9  # [m]
+
+
+def rod_angle(reference, shaped, t):
+    """theta from the shaped jet: y'' = (g + k omega^2/cos theta) tan theta (44), y' = x' + k omega/cos theta (43)."""
+    _, y1, y2, _, _ = shaped.derivatives(t)
+    x1 = reference.derivatives(t)[1]
+    theta = omega = 0.0
+    for _ in range(100):  # a contraction: omega^2 k/g ~ 1e-3
+        theta = math.atan(y2 / (MODEL.g + MODEL.k * omega**2 / math.cos(theta)))
+        omega = (y1 - x1) * math.cos(theta) / MODEL.k
+    return theta
+
+
+@pytest.mark.parametrize("reference", [SINE, STEP], ids=["sine", "smooth-step"])
+def test_the_zero_dynamics_hold_between_the_collocation_points(reference):
+    shaped = shape_reference(reference, ZERO)
+    print(f"{reference.shape.name}: {shaped.points} points, max |theta*| = {shaped.tilt:.4f} rad, "
+          f"residual {shaped.residual:.1e} rad/s^2")
+    assert shaped.residual <= RESIDUAL_TOL
+    assert 0.02 < shaped.tilt < 0.2  # the rod leans: this is not a trivial reference
+
+
+def test_the_step_agrees_with_scipy_solve_bvp():
+    shaped = shape_reference(STEP, ZERO)
+    margin = 25 * A
+    t = np.linspace(STEP.start - margin, STEP.start + STEP.period + margin, 4001)
+    acc = lambda tt: np.array([STEP.derivatives(float(s))[2] for s in np.atleast_1d(tt)])
+
+    def rhs(tt, u):
+        return np.vstack([u[1], (MODEL.g * np.sin(u[0]) - acc(tt) * np.cos(u[0])) / MODEL.k])
+
+    sol = solve_bvp(rhs, lambda ua, ub: np.array([ua[0], ub[0]]), t, np.zeros((2, t.size)), tol=1e-8, max_nodes=200000)
+    assert sol.success
+    probe = np.linspace(STEP.start - 1.0, STEP.start + STEP.period + 1.0, 301)
+    y_bvp = np.array([STEP.derivatives(float(s))[0] for s in probe]) + MODEL.k * np.arctanh(np.sin(sol.sol(probe)[0]))
+    y_ours = np.array([shaped.derivatives(float(s))[0] for s in probe])
+    print(f"max |y*_ours - y*_solve_bvp| = {np.abs(y_ours - y_bvp).max():.1e} m")
+    assert np.abs(y_ours - y_bvp).max() <= BVP_TOL
+
+
+def test_a_small_sine_is_the_linearised_gain():
+    omega = 2 * math.pi / SINE.period
+    small = Reference(0.0, Shape.SINE, 1e-3, SINE.period)
+    shaped = shape_reference(small, ZERO)
+    t = np.linspace(0.01, SINE.period, 500)
+    y = np.array([shaped.derivatives(float(s))[0] for s in t])
+    assert np.abs(y).max() == pytest.approx(1e-3 / (1 + A**2 * omega**2), rel=LINEAR_RTOL)
+
+
+def test_a_small_step_is_the_linearised_convolution():
+    small = Reference(0.0, Shape.SMOOTH_STEP, 1e-3, STEP.period, start=STEP.start)
+    shaped = shape_reference(small, ZERO)
+    h = 1e-3
+    n = int(30 * A / h)  # the kernel to e^-30: a truncation at 12 a would leave e^-12 of the step
+    kernel = np.exp(-np.abs(h * np.arange(-n, n + 1)) / A)
+    kernel /= kernel.sum()  # the discrete kernel's mass is 1, as the continuous one's
+    t = np.arange(-8.0, 14.0, h)
+    x = np.array([small.derivatives(float(s))[0] for s in t])
+    y_linear = np.convolve(x, kernel, mode="valid")
+    y = np.array([shaped.derivatives(float(s))[0] for s in t[n:-n]])
+    print(f"max |y* - linearised y*| = {np.abs(y - y_linear).max():.1e} m on a 1 mm step")
+    assert np.abs(y - y_linear).max() <= CONVOLUTION_TOL
+
+
+@pytest.mark.parametrize("reference", [SINE, STEP], ids=["sine", "smooth-step"])
+@pytest.mark.parametrize("t", [1.3, 2.6, 3.7])
+def test_the_four_derivatives_are_those_of_the_values(reference, t):
+    shaped = shape_reference(reference, ZERO)
+    d, lo, hi = shaped.derivatives(t), shaped.derivatives(t - FD_STEP), shaped.derivatives(t + FD_STEP)
+    for order in range(4):
+        fd = (hi[order] - lo[order]) / (2 * FD_STEP)
+        assert d[order + 1] == pytest.approx(fd, rel=FD_RTOL, abs=FD_ATOL)
+
+
+@pytest.mark.parametrize("reference", [SINE, STEP], ids=["sine", "smooth-step"])
+def test_the_cart_position_of_the_shaped_output_is_the_reference(reference):
+    # x = y - k artanh(sin theta) with theta from the jet: the cart of the shaped motion is on x*.
+    shaped = shape_reference(reference, ZERO)
+    for t in np.linspace(reference.start + 0.05, reference.start + reference.period, 13):
+        x = shaped.derivatives(float(t))[0] - MODEL.k * math.atanh(math.sin(rod_angle(reference, shaped, float(t))))
+        assert x == pytest.approx(reference.derivatives(float(t))[0], abs=CONSISTENCY_TOL)
+
+
+def test_the_law_shapes_by_default_and_tracks_y_itself_in_paper_mode():
+    params = dict(ref_shape=int(Shape.SINE), ref_amplitude=0.3, ref_period=5.0)
+    assert isinstance(cart_pendulum_law("nstsmc", **params).reference, ShapedReference)
+    assert cart_pendulum_law("nstsmc", ref_target=1, **params).reference == Reference(0.0, Shape.SINE, 0.3, 5.0)
+    assert cart_pendulum_law("lqr", x_ref=0.4).reference == Reference(0.4, period=10.0)  # a constant is its own y*
+    with pytest.raises(GainError, match=r"ref_target must be 0 \(the cart position x\) or 1 \(the output y\), received 2"):
+        cart_pendulum_law("smc", ref_target=2)
+
+
+def test_a_reference_that_asks_for_a_large_lean_is_refused_by_name():
+    # 3 m in 1 s: the chord iteration diverges near a lean of 0.8 rad (1 m in 0.5 s still shapes: 0.51 rad).
+    with pytest.raises(GainError, match=r"reference shaping found no bounded motion .* near max \|z\| = 0.8.*"
+                                        r"received ref_amplitude = 3.0, ref_period = 1.0"):
+        cart_pendulum_law("nstsmc", ref_shape=int(Shape.SMOOTH_STEP), ref_amplitude=3.0, ref_period=1.0)
+
+
+def test_stable_zero_dynamics_are_refused_by_name():
+    with pytest.raises(GainError, match=r"a\^2 of the zero dynamics must be > 0"):
+        ShapedReference(SINE, ZeroDynamics(ZERO.psi, ZERO.accel, -1.0))
+
+
+def test_the_smooth_step_is_c6():
+    p = np.polynomial.Polynomial(_STEP)
+    assert p(0.0) == 0.0 and p(1.0) == pytest.approx(1.0, abs=1e-12)
+    for order in range(1, STEP_SMOOTHNESS + 1):
+        assert p.deriv(order)(0.0) == 0.0
+        assert p.deriv(order)(1.0) == pytest.approx(0.0, abs=1e-6 * math.perm(13, order))
+    assert abs(p.deriv(STEP_SMOOTHNESS + 1)(0.0)) > 1.0  # and no smoother: the degree is the least
