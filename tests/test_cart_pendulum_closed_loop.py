@@ -39,6 +39,7 @@ DERIVATION_REFERENCES = {  # controller start values of the derivation runs
     "smooth-step": {"controller.ref_shape": 2, "controller.ref_amplitude": -0.5, "controller.ref_period": 3.0,
                     "controller.ref_start": -0.3},
 }
+FIXED_TIME_BOUND = 10.0  # [s] where the x0 sweep's settling time levels off (9.07 s at 50 m)
 FAR_STATES = [(-3.0, -0.8), (0.0, 1.0), (5.0, 0.0), (2.0, 0.5)]
 HEAVY = {"plant.M": 3.0, "plant.m": 0.276}  # plant 20 % heavier than the controller's model
 LIGHT = {"plant.M": 2.0, "plant.m": 0.184}  # plant 20 % lighter
@@ -95,6 +96,17 @@ def test_no_chattering_and_twisting_chatters_more(default_run, built):
 def test_converges_from_far_initial_states(nstsmc, x0, theta0):
     r = nstsmc.run({"plant.x0": x0, "plant.theta0": theta0})
     assert settling_time(r) <= SETTLE_TIME_FAR
+
+
+def test_bounded_settling_holds_to_200_m_and_fails_by_500_m(nstsmc):
+    # docs/paper-reproduction.md (c): the fixed-time claim over the range tested. From 200 m the
+    # default NSTSMC settles within the 10 s it levels off at (9.70 s measured, 138 kN); from
+    # 500 m the rod passes pi/2 and the plant's state leaves the floats within milliseconds.
+    far = nstsmc.run({"plant.x0": 200.0, "plant.theta0": 0.0})
+    assert settling_time(far) <= FIXED_TIME_BOUND
+    assert peak_force(far) > 1e4  # bounded time, not force (138 kN at every step; this run samples F every 10 ms)
+    with pytest.raises(SimulationError, match=r"non-finite state at t = 0\.00\d s"):
+        nstsmc.run({"plant.x0": 500.0, "plant.theta0": 0.0})
 
 
 @pytest.mark.parametrize("mismatch", [HEAVY, LIGHT], ids=["heavier", "lighter"])

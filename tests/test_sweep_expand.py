@@ -106,6 +106,35 @@ def test_sampled_mode_refuses_a_grid_axis() -> None:
         SweepSettings("random", (axis("a.x", "linspace", 0.0, 1.0, 3),), samples=3)
 
 
+@pytest.mark.parametrize("mode", ["random", "lhs", "sobol"])
+def test_paired_axes_give_every_arm_the_same_draws(mode: str) -> None:
+    # Common random numbers: each draw of the sampled axes runs once per combination of the paired ones.
+    arms = (axis("system", "values", "a", "b", "c"), axis("k.on", "values", True, False))
+    sweep = SweepSettings(mode, (arms[0], *SAMPLED[:2], arms[1]), samples=8, seed=5, paired=("system", "k.on"))
+    points = expand(sweep)
+    assert len(points) == sweep.n_runs == 8 * 6
+    assert list(points[0]) == ["system", "a.x", "b.y", "k.on"]  # file order
+    for i in range(8):
+        block = points[6 * i:6 * (i + 1)]
+        assert [(p["system"], p["k.on"]) for p in block] == [(s, on) for s in "abc" for on in (True, False)]
+        assert len({(p["a.x"], p["b.y"]) for p in block}) == 1  # one draw per block
+    # The draws are those of the sampled axes alone, with the same seed.
+    alone = expand(SweepSettings(mode, SAMPLED[:2], samples=8, seed=5))
+    assert [{k: p[k] for k in ("a.x", "b.y")} for p in points[::6]] == alone
+
+
+def test_paired_is_refused_where_it_means_nothing() -> None:
+    arm = axis("system", "values", "a", "b")
+    with pytest.raises(ConfigError, match=r"paired applies to modes random, lhs and sobol only"):
+        SweepSettings("grid", (arm,), paired=("system",))
+    with pytest.raises(ConfigError, match=r"paired: 'a.x' must be a values axis of \[sweep.axes\], received a uniform axis"):
+        SweepSettings("lhs", (arm, *SAMPLED), samples=4, paired=("a.x",))
+    with pytest.raises(ConfigError, match=r"paired: 'q.w' must be a values axis .* received no such axis"):
+        SweepSettings("lhs", (arm, *SAMPLED), samples=4, paired=("q.w",))
+    with pytest.raises(ConfigError, match=r"paired: every axis is paired, so nothing is drawn"):
+        SweepSettings("lhs", (arm,), samples=4, paired=("system",))
+
+
 # -- axis specs ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("kind", "spec", "message"), [

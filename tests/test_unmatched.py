@@ -2,7 +2,9 @@
 
 A torque tau_d = A_p sin(2 pi f_p t) at the pivot acts on the unactuated coordinate. No cart
 law rejects it: every bound grows in proportion to A_p. The NSTSMC holds the cart closer
-than the LQR and pays for it in force (sweeps/cart_pendulum_unmatched.toml).
+than the LQR and pays for it in force; at a small torque (0.05 N m) the linear SMC and the
+twisting law hold the cart closer than the NSTSMC, the linear SMC with less force and a tighter
+rod; at 0.1 N m the NSTSMC holds it closest of all four (sweeps/cart_pendulum_unmatched.toml).
 """
 
 import numpy as np
@@ -14,6 +16,7 @@ BAND = 1e-2  # [m, rad] the settling band of the sweep's metrics
 STOP = 15.0  # [s]
 LATE = 10.0  # [s] bounds are taken over [LATE, STOP]: 2.5 periods of the torque
 FREQUENCY = 0.5  # [Hz]
+KINDS = ("nstsmc", "lqr", "smc", "twisting")
 LINEAR = (1.8, 2.2)  # the bound's ratio when A_p doubles from 0.05 to 0.1 N m (measured 1.99 in x, 2.15 in theta)
 
 
@@ -28,7 +31,7 @@ def late_bounds(kind, amplitude):
 
 @pytest.fixture(scope="module")
 def bounds():
-    return {(kind, a): late_bounds(kind, a) for kind in ("nstsmc", "lqr") for a in (0.05, 0.1)}
+    return {(kind, a): late_bounds(kind, a) for kind in KINDS for a in (0.05, 0.1)}
 
 
 def test_the_nstsmc_does_not_reject_an_unmatched_torque(bounds):
@@ -42,3 +45,15 @@ def test_the_nstsmc_holds_the_cart_closer_than_the_lqr_with_more_force(bounds):
     for amplitude in (0.05, 0.1):
         (x, _, force), (x_lqr, _, force_lqr) = bounds["nstsmc", amplitude], bounds["lqr", amplitude]
         assert x < x_lqr and force > force_lqr
+
+
+def test_at_a_small_torque_the_linear_smc_and_the_twisting_hold_the_cart_closer_than_the_nstsmc(bounds):
+    x, theta, force = bounds["nstsmc", 0.05]
+    x_smc, theta_smc, force_smc = bounds["smc", 0.05]
+    assert x_smc < x and theta_smc < theta and force_smc < force  # closer, tighter, with less force
+    assert bounds["twisting", 0.05][0] < x
+
+
+def test_at_a_larger_torque_the_nstsmc_holds_the_cart_closest(bounds):
+    x = bounds["nstsmc", 0.1][0]
+    assert all(x < bounds[kind, 0.1][0] for kind in KINDS if kind != "nstsmc")

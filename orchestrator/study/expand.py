@@ -9,6 +9,12 @@ Modes:
 - ``sobol``: the first ``samples`` points of a scrambled Sobol sequence
   (``scipy.stats.qmc.Sobol``); ``samples`` must be a power of 2, which keeps its balance.
 
+In the sampled modes, ``paired = [keys]`` names ``values`` axes that are not sampled: every
+draw of the other axes is run with each combination of their values (common random numbers),
+so the arms of a comparison (controllers, an estimator on and off) see the same plants and the
+comparison is paired. Runs are draw-major: the combinations of draw 0, then of draw 1, ...;
+``samples`` counts draws, so the sweep has ``samples`` times the combinations runs.
+
 Grid and zip axes list their values (``values``, ``linspace``, ``geomspace``); random, lhs and
 sobol axes are distributions, each mapped from the unit sample by its inverse CDF
 (``uniform``, ``loguniform``, or ``values``: a uniform choice among the listed values).
@@ -138,12 +144,15 @@ class SweepSettings:
         samples: number of runs of ``random``, ``lhs`` and ``sobol`` (required there, refused
             elsewhere).
         seed: seed of ``random``, ``lhs`` and ``sobol`` (default 0; refused elsewhere).
+        paired: keys of ``values`` axes crossed with every draw instead of sampled (sampled
+            modes only; see the module docstring).
     """
 
     mode: str = "grid"
     axes: tuple[Axis, ...] = ()
     samples: int | None = None
     seed: int | None = None
+    paired: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -161,6 +170,21 @@ class SweepSettings:
                 other = "random, lhs or sobol" if axis.kind in SAMPLED_KINDS else "grid or zip"
                 raise ConfigError(f"axis {axis.key!r}: mode {self.mode!r} expects one of {', '.join(allowed)}, "
                                   f"received {axis.kind} (which needs mode {other})")
+        object.__setattr__(self, "paired", tuple(self.paired))
+        if self.paired:
+            if not sampled:
+                raise ConfigError(f"paired applies to modes random, lhs and sobol only; remove it or change "
+                                  f"mode = {self.mode!r}")
+            kinds = {a.key: a.kind for a in axes}
+            for key in self.paired:
+                if kinds.get(key) != "values":
+                    have = f"a {kinds[key]} axis" if key in kinds else "no such axis"
+                    raise ConfigError(f"paired: {key!r} must be a values axis of [sweep.axes], received {have}")
+                if self.paired.count(key) > 1:
+                    raise ConfigError(f"paired: {key!r} is given twice; expected each key once")
+            if len(self.paired) == len(axes):
+                raise ConfigError("paired: every axis is paired, so nothing is drawn; expected at least one "
+                                  "sampled axis, or mode = 'grid'")
         if not sampled:
             for name in ("samples", "seed"):
                 if getattr(self, name) is not None:
@@ -193,11 +217,16 @@ class SweepSettings:
             return math.prod(a.length for a in self.axes)
         if self.mode == "zip":
             return self.axes[0].length if self.axes else 1
-        return self.samples
+        return self.samples * math.prod(a.length for a in self.axes if a.key in self.paired)
+
+    @property
+    def drawn(self) -> tuple[Axis, ...]:
+        """The axes the sampled modes draw (all but the paired ones)."""
+        return tuple(a for a in self.axes if a.key not in self.paired)
 
 
 def _unit_sample(settings: SweepSettings) -> np.ndarray:
-    d, n, seed = len(settings.axes), settings.samples, settings.seed
+    d, n, seed = len(settings.drawn), settings.samples, settings.seed
     if settings.mode == "random":
         return np.random.default_rng(seed).random((n, d))
     from scipy.stats import qmc  # imported when needed: it costs about a second
@@ -219,5 +248,9 @@ def expand(settings: SweepSettings) -> list[dict[str, Value]]:
             return [{}]
         return [dict(zip(keys, point)) for point in zip(*(a.grid_values() for a in settings.axes))]
     unit = _unit_sample(settings)
-    columns = [axis.from_unit(unit[:, j]) for j, axis in enumerate(settings.axes)]
-    return [dict(zip(keys, point)) for point in zip(*columns)]
+    drawn = settings.drawn
+    draws = [dict(zip((a.key for a in drawn), point))
+             for point in zip(*(axis.from_unit(unit[:, j]) for j, axis in enumerate(drawn)))]
+    paired = [a for a in settings.axes if a.key in settings.paired]
+    combinations = [dict(zip((a.key for a in paired), c)) for c in itertools.product(*(a.grid_values() for a in paired))]
+    return [{key: {**draw, **arm}[key] for key in keys} for draw in draws for arm in combinations]
