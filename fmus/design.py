@@ -152,7 +152,7 @@ def _tables(p: _Plant) -> dict[str, dict[str, Parameter]]:
     common |= {
         "y_ref": Parameter(ref.offset, p.y_unit, f"reference y* of the output y = {p.q1.name} - psi_1({p.z.name}) (4): "
                                                  f"constant part"),
-        "ref_shape": Parameter(int(ref.shape), "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)"),
+        "ref_shape": Parameter(int(ref.shape), "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)"),
         "ref_amplitude": Parameter(ref.amplitude, p.y_unit, "sine amplitude or smooth-step height"),
         "ref_period": Parameter(ref.period, "s", "sine period or smooth-step duration, > 0"),
         "ref_start": Parameter(ref.start, "s", "time at which the sine or the step begins"),
