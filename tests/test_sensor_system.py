@@ -31,6 +31,10 @@ NOISY_TV_RATIO = 3.0  # NSTSMC's total variation of F over the LQR's under the s
 FILTER_TV_CUT = 5.0  # a 10 ms low-pass on every channel cuts the NSTSMC's total variation by at least (measured 9.1)
 NOISE_FREE_TV = 200.0  # [N] the NSTSMC's total variation without noise is below this (measured 160)
 GAIN_TV_CUT = 1.8  # alpha_bar = beta_bar = 1 in place of 3 cuts it by at least (measured 2.2)
+SMC_FILTER_TV_CUT = 10.0  # a 10 ms low-pass cuts the linear SMC's total variation by at least (measured 14)
+TWISTING_FILTER_X_RATIO = 3.0  # ... and raises the twisting law's max |x| over the last 3 s by at least (measured 9.0)
+ARMS = Path(__file__).parents[1] / "sweeps" / "arms"  # the baselines' sensor systems (paper-reproduction (g))
+FILTER_10_MS = {f"sensor.tau{i}": 0.01 for i in range(1, 5)}
 
 
 def chain_params(overrides):
@@ -110,6 +114,20 @@ def test_noise_makes_the_nstsmc_chatter_more_than_the_lqr_and_a_filter_or_gentle
     assert noisy > FILTER_TV_CUT * filtered
     gentler = total_variation("cart_pendulum_nstsmc_sensor", {"controller.alpha_bar": 1.0, "controller.beta_bar": 1.0})
     assert noisy > GAIN_TV_CUT * gentler
+
+
+def test_under_noise_the_linear_smc_chatters_more_than_the_nstsmc_and_a_filter_costs_the_twisting_law_its_position():
+    smc = str(ARMS / "cart_pendulum_smc_sensor.toml")
+    noisy = total_variation(smc)
+    assert noisy > total_variation("cart_pendulum_nstsmc_sensor")  # measured 17,800 N against 13,700 N
+    assert noisy > SMC_FILTER_TV_CUT * total_variation(smc, FILTER_10_MS)
+
+    def late_x(start_values):
+        r = orc.simulate(str(ARMS / "cart_pendulum_twisting_sensor.toml"), start_values, ["plant.x"],
+                         output_interval=1e-3)
+        return np.abs(r["plant.x"][r.time >= 7.0]).max()
+
+    assert late_x(FILTER_10_MS) > TWISTING_FILTER_X_RATIO * late_x({})  # measured 10.0 mm against 1.1 mm
 
 
 def test_a_reset_instance_repeats_its_noise_bit_for_bit_and_another_seed_changes_it():

@@ -9,7 +9,9 @@ with Fbar_1 = g + (4/3) l omega^2 / cos(theta): the expression printed after (44
 because its bracket (4/3 - cos^2) m + (4/3) M equals rho(theta). Fbar_1 >= g > 0 for
 |theta| < pi/2, so tan(theta) serves as the virtual input (48). The output the laws track is
 y, the paper's y_1 (Remark 2), not the cart position x: x = y - (4l/3) artanh(sin theta), so
-under acceleration the cart runs about (4l/3) y*''/g behind y (docs/cart-pendulum-law.md).
+under acceleration the cart runs about (4l/3) y*''/g off y*. By default (params' ref_target = 0)
+the y* a law gets is shaped (controllers.shaping, :meth:`CartPendulumModel.zero_dynamics`) so that
+x follows the user's x* instead (docs/cart-pendulum-law.md, section 7); the laws are the same.
 
 The virtual input with a moving reference, (48)-(49) derived again because the printed form
 is wrong there. With xi = y - y* (45) and varpi_1 = xi' + phi_1(xi) (47), xi'' = Fbar_1
