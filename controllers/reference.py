@@ -7,6 +7,7 @@ turns one of these, meant for the actuated coordinate, into the y* a law tracks.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -16,9 +17,10 @@ from .errors import require
 __all__ = ["Shape", "Reference"]
 
 ORDER = 4  # highest derivative any law of this package needs (the cart-pendulum's y*'''' in (52))
-STEP_SMOOTHNESS = 6  # the smooth step's derivatives up to this order vanish at both ends
+STEP_SMOOTHNESS = 6  # the smooth step's derivatives up to this order vanish at both ends (default)
 
 
+@functools.cache
 def _step_coefficients(n: int) -> tuple[float, ...]:
     """Monomial coefficients (u^0 .. u^(2n+1)) of u^(n+1) sum_j C(n+j, j) (1-u)^j, the C^n step."""
     c = [0] * (2 * n + 2)
@@ -26,9 +28,6 @@ def _step_coefficients(n: int) -> tuple[float, ...]:
         for i in range(j + 1):
             c[n + 1 + i] += math.comb(n + j, j) * math.comb(j, i) * (-1) ** i
     return tuple(float(v) for v in c)
-
-
-_STEP = _step_coefficients(STEP_SMOOTHNESS)
 
 
 class Shape(IntEnum):
@@ -49,6 +48,9 @@ class Reference:
         amplitude: sine amplitude, or the height of the smooth step [unit of the signal].
         period: sine period, or the duration of the smooth step [s], > 0.
         start: time at which the sine or the step begins [s].
+        smoothness: n of the smooth step, the degree-(2n + 1) polynomial whose derivatives up to
+            order n vanish at both ends, >= 4 (what a law differentiates). The default, 6, is
+            what shaping needs (see :meth:`_smooth_step`); the quadcopter's start-up ramp keeps 4.
     """
 
     offset: float = 0.0
@@ -56,10 +58,12 @@ class Reference:
     amplitude: float = 0.0
     period: float = 1.0
     start: float = 0.0
+    smoothness: int = STEP_SMOOTHNESS
 
     def __post_init__(self) -> None:
         require("shape", self.shape, self.shape in tuple(Shape), f"one of {[int(s) for s in Shape]}")
         require("period", self.period, self.period > 0.0, "> 0")
+        require("smoothness", self.smoothness, self.smoothness >= ORDER, f">= {ORDER}")
         object.__setattr__(self, "shape", Shape(self.shape))
 
     def derivatives(self, t: float) -> tuple[float, float, float, float, float]:
@@ -75,7 +79,7 @@ class Reference:
         return self._smooth_step(tau)
 
     def _smooth_step(self, tau: float) -> tuple[float, float, float, float, float]:
-        # The degree-13 polynomial with zero derivatives up to order 6 at both ends (C6). A law
+        # By default the degree-13 polynomial with zero derivatives up to order 6 at both ends (C6). A law
         # needs y*(4) continuous; a shaped y* (controllers.shaping) is a Fourier series whose
         # four derivatives converge fast only on a smoother x* than C4.
         T, a = self.period, self.amplitude
@@ -85,7 +89,7 @@ class Reference:
         out = []
         for order in range(ORDER + 1):
             total = 0.0
-            for p, c in enumerate(_STEP):
+            for p, c in enumerate(_step_coefficients(self.smoothness)):
                 if c and p >= order:
                     total += c * math.perm(p, order) * s ** (p - order)
             out.append(a * total / T**order)

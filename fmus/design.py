@@ -152,7 +152,7 @@ def _tables(p: _Plant) -> dict[str, dict[str, Parameter]]:
     common |= {
         "y_ref": Parameter(ref.offset, p.y_unit, f"reference y* of the output y = {p.q1.name} - psi_1({p.z.name}) (4): "
                                                  f"constant part"),
-        "ref_shape": Parameter(int(ref.shape), "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)"),
+        "ref_shape": Parameter(int(ref.shape), "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)"),
         "ref_amplitude": Parameter(ref.amplitude, p.y_unit, "sine amplitude or smooth-step height"),
         "ref_period": Parameter(ref.period, "s", "sine period or smooth-step duration, > 0"),
         "ref_start": Parameter(ref.start, "s", "time at which the sine or the step begins"),
@@ -262,7 +262,8 @@ def law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
     """
     p = resolve(_TABLES, kind, values)
     model = {p.name}Model(**{{name: p[f"{{name}}_nom"] for name in _MODEL}})
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    # C4 (controllers.design.description.DESIGN_STEP_SMOOTHNESS): the designed laws track y* unshaped.
+    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"], smoothness=4)
     u_max = p["{u}_max"]
     if kind == "nstsmc":
         rbf = RBFSettings(spans=(p["rbf_span_{z}"], p["rbf_span_{zd}"]), nodes=p["rbf_nodes"], width=p["rbf_width"],

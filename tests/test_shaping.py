@@ -18,7 +18,7 @@ from scipy.integrate import solve_bvp
 from controllers import GainError, Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel
 from controllers.cart_pendulum.params import cart_pendulum_law
-from controllers.reference import _STEP, STEP_SMOOTHNESS
+from controllers.reference import STEP_SMOOTHNESS, _step_coefficients
 from controllers.shaping import ShapedReference, ZeroDynamics, shape_reference
 
 MODEL = CartPendulumModel()
@@ -137,9 +137,11 @@ def test_stable_zero_dynamics_are_refused_by_name():
 
 
 def test_the_smooth_step_is_c6():
-    p = np.polynomial.Polynomial(_STEP)
+    p = np.polynomial.Polynomial(_step_coefficients(STEP_SMOOTHNESS))
     assert p(0.0) == 0.0 and p(1.0) == pytest.approx(1.0, abs=1e-12)
     for order in range(1, STEP_SMOOTHNESS + 1):
         assert p.deriv(order)(0.0) == 0.0
         assert p.deriv(order)(1.0) == pytest.approx(0.0, abs=1e-6 * math.perm(13, order))
     assert abs(p.deriv(STEP_SMOOTHNESS + 1)(0.0)) > 1.0  # and no smoother: the degree is the least
+    # The C4 step (the quadcopter's start-up ramp) is the degree-9 one it was.
+    assert _step_coefficients(4)[5:] == (126.0, -420.0, 540.0, -315.0, 70.0)

@@ -373,6 +373,9 @@ def _rbf(raw: Any, table: dict) -> RBFSettings:
         raise DescriptionError(f"gains.rbf: {e}") from None
 
 
+DESIGN_STEP_SMOOTHNESS = 4  # the designs were checked and tuned on the C4 step; their laws track y* unshaped
+
+
 def _reference(raw: Any) -> Reference:
     t = _keys(raw if raw is not None else {}, "reference", (), ("offset", "shape", "amplitude", "period", "start"))
     shapes = {s.name.lower(): s for s in Shape}
@@ -381,7 +384,7 @@ def _reference(raw: Any) -> Reference:
         raise DescriptionError(f"reference.shape: unknown shape {shape!r}{closest(shape, shapes)}; valid: {', '.join(shapes)}")
     values = {k: _number(t[k], f"reference.{k}") for k in ("offset", "amplitude", "period", "start") if k in t}
     try:
-        return Reference(shape=shapes[shape], **values)
+        return Reference(shape=shapes[shape], **values, smoothness=DESIGN_STEP_SMOOTHNESS)
     except GainError as e:
         raise DescriptionError(f"reference: {e}") from None
 

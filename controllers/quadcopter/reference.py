@@ -84,7 +84,7 @@ class FlightReference:
     def _parts(self) -> tuple[Reference, Reference, Reference]:
         """The envelope and the x, y sines as scalar references."""
         R, T = self.radius, self.period
-        envelope = Reference(0.0, Shape.SMOOTH_STEP, 1.0, self.ramp)
+        envelope = Reference(0.0, Shape.SMOOTH_STEP, 1.0, self.ramp, smoothness=4)  # C4: nothing shapes it
         if self.shape is FlightShape.FIGURE_EIGHT:
             return envelope, Reference(0.0, Shape.SINE, R, T), Reference(0.0, Shape.SINE, 0.5 * R, 0.5 * T)
         # R (1 - cos(w t)) = R - R sin(w (t + T/4)): a sine started a quarter period early.
