@@ -43,7 +43,7 @@ import numpy as np
 from .errors import GainError, require
 from .reference import ORDER, Reference, Shape
 
-__all__ = ["ZeroDynamics", "ShapedReference", "shape_reference"]
+__all__ = ["ZeroDynamics", "regular_form", "ShapedReference", "shape_reference"]
 
 MARGIN = 25.0  # window margin on each side of a step, in time constants a = sqrt(a^2)
 TAIL = 1e-13  # refine the grid until the upper half of the spectrum of z* is below this share of its peak
@@ -69,6 +69,29 @@ class ZeroDynamics:
     psi: Callable[[np.ndarray], np.ndarray]
     accel: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
     a2: float
+
+
+Array = np.ndarray
+
+
+def regular_form(psi: Callable[[Array], Array], dpsi: Callable[[Array], Array], ddpsi: Callable[[Array], Array],
+                 fbar1: Callable[[Array, Array, Array, Array], Array], phi0: float) -> ZeroDynamics:
+    """The zero dynamics of q1 from a plant's regular form (4)-(5), which the designer derives for any plant.
+
+    With y = q1 - psi(z) and y'' = Fbar_1(z, z', q1, q1'), holding q1 on x(t) asks
+    x'' - psi'(z) z'' - psi''(z) z'^2 = Fbar_1, so z'' = (x'' - psi''(z) z'^2 - Fbar_1) / psi'(z).
+
+    Args:
+        psi, dpsi, ddpsi: psi(z) of (4) and its first two derivatives, vectorised.
+        fbar1: Fbar_1(z, z', q1, q1'), the right side of y'' in (5), vectorised.
+        phi0: Phi_0 = d Fbar_1 / d z at rest [unit of q1 / (unit of z s^2)], != 0.
+    """
+    require("Phi_0", phi0, phi0 != 0.0, "!= 0 (the unactuated coordinate must move y at rest)")
+
+    def accel(z: Array, dz: Array, x: Array, dx: Array, ddx: Array) -> Array:
+        return (ddx - ddpsi(z) * dz**2 - fbar1(z, dz, x, dx)) / dpsi(z)
+
+    return ZeroDynamics(psi=psi, accel=accel, a2=-float(dpsi(np.float64(0.0))) / phi0)
 
 
 class ShapedReference:

@@ -5,6 +5,7 @@
 - in the small-amplitude limit y* is the linearised shaping: a sine's gain 1/(1 + a^2 Omega^2),
   a step's convolution of x* with exp(-|t|/a)/(2a);
 - y*'s four derivatives are those of its values (finite differences);
+- its zero dynamics, derived from psi and Fbar_1 (44), are the plant's rod row (42) at x'' = x*'';
 - along y*, the rod angle the jet implies (y'' = Fbar_1 tan theta) and x = y - k artanh(sin theta)
   give back x*.
 """
@@ -20,9 +21,11 @@ from controllers.cart_pendulum import CartPendulumModel
 from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.reference import STEP_SMOOTHNESS, _step_coefficients
 from controllers.shaping import ShapedReference, ZeroDynamics, shape_reference
+from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 
 MODEL = CartPendulumModel()
 ZERO = MODEL.zero_dynamics()
+PLANT = CartPendulumParams()
 A = math.sqrt(MODEL.k / MODEL.g)  # [s], the zero dynamics' time constant
 SINE = Reference(0.2, Shape.SINE, 0.3, 5.0, start=0.5)
 STEP = Reference(-0.1, Shape.SMOOTH_STEP, 1.0, 3.0, start=1.0)
@@ -43,6 +46,20 @@ def rod_angle(reference, shaped, t):
         theta = math.atan(y2 / (MODEL.g + MODEL.k * omega**2 / math.cos(theta)))
         omega = (y1 - x1) * math.cos(theta) / MODEL.k
     return theta
+
+
+def test_the_regular_form_gives_the_rods_row_of_the_plant():
+    # Holding x'' = a (the force that does it, solved from the plant (42)), the plant's theta''
+    # is the zero dynamics that shaping derives from psi and Fbar_1 (44).
+    rng = np.random.default_rng(3)
+    for theta, omega, a in zip(rng.uniform(-1.2, 1.2, 20), rng.uniform(-3, 3, 20), rng.uniform(-20, 20, 20)):
+        state = (0.3, 0.1, theta, omega)
+        x_dd = lambda force: dynamics(0.0, state, force, PLANT)[1]
+        force = (a - x_dd(0.0)) / (x_dd(1.0) - x_dd(0.0))  # x'' is affine in F
+        plant = dynamics(0.0, state, force, PLANT)[3]
+        ours = ZERO.accel(np.float64(theta), np.float64(omega), 0.3, 0.1, np.float64(a))
+        assert ours == pytest.approx(plant, rel=1e-10, abs=1e-10)
+    assert ZERO.a2 == pytest.approx(MODEL.k / MODEL.g, rel=1e-15)
 
 
 @pytest.mark.parametrize("reference", [SINE, STEP], ids=["sine", "smooth-step"])

@@ -66,7 +66,7 @@ from ..errors import require
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
-from ..shaping import ZeroDynamics
+from ..shaping import ZeroDynamics, regular_form
 
 __all__ = [
     "CartPendulumModel",
@@ -130,15 +130,18 @@ class CartPendulumModel:
         return x + self.k * math.atanh(math.sin(theta))
 
     def zero_dynamics(self) -> ZeroDynamics:
-        """The rod's motion while the cart is held on x*(t): k theta'' = g sin(theta) - x*'' cos(theta).
+        """The rod's motion while the cart is held on x*(t), from the regular form (43)-(44).
 
-        The rod's row of (42) with x'' = x*''; psi(theta) = -k artanh(sin theta) ((43) is
-        y = x - psi), Phi_0 = g, so a^2 = k/g: unstable, the upright rod.
+        psi(theta) = -k artanh(sin theta) ((43) is y = x - psi), y'' = Fbar_1 tan(theta) (44),
+        Phi_0 = g; it reduces to the rod's row of (42) with x'' = x*'',
+        k theta'' = g sin(theta) - x*'' cos(theta), and a^2 = k/g: unstable, the upright rod.
         """
         k, g = self.k, self.g
-        return ZeroDynamics(psi=lambda theta: -k * np.arctanh(np.sin(theta)),
-                            accel=lambda theta, omega, x, v, a: (g * np.sin(theta) - a * np.cos(theta)) / k,
-                            a2=k / g)
+        return regular_form(psi=lambda theta: -k * np.arctanh(np.sin(theta)),
+                            dpsi=lambda theta: -k / np.cos(theta),
+                            ddpsi=lambda theta: -k * np.sin(theta) / np.cos(theta) ** 2,
+                            fbar1=lambda theta, omega, x, v: (g + k * omega**2 / np.cos(theta)) * np.tan(theta),
+                            phi0=g)
 
 
 class SurfaceTerms(NamedTuple):
