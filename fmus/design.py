@@ -263,7 +263,8 @@ def law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
     """
     p = resolve(_TABLES, kind, values)
     model = {p.name}Model(**{{name: p[f"{{name}}_nom"] for name in _MODEL}})
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    # C4 (controllers.design.description.DESIGN_STEP_SMOOTHNESS): the designed laws track y* unshaped.
+    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"], smoothness=4)
     u_max = p["{u}_max"]
     if kind == "nstsmc":
         rbf = RBFSettings(spans=(p["rbf_span_{z}"], p["rbf_span_{zd}"]), nodes=p["rbf_nodes"], width=p["rbf_width"],
