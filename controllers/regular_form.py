@@ -36,8 +36,8 @@ from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
 
-__all__ = ["QUADRATURE_NODES", "KINDS", "saturate", "lqr_gain", "gauss_legendre", "parameter_type", "model",
-           "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables",
+__all__ = ["QUADRATURE_NODES", "KINDS", "DESIGN_STEP_SMOOTHNESS", "saturate", "lqr_gain", "gauss_legendre",
+           "parameter_type", "model", "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables",
            "parameters", "law", "per_second"]
 
 QUADRATURE_NODES = 5
@@ -46,6 +46,8 @@ _NODES, _WEIGHTS = (tuple(float(v) for v in a) for a in np.polynomial.legendre.l
 
 KINDS = ("nstsmc", "smc", "lqr")
 """The controller kinds of every designed plant."""
+DESIGN_STEP_SMOOTHNESS = 4
+"""The designed laws' smooth step is C4: the designs were checked and tuned on it, and they track y* unshaped."""
 
 Manifold = Callable[[float], PhiValue]
 
@@ -266,7 +268,8 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
               for name, par in laws.PARAMETERS.items()}
     common |= {
         "y_ref": Parameter(ref["y_ref"], y_unit, f"reference y* of the output y = {q1} - psi_1({z}) (4): constant part"),
-        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)", REFERENCE_SHAPES),
+        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)",
+                               REFERENCE_SHAPES),
         "ref_amplitude": Parameter(ref["ref_amplitude"], y_unit, "sine amplitude or smooth-step height"),
         "ref_period": Parameter(ref["ref_period"], "s", "sine period or smooth-step duration, > 0", POSITIVE),
         "ref_start": Parameter(ref["ref_start"], "s", "time at which the sine or the step begins"),
@@ -331,7 +334,8 @@ def law(laws: ModuleType, kind: str, **values: float | int | bool) -> SlidingLaw
     """
     p = resolve(tables(laws), kind, values)
     params = model(laws, **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"],
+                          smoothness=DESIGN_STEP_SMOOTHNESS)
     (q1, q1d, _, _), (z, zd, _, _) = laws.COORDINATES
     u = laws.INPUT[0]
     u_max = p[f"{u}_max"]

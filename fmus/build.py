@@ -66,6 +66,8 @@ import hashlib
 import json
 import logging
 import os
+import re
+import shutil
 import sys
 import tempfile
 import zipfile
@@ -80,7 +82,7 @@ from fmus.builder.archive import archive, complete_model_description, generation
 from fmus.builder.private import PACKAGES, import_state_restored, private_imports, private_names, with_preamble
 
 __all__ = ["ROOT", "DIST", "FMI_VERSIONS", "available", "script", "dist", "build", "build_all", "build_script",
-           "ensure_built", "update", "replace_text", "private_names", "private_imports", "main"]
+           "ensure_built", "update", "replace_text", "temporary_folder", "private_names", "private_imports", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
 """The project root: it holds the packages that travel inside the FMUs."""
@@ -264,8 +266,63 @@ def _options(link_python: bool, strict: bool, handles_state: bool) -> str:
 def replace_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically, as UTF-8 (temporary file in the same folder, then rename)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:  # an error, Ctrl-C or SIGTERM: no temporary file stays behind
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+_TEMP = ".build-"
+"""Prefix of a build's temporary folder in its destination: ``.build-<pid>-<random>``, removed on every exit."""
+_ORPHAN = re.compile(rf"{re.escape(_TEMP)}(\d+)-.+")
+
+
+@contextlib.contextmanager
+def temporary_folder(parent: Path, prefix: str) -> Iterator[Path]:
+    """A new folder ``parent/<prefix><pid>-<random>`` for the duration, removed on every exit.
+
+    On an error, Ctrl-C or SIGTERM too; an interrupt that lands while the folder is being removed
+    (a second Ctrl-C, or the first one just as the work ended) is raised once it is gone, so
+    that no half-removed folder stays behind.
+    """
+    folder = Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-", dir=parent))
+    try:
+        yield folder
+    finally:
+        interrupted: BaseException | None = None
+        while os.path.lexists(folder):
+            try:
+                shutil.rmtree(folder)
+            except KeyboardInterrupt as exc:  # SIGTERM's Terminated included
+                interrupted = exc
+            except OSError:  # a folder turned read-only, say: a build's is removed by the next build there
+                break
+        if interrupted is not None:
+            raise interrupted
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def _sweep_orphans(dest: Path) -> None:
+    """Remove the temporary folders in ``dest`` that builds killed outright (kill -9) left behind.
+
+    Only those whose owner process is gone: a parallel build's folder is in use. A folder of a
+    process whose id was reused since stays (until that process ends too): it is never one in use.
+    """
+    for entry in dest.iterdir():
+        match = _ORPHAN.fullmatch(entry.name)
+        if match and entry.is_dir() and not entry.is_symlink() and not _alive(int(match.group(1))):
+            shutil.rmtree(entry, ignore_errors=True)  # another sweep may be removing it at the same time
 
 
 def build_script(script_path: str | Path, dest: str | Path, *, root: Path = ROOT, strict: bool = False,
@@ -308,8 +365,8 @@ def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str,
     module, namespace = private_names(script.stem, inputs.key)
     when = generation_time()
     dest.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=dest) as tmp:
-        work = Path(tmp)
+    _sweep_orphans(dest)
+    with temporary_folder(dest, _TEMP) as work:
         staging = work / "script"
         private = staging / namespace
         for rel, data in inputs.files:

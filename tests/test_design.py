@@ -340,7 +340,7 @@ def test_generated_nstsmc_with_rbf_gives_the_hand_written_force_under_saturation
     reference = SATURATION_CASES[case]
     ref = {"x_ref": reference.offset, "ref_shape": int(reference.shape), "ref_amplitude": reference.amplitude,
            "ref_period": reference.period}
-    hand = cart_pendulum_law("nstsmc", F_max=f_max, **ref)
+    hand = cart_pendulum_law("nstsmc", F_max=f_max, ref_target=1, **ref)  # the paper's y*, as the designed law's
     run = simulate_closed_loop(hand.step, lambda o: o.F, dynamics, CartPendulumParams(), (0.5, 0.0, 0.3, 0.0),
                                step_size=STEP, n_steps=8000, max_substep=STEP)
     ours = rf.law(laws, "nstsmc", F_max=f_max, **{("y_ref" if k == "x_ref" else k): v for k, v in ref.items()})

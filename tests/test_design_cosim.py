@@ -47,9 +47,12 @@ def generated(tmp_path_factory):
     return plant, import_generated(law_path)
 
 
-def generated_law(kind, laws, reference, f_max):
-    return rf.law(laws, kind, y_ref=reference.offset, ref_shape=int(reference.shape), ref_amplitude=reference.amplitude,
-                  ref_period=reference.period, ref_start=reference.start, F_max=f_max)
+def generated_law(kind, plant, laws, reference, f_max):
+    # The description's gains and RBF settings (the FMUs' defaults), on the test's reference itself.
+    g, model = plant.gains, rf.model(laws)
+    if kind == "nstsmc":
+        return rf.nstsmc(laws, model, reference, g.manifold, g.attractor, g.reaching, f_max, rbf=g.rbf)
+    return rf.linear_smc(laws, model, reference, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q, g.smc.boundary, f_max)
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +71,8 @@ def cosimulated(built):
             starts = {"plant.x0": x0, "plant.theta0": theta0, "controller.x_ref": reference.offset,
                       "controller.ref_shape": int(reference.shape), "controller.ref_amplitude": reference.amplitude,
                       "controller.ref_period": reference.period, "controller.ref_start": reference.start,
-                      "controller.F_max": f_max}
+                      "controller.F_max": f_max,
+                      "controller.ref_target": 1}  # the generated law's y*: the paper's output, not shaped
             cache[kind, case] = simulators[kind].run(starts)
         return cache[kind, case]
 
@@ -84,7 +88,7 @@ def test_generated_law_gives_the_fmus_force_along_a_cosimulated_run(generated, c
     reference, _, f_max = CASES[case]
     r = cosimulated(kind, case)
     states = np.column_stack([r[name] for name in STATE])
-    law = generated_law(kind, laws, reference, f_max)
+    law = generated_law(kind, plant, laws, reference, f_max)
     outputs = [law.step(float(t), tuple(s), STEP) for t, s in zip(r.time[:-1], states[:-1])]
     ours, theirs = np.array([o.u for o in outputs]), r["controller.F"][1:]
     worst = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))

@@ -34,21 +34,29 @@ the command that gives them.
 
 from __future__ import annotations
 
-from ..parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, fixed_time_gains, fixed_time_parameters,
-                          reaching_gains, reaching_parameters, resolve, table_of)
+from ..errors import require
+from ..parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Interval, Parameter,
+                          fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters, resolve,
+                          table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
+from ..shaping import shape_reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
 __all__ = ["KINDS", "parameters", "cart_pendulum_law"]
+
+_TARGETS = Interval(0.0, 1.0, low_open=False, high_open=False)  # ref_target: 0 x*, 1 y*
 
 _COMMON = {
     "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", POSITIVE),
     "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model", POSITIVE),
     "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model", POSITIVE),
     "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model", POSITIVE),
-    "x_ref": Parameter(0.0, "m", "reference y* of the output y (43), the cart position at rest: constant part"),
-    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)", REFERENCE_SHAPES),
+    "x_ref": Parameter(0.0, "m", "constant part of the reference: of the cart position x* (ref_target 0), "
+                                 "of the output y* of (43) (ref_target 1)"),
+    "ref_target": Parameter(0, "1", "what the reference is for: 0 the cart position x (y* shaped so that x "
+                                    "follows x*), 1 the paper's output y (43)", _TARGETS),
+    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)", REFERENCE_SHAPES),
     "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
     "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0", POSITIVE),
     "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
@@ -102,6 +110,8 @@ _TABLES: dict[str, dict[str, Parameter]] = {
 }
 
 KINDS = tuple(_TABLES)
+CART, OUTPUT = 0, 1  # ref_target: the reference is for the cart position x, or for the output y of (43)
+REF_TARGETS = (CART, OUTPUT)
 
 
 def parameters(kind: str) -> dict[str, Parameter]:
@@ -119,6 +129,9 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     p = resolve(_TABLES, kind, values)
     model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
     reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS, "0 (the cart position x) or 1 (the output y)")
+    if p["ref_target"] == CART:
+        reference = shape_reference(reference, model.zero_dynamics())
     f_max = p["F_max"]
     if kind == "nstsmc":
         rbf = None
