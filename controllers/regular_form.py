@@ -37,8 +37,8 @@ from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
 
 __all__ = ["QUADRATURE_NODES", "KINDS", "DESIGN_STEP_SMOOTHNESS", "saturate", "lqr_gain", "gauss_legendre",
-           "parameter_type", "model", "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables",
-           "parameters", "law", "per_second"]
+           "parameter_type", "model", "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput",
+           "LQRController", "tables", "parameters", "law", "per_second"]
 
 QUADRATURE_NODES = 5
 """Gauss-Legendre points per panel of :func:`gauss_legendre` (the designer's error bound assumes it)."""

@@ -25,10 +25,6 @@ from pathlib import Path
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples" / "cart_pendulum.toml"
 AGREE = 1e-12  # max |F_generated - F_FMU| over a run, relative to max |F_FMU| (issue 17)
-# With the estimator on, its weights integrate the two laws' round-off in Upsilon_2 over the
-# whole run (6000 updates), so the agreement of the inputs is looser by that sum: measured
-# 3.1e-12 on the smooth step, 2.7e-14 on the sine, 7.1e-16 in regulation.
-AGREE_RBF = 1e-11
 STEP = 1e-3  # [s], the systems' step; recorded at every step
 STOP = 6.0  # [s]
 STATE = ("plant.x", "plant.v", "plant.theta", "plant.omega")
@@ -93,7 +89,7 @@ def test_generated_law_gives_the_fmus_force_along_a_cosimulated_run(generated, c
     ours, theirs = np.array([o.u for o in outputs]), r["controller.F"][1:]
     worst = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
     print(f"{kind}, {case}: max |F_generated - F_FMU| / max |F_FMU| = {worst:.2e}")
-    assert worst <= (AGREE_RBF if kind == "nstsmc" else AGREE)
+    assert worst <= AGREE
     assert len(ours) == round(STOP / STEP)  # every step compared
     if f_max:
         assert np.sum(np.abs(theirs) == f_max) >= 10  # the limit was active

@@ -137,7 +137,8 @@ def test_the_law_shapes_by_default_and_tracks_y_itself_in_paper_mode():
     assert isinstance(cart_pendulum_law("nstsmc", **params).reference, ShapedReference)
     assert cart_pendulum_law("nstsmc", ref_target=1, **params).reference == Reference(0.0, Shape.SINE, 0.3, 5.0)
     assert cart_pendulum_law("lqr", x_ref=0.4).reference == Reference(0.4, period=10.0)  # a constant is its own y*
-    with pytest.raises(GainError, match=r"ref_target must be 0 \(the cart position x\) or 1 \(the output y\), received 2"):
+    # Its declared range (controllers/cart_pendulum/params.py), checked before the law is built.
+    with pytest.raises(GainError, match=r"ref_target must be in \[0, 1\], received 2"):
         cart_pendulum_law("smc", ref_target=2)
 
 
