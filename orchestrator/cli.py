@@ -26,9 +26,10 @@ import argparse
 import logging
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from importlib.metadata import version
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from fmus import build
 
@@ -39,6 +40,11 @@ from .paths import check_file_target
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .study.checks import Checks
 
 __all__ = ["COMMANDS", "main"]
 
@@ -120,6 +126,8 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
                         help="delete the folder's earlier results and start over (default: resume)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes (default: the file's [executor] workers, else every core)")
+    parser.add_argument("--junit", metavar="FILE.xml",
+                        help="write a JUnit XML report: one test case per run and check (docs/ci.md)")
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -238,6 +246,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
     plan = read_sweep(args.sweep, args.out).plan
+    reference = _before_checks(plan.spec.path, plan.spec.checks, args.junit,
+                               {f"run {run.id}": run.values for run in plan.runs})
     try:
         outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
     except KeyboardInterrupt:
@@ -253,7 +263,39 @@ def _sweep(args: argparse.Namespace) -> int:
         failed = outcome.summary.loc[outcome.summary["status"] == "failed", "run"].tolist()
         shown = ", ".join(map(str, failed[:20])) + (", ..." if len(failed) > 20 else "")
         print(f"orchestrate: failed runs: {shown} (reasons in the 'error' column of summary.csv)", file=sys.stderr)
+    return _after_checks(plan.spec.checks, plan.spec.name, outcome.out, reference, args.junit, bool(outcome.failed))
+
+
+def _before_checks(path: Path, checks: Checks, junit: str | None,
+                   runs: Mapping[str, Mapping[str, object]]) -> pd.DataFrame | None:
+    """Check --junit's target and read the reference folder of ``[checks]``, before any run."""
+    from .results.checks import read_reference
+
+    if junit:
+        check_file_target(Path(junit), "--junit", "checks.xml")
+    try:
+        return read_reference(checks, runs)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFrame | None, junit: str | None,
+                  failed: bool) -> int:
+    """Evaluate ``[checks]`` on the finished folder, print the table, write --junit; the exit status."""
+    from .results.checks import check_folder, folder_rows, write_junit
+    from .study.checks import CHECK_FAILED, finished, format_table
+
+    results = check_folder(checks, folder, reference) if checks else []
+    if results:
+        print(format_table(results))
+    if junit:
+        print(f"JUnit report: {write_junit(Path(junit), name, finished(folder_rows(folder)) + results, folder)}")
+    if failed:
         return 1
+    if not all(result.passed for result in results):
+        print(f"orchestrate: {sum(not r.passed for r in results)} check results failed (exit status {CHECK_FAILED}); "
+              f"the results are kept in {folder}", file=sys.stderr)
+        return CHECK_FAILED
     return 0
 
 
@@ -262,6 +304,9 @@ def _tune(args: argparse.Namespace) -> int:
     from .run.tune import run_tune
 
     plan = read_tune(args.file, args.out).plan
+    checks = plan.spec.sweep.checks
+    reference = _before_checks(plan.spec.sweep.path, checks, args.junit,
+                               {f"scenario tune-{j}": scenario.values for j, scenario in enumerate(plan.scenarios)})
     try:
         outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
     except KeyboardInterrupt:
@@ -283,8 +328,7 @@ def _tune(args: argparse.Namespace) -> int:
     print(f"results in {outcome.out}")
     if not best.score.feasible:
         print(f"orchestrate: no feasible candidate: {best.score.reason}", file=sys.stderr)
-        return 1
-    return 0
+    return _after_checks(checks, plan.spec.sweep.name, outcome.out, reference, args.junit, not best.score.feasible)
 
 
 def _export_ssp(args: argparse.Namespace) -> int:

@@ -35,8 +35,9 @@ from ..system.serial import system_data
 from ..system.toml import system_from_table
 from ..system.values import check_start
 from ..tables import as_table, build, check_keys, qualified, read_text, typed
+from .checks import Checks, parse_checks
 from .expand import Axis, SweepSettings, Value, expand
-from .metrics import MetricSpec
+from .metrics import MetricSpec, metric_columns
 
 __all__ = [
     "SYSTEM_AXIS",
@@ -113,6 +114,7 @@ class SweepSpec:
         sweep: the ``[sweep]`` table.
         metrics: the ``[metrics]`` table.
         executor: the ``[executor]`` table.
+        checks: the ``[checks]`` table (pass/fail bounds evaluated after the runs).
     """
 
     path: Path
@@ -126,6 +128,7 @@ class SweepSpec:
     sweep: SweepSettings = field(default_factory=SweepSettings)
     metrics: tuple[MetricSpec, ...] = ()
     executor: ExecutorSettings = field(default_factory=ExecutorSettings)
+    checks: Checks = field(default_factory=Checks)
 
 
 @dataclass(frozen=True)
@@ -219,7 +222,7 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
     Raises:
         ConfigError: an unknown key, a wrong type or an inconsistent value, with its place.
     """
-    valid = ("name", "description", "system", "simulation", "parameters", "record", "sweep", "metrics", "executor")
+    valid = ("name", "description", "system", "simulation", "parameters", "record", "sweep", "metrics", "executor", "checks")
     if "tune" in data:
         raise ConfigError("[tune]: a file with a [tune] table is a tuning; expected orchestrate tune FILE "
                           "(or a sweep file without [tune])")
@@ -261,8 +264,9 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
             qualified(metric.target, f"{where} target")
         metrics.append(metric)
     executor = build(ExecutorSettings, as_table(data.get("executor", {}), "[executor]"), "[executor]")
+    checks = parse_checks(data.get("checks", {}), metric_columns(metrics), Path(path).parent)
     return SweepSpec(Path(path), text, name, description, system, MappingProxyType(dict(simulation)),
-                     MappingProxyType(parameters), record, sweep, tuple(metrics), executor)
+                     MappingProxyType(parameters), record, sweep, tuple(metrics), executor, checks)
 
 
 def read_toml(path: str | Path, what: str) -> tuple[Path, str, dict[str, Any]]:
