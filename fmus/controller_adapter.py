@@ -23,6 +23,7 @@ import math
 from operator import attrgetter
 from typing import Any, Callable, Mapping, Sequence
 
+from controllers.domain import Domain, domain_message, outside
 from controllers.errors import ControllerError, require
 from fmus.slave import Kit, Var, guard, keep_state, log_error
 
@@ -47,12 +48,17 @@ class ControllerAdapter:
         hold: with ``sample_period`` > 0, ``hold(law, result, t_k + h)`` gives the result the
             outputs show at t_k + h, at and between samples: the last sample's, with its
             functions of time (a reference) brought to t_k + h. None holds it unchanged.
+        domain: where the law is defined, input name -> range (:mod:`controllers.domain`),
+            declared beside the law's parameters; every input must be finite besides. A sample
+            outside it is logged (which input, its value, the range, the time) and the step
+            returns discard, before the law computes anything from it.
     """
 
     def __init__(self, slave: Any, build: Callable[..., Any], table: Mapping[str, Any],
                  inputs: Sequence[Var], outputs: Sequence[Output], kit: Kit,
-                 hold: Callable[[Any, Any, float], Any] | None = None) -> None:
+                 hold: Callable[[Any, Any, float], Any] | None = None, domain: Domain | None = None) -> None:
         self._slave = slave
+        self._domain = {} if domain is None else dict(domain)
         self._build = build
         self._table = table
         self._inputs = tuple(v.name for v in inputs)
@@ -115,6 +121,10 @@ class ControllerAdapter:
                 return True
             self._next_sample = current_time + period
         state = self._sample(slave)
+        left = outside(self._domain, self._inputs, state)
+        if left is not None:
+            log_error(slave, domain_message(slave.instance_name, *left, current_time))
+            return False
         with guard(slave):
             try:
                 out = self._law.step(current_time, state, period if period > 0.0 else step_size)

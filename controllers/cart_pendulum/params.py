@@ -34,13 +34,16 @@ the command that gives them.
 
 from __future__ import annotations
 
+import math
+
+from ..domain import Domain, Interval
 from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
                           resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
-__all__ = ["KINDS", "parameters", "cart_pendulum_law"]
+__all__ = ["KINDS", "parameters", "domain", "cart_pendulum_law"]
 
 _COMMON = {
     "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model"),
@@ -107,6 +110,17 @@ KINDS = tuple(_TABLES)
 def parameters(kind: str) -> dict[str, Parameter]:
     """The parameter table of one controller kind (``nstsmc``, ``smc``, ``twisting``, ``lqr``)."""
     return table_of(_TABLES, kind)
+
+
+def domain(kind: str) -> Domain:
+    """Where the law of ``kind`` is defined (:mod:`controllers.domain`).
+
+    Every law of this plant needs |theta| < pi/2: there Gbar_2 = -cos(theta) / (l rho) of (44)
+    (:meth:`CartPendulumModel.drift_and_gain`) changes sign, and y (43), which the LQR reports
+    too, and tan(theta) (48) leave the reals.
+    """
+    table_of(_TABLES, kind)  # an unknown kind is named here as in parameters()
+    return {"theta": Interval(-math.pi / 2, math.pi / 2)}
 
 
 def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:

@@ -42,17 +42,18 @@ from __future__ import annotations
 
 from functools import partial
 
+from ..domain import Domain, Interval
 from ..errors import require
 from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
                           resolve, table_of)
 from ..rbf import RBFSettings
 from .fosmc import CascadeHorizontal, FractionalChannel, FractionalGains
-from .law import FlightEstimators, FlightLaw
+from .law import ENVELOPE, FlightEstimators, FlightLaw
 from .model import QuadcopterModel, RotorLimits
 from .nstsmc import AxisGains, FixedTimeChannel, NestedHorizontal
 from .reference import FlightReference, check_reference
 
-__all__ = ["KINDS", "parameters", "quadcopter_law"]
+__all__ = ["KINDS", "parameters", "domain", "quadcopter_law"]
 
 
 def _fractional(channel: str, unit: str, lam: float, k: float, K: float, boundary: float) -> dict[str, Parameter]:
@@ -135,6 +136,17 @@ KINDS = tuple(_TABLES)
 def parameters(kind: str) -> dict[str, Parameter]:
     """The parameter table of one controller kind (``nstsmc`` or ``fosmc``)."""
     return table_of(_TABLES, kind)
+
+
+def domain(kind: str) -> Domain:
+    """Where the flight law of ``kind`` is defined (:mod:`controllers.domain`): |phi|, |theta| < ENVELOPE.
+
+    Both laws divide by Lz = cos(phi) cos(theta), zero at pi/2; the envelope (80 deg) keeps
+    them clear of it (:mod:`.law`).
+    """
+    table_of(_TABLES, kind)  # an unknown kind is named here as in parameters()
+    envelope = Interval(-ENVELOPE, ENVELOPE)
+    return {"phi": envelope, "theta": envelope}
 
 
 def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import partial
 from typing import Any
 
-from controllers.cart_pendulum.params import cart_pendulum_law, parameters
+from controllers.cart_pendulum.params import cart_pendulum_law, domain, parameters
 from fmus.cart_pendulum.plant import STATES
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, Var
@@ -45,4 +45,5 @@ def cart_controller(slave: Any, kind: str, outputs: tuple[Output, ...], kit: Kit
         outputs: :data:`SLIDING_OUTPUTS` or :data:`LQR_OUTPUTS`.
         kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
     """
-    return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit)
+    return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit,
+                             domain=domain(kind))

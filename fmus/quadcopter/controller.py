@@ -20,7 +20,7 @@ from typing import Sequence
 from pythonfmu import Fmi2Slave
 
 from controllers.quadcopter import FlightLaw, FlightOutput
-from controllers.quadcopter.params import parameters, quadcopter_law
+from controllers.quadcopter.params import domain, parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.quadcopter.plant import STATES
 from fmus.fmi import FMI2, Var, integer
@@ -57,7 +57,7 @@ class QuadcopterAdapter:
     def __init__(self, slave: Fmi2Slave, kind: str, outputs: Sequence[Output]) -> None:
         self._slave = slave
         self._adapter = ControllerAdapter(slave, partial(quadcopter_law, kind), parameters(kind), STATES,
-                                          (*COMMON_OUTPUTS, *outputs), FMI2, hold=_hold)
+                                          (*COMMON_OUTPUTS, *outputs), FMI2, hold=_hold, domain=domain(kind))
         integer(slave, "n_limited", "output", 0, "rotors held at w_min or w_max in the last step (0: no limit active)")
         integer(slave, "limit_steps", "output", 0, "steps so far in which a rotor limit was active")
 
