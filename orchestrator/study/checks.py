@@ -35,7 +35,7 @@ from ..errors import ConfigError, counted, unknown_name
 from ..tables import as_table, build, check_keys, typed
 
 __all__ = ["OVER", "CHECK_FAILED", "Bound", "Reference", "Checks", "CheckResult", "parse_checks", "checked_rows",
-           "match_reference", "finished", "evaluate", "format_table"]
+           "match_reference", "finished", "evaluate", "plain", "format_table"]
 
 OVER = ("each", "max", "min", "mean", "median")
 CHECK_FAILED = 3
@@ -224,13 +224,18 @@ def match_reference(reference: Reference, rows: pd.DataFrame, expected: Mapping[
                           f"{len(expected)}; expected a results folder of the same runs")
     for label, values in expected.items():
         for key, value in values.items():
-            if key in rows.columns and rows.at[label, key] != value:
-                raise ConfigError(f"{where}: {label} has {key} = {rows.at[label, key]!r}, this file {value!r}; "
+            if key in rows.columns and (held := plain(rows.at[label, key])) != value:
+                raise ConfigError(f"{where}: {label} has {key} = {held!r}, this file {value!r}; "
                                   f"expected a results folder of the same runs")
     missing = [m for m in reference.metrics if m not in rows.columns]
     if missing:
         raise ConfigError(f"{where} has no column {', '.join(missing)}; expected a results folder with the same "
                           f"[metrics] (or list the compared ones in metrics = [...])")
+
+
+def plain(value: Any) -> Any:
+    """A table cell as the Python scalar it holds (numpy's scalars print as np.float64(...))."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def _value(rows: pd.DataFrame, label: str, metric: str) -> float:
