@@ -4,7 +4,7 @@
     orchestrate design PLANT.toml [--out DIR]  the paper's design for a plant description: FMUs, systems,
                                           a sweep and a tune file in DIR, then a check run (docs/designer.md)
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
-    orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md)
+    orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md); --junit FILE.xml: its [checks] (docs/ci.md)
     orchestrate tune FILE [options]       tune parameters by differential evolution (docs/tuning.md)
     orchestrate report DIR [--signal S]   plots and report.html of a finished sweep
     orchestrate export DIR [--mat]        MATLAB .mat files of a sweep's runs and summary
@@ -15,7 +15,9 @@ Exit status: 0 on success; 1 when a run fails (SimulationError: the partial resu
 written to ``--out``), for a sweep when some runs failed (each is recorded with its
 reason), or when results could not be written (OutputError: what was written is kept); 2
 for an invalid system, sweep file, name, value, output location or usage (ConfigError),
-with nothing run and nothing written (``design``: a refused plant description, too); 130 for a sweep interrupted by Ctrl-C (the finished runs
+with nothing run and nothing written (``design``: a refused plant description, too); 3 when a
+sweep's or tuning's ``[checks]`` failed and every run finished (the results are kept: docs/ci.md);
+130 for a sweep interrupted by Ctrl-C (the finished runs
 are kept: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
 when none was. A first argument that is not a command is a sweep file.
 """
