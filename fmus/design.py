@@ -68,6 +68,7 @@ class Design:
     z_target: float  # z at the equilibrium [unit of z]
     units: tuple[str, str]  # of y and of z
     bands: tuple[float, float]  # settling bands of |y - y*| and |z - z*| (_bands), in those units
+    gains: str = "the default gains"  # whose gains the check runs: "the description's gains" with a [gains] table
 
 
 def _snake(name: str) -> str:
@@ -579,6 +580,16 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     return texts
 
 
+_PROJECT = Path(__file__).resolve().parents[1]
+
+
+def _ignore_in_project(folder: Path) -> None:
+    """A design folder inside the project's own git checkout ignores itself there: it is build output, not source."""
+    if (_PROJECT / ".git").exists() and folder.resolve().is_relative_to(_PROJECT):
+        replace_text(folder / ".gitignore", "# written by orchestrate design: a design folder inside the project's "
+                                            "checkout is build output\n*\n")
+
+
 def design(description: str | Path, out: str | Path | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
@@ -600,6 +611,7 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
     for rel, text in texts.items():
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
         replace_text(folder / rel, text)
+    _ignore_in_project(folder)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
     return Design(
@@ -609,4 +621,5 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
         initial=dict(zip(plant.state_names, plant.initial)),
         tracking="controller.xi1", unactuated=f"plant.{p.z.name}", z_target=plant.equilibrium[1],
         units=(p.y_unit, p.z_unit), bands=_bands(p),
+        gains="the description's gains" if plant.gains_given else "the default gains",
     )

@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import time
+import tomllib
 from collections.abc import Mapping, Sequence
 from importlib.metadata import version
 from pathlib import Path
@@ -65,9 +67,11 @@ def _parser() -> argparse.ArgumentParser:
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     build_command.set_defaults(handler=_build)
 
-    design = commands.add_parser("design", help="derive the paper's design for a plant description file, build "
-                                                "its FMUs, and check that the default gains stabilise it")
-    design.add_argument("description", metavar="PLANT.toml", help="the plant description (docs/designer.md)")
+    design = commands.add_parser("design", help="derive the paper's design for a plant description file (or a "
+                                                "shipped example's name), build its FMUs, and check that its gains "
+                                                "stabilise it")
+    design.add_argument("description", metavar="PLANT.toml",
+                        help="the plant description (docs/designer.md), or a shipped example's name (gantry_crane)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
     design.set_defaults(handler=_design)
 
@@ -167,7 +171,7 @@ def _check_design(made, window: float) -> int:
             result = simulator.run()
         except SimulationError as exc:
             print(f"check: {made.systems['nstsmc']} from {start} failed: {exc}\n"
-                  f"the default gains do not stabilise {made.name}; tune them: {tune}")
+                  f"{made.gains} do not stabilise {made.name}; tune them: {tune}")
             return 0
     tail = result.time >= result.time[-1] - window
     y_error = float(max(abs(result[made.tracking][tail])))
@@ -177,8 +181,8 @@ def _check_design(made, window: float) -> int:
     print(f"check: {made.systems['nstsmc']} for {result.time[-1]:g} s from {start}: over the last "
           f"{window:g} s max |y - y*| = {y_error:.3g} {y_unit} (band {band_y:.3g}), "
           f"max |{made.unactuated} - {made.z_target:g}| = {z_error:.3g} {z_unit} (band {band_z:.3g})")
-    print(f"the default gains stabilise {made.name}" if settled
-          else f"the default gains do not stabilise {made.name}; tune them: {tune}")
+    print(f"{made.gains} stabilise {made.name}" if settled
+          else f"{made.gains} do not stabilise {made.name}; tune them: {tune}")
     return 0
 
 
@@ -207,7 +211,7 @@ def _run(args: argparse.Namespace) -> int:
     given = {"stop_time": args.stop_time, "step_size": args.step_size, "output_interval": args.output_interval}
     if args.out:
         check_file_target(Path(args.out), "--out", "result.csv")  # before the run: a bad path must not cost it
-    system = load_system(args.system, {key: value for key, value in given.items() if value is not None})
+    system = _load_run_system(args.system, {key: value for key, value in given.items() if value is not None})
     overrides = _overrides(args.set)
     start = time.perf_counter()
     with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
@@ -223,6 +227,28 @@ def _run(args: argparse.Namespace) -> int:
         result.to_csv(args.out)
     print(_summary(system.name, result, time.perf_counter() - start))
     return 0
+
+
+def _load_run_system(source: str, settings: dict[str, float]):
+    """The system of ``orchestrate run``; a --step-size that the file's output_interval does not fit is blamed."""
+    try:
+        return load_system(source, settings)
+    except ConfigError:
+        if "step_size" not in settings or "output_interval" in settings:
+            raise
+        error = sys.exc_info()[1]
+    try:
+        own = load_system(source, {k: v for k, v in settings.items() if k != "step_size"})
+    except ConfigError:
+        raise error from None
+    h, dt = settings["step_size"], own.settings.output_interval
+    if dt is None or abs(dt / h - round(dt / h)) <= 1e-9 * (dt / h):
+        raise error
+    fits = h * math.ceil(dt / h)
+    raise ConfigError(f"--step-size {h:g}: the system's output_interval = {dt:g} s is not a whole number of steps "
+                      f"({dt / h:.6g}); pass --output-interval too (a multiple of the step, e.g. --output-interval "
+                      f"{fits:.6g}), or choose a step that divides {dt:g} s (e.g. --step-size "
+                      f"{dt / math.ceil(dt / h):.6g})") from None
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -345,8 +371,24 @@ def _export_fmu(args: argparse.Namespace) -> int:
     from .system.container import export_fmu
 
     check_file_target(Path(args.out), "OUT.fmu", "system.fmu")
+    _refuse_study_file(args.system)
     print(export_fmu(load_system(args.system), args.out))
     return 0
+
+
+def _refuse_study_file(source: str) -> None:
+    """export-fmu takes one system: a sweep or tune file gets the command that takes it."""
+    path = Path(source)
+    if path.suffix != ".toml" or not path.is_file():
+        return
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return  # load_system gives the precise message
+    if "components" not in data and any(key in data for key in ("sweep", "tune", "metrics", "system", "name")):
+        also = "" if "tune" in data else f", or export the sweep's runs with orchestrate export-ssp {source} OUT.ssp"
+        raise ConfigError(f"{source} is a {'tune' if 'tune' in data else 'sweep'} file; export-fmu takes one system "
+                          f"(a built-in name, a system file or an .ssp): give its system file{also}")
 
 
 class _BuildNotes(logging.Handler):

@@ -98,7 +98,7 @@ def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(capsys, tmp_path
     monkeypatch.chdir(tmp_path)
     status, out, err = design(capsys, EXAMPLES / "gantry_crane.toml")
     assert status == 0 and err == ""
-    assert "the default gains stabilise GantryCrane" in out
+    assert "the description's gains stabilise GantryCrane" in out
     folder = tmp_path / "gantry_crane"
     assert sorted(p.name for p in folder.glob("*.fmu")) == ["GantryCrane.fmu", "GantryCraneLQR.fmu",
                                                             "GantryCraneNSTSMC.fmu", "GantryCraneSMC.fmu"]
@@ -116,7 +116,7 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
     # (stop_time: the spring's slow mode does not settle that far in 15 s).
     status, out, err = design(capsys, EXAMPLES / "tora.toml", tmp_path / "tora")
     assert status == 0 and err == ""
-    assert "for 40 s from x = 0.003" in out and "the default gains stabilise Tora" in out
+    assert "for 40 s from x = 0.003" in out and "the description's gains stabilise Tora" in out
     record = ["plant.x", "plant.theta", "controller.xi1", "controller.y"]
     step = {"controller.ref_shape": 2, "controller.ref_amplitude": 0.002, "controller.ref_period": 4.0,
             "controller.ref_start": 1.0}  # y* steps by 2 mm over 4 s: the rotor must hold asin(2 mm / c)
@@ -144,7 +144,7 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
 
 def test_the_inertia_wheel_pendulum_stays_up_and_tracks_a_sine(capsys, tmp_path):
     status, out, err = design(capsys, EXAMPLES / "inertia_wheel_pendulum.toml", tmp_path / "iwp")
-    assert status == 0 and "the default gains stabilise InertiaWheelPendulum" in out
+    assert status == 0 and "the description's gains stabilise InertiaWheelPendulum" in out
     sine = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.02, "controller.ref_period": 10.0,
             "controller.ref_start": 1.0}
     r = run_nstsmc(tmp_path / "iwp", "inertia_wheel_pendulum", sine,

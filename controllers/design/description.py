@@ -66,7 +66,7 @@ from .units import Dim, parse_unit
 
 __all__ = [
     "Coordinate", "Input", "Parameter", "Lagrangian", "Direct", "LinearSMCGains", "LQRWeights",
-    "Gains", "PlantDescription", "load", "loads",
+    "Gains", "PlantDescription", "EXAMPLES", "examples", "load", "loads",
 ]
 
 ENERGY = parse_unit("J", "energy")
@@ -200,6 +200,7 @@ class PlantDescription:
     gains: Gains
     source: str
     stop_time: float = 15.0  # [s] run length of the generated systems, sweep, tune and check
+    gains_given: bool = False  # the file has a [gains] table (else every gain is the cart-pendulum's default)
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -476,14 +477,30 @@ def loads(text: str, source: str = "<string>") -> PlantDescription:
         raise DescriptionError(f"stop_time: expected a run length > 1 s, received {stop_time!r}")
     return PlantDescription(name, _string(top, "description", source, ""), coords, inp, params, dynamics, equilibrium,
                             initial, _reference(top.get("reference")), _gains(top.get("gains"), len(coords)), source,
-                            stop_time)
+                            stop_time, "gains" in top)
+
+
+EXAMPLES = Path(__file__).with_name("examples")
+"""The shipped example descriptions, package data: ``orchestrate design NAME`` finds them by name."""
+
+
+def examples() -> list[str]:
+    """The names of the shipped example descriptions (their file stems)."""
+    return sorted(p.stem for p in EXAMPLES.glob("*.toml"))
 
 
 def load(path: str | Path) -> PlantDescription:
-    """Load a plant description file; see :func:`loads`."""
+    """Load a plant description file, or a shipped example by name (``gantry_crane``); see :func:`loads`.
+
+    A plain name (no folder, no ``.toml``) that is not a file here is a shipped example's,
+    so that a design folder of the same name (``./gantry_crane/``) does not hide it.
+    """
     path = Path(path)
+    if not path.is_file() and path.suffix != ".toml" and len(path.parts) == 1 and path.name in examples():
+        path = EXAMPLES / f"{path.name}.toml"
     try:
         text = path.read_text()
     except OSError as e:
-        raise DescriptionError(f"cannot read plant description {str(path)!r}: {e.strerror}") from None
+        raise DescriptionError(f"cannot read plant description {str(path)!r}: {e.strerror}; expected a description "
+                               f"file or a shipped example's name ({', '.join(examples())})") from None
     return loads(text, str(path))
