@@ -409,7 +409,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("| law | " + " | ".join(sweeps[0].bounds) + " | worst simulated, s0 = 1e6 |")
     print("|---" * (len(sweeps[0].bounds) + 2) + "|")
     for sw in sweeps:
-        cells = [f"{sw.bounds.get(label, float('nan')):.4g}" for label in sweeps[0].bounds]
+        cells = [f"{sw.bounds[label]:.4g}" if label in sw.bounds else "-" for label in sweeps[0].bounds]  # as the doc
         print(f"| {sw.name} | " + " | ".join(cells) + f" | {sw.t_sim[-1]:.4g} |")
     return 0
 

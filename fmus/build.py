@@ -49,7 +49,7 @@ What makes the FMUs work in hosts that are not Python, and exit cleanly (docs/fm
 
 :func:`ensure_built` rebuilds only when the build key changed: a sha256 over the FMU's source,
 every file that travels inside it, the build options and the pythonfmu version, kept in
-``<Name>.fmu.sha256`` next to the FMU. Files are written under a temporary name and renamed,
+``<Name>.fmu.buildkey`` next to the FMU (the key, not a hash of the FMU's bytes). Files are written under a temporary name and renamed,
 and a lock file serialises concurrent builds of one FMU, so concurrent processes never see a
 partial FMU. :func:`update` does so for both FMI versions (``orchestrate build``).
 
@@ -79,7 +79,7 @@ from fmus.builder import binary
 from fmus.builder.archive import archive, complete_model_description, generation_time
 from fmus.builder.private import PACKAGES, import_state_restored, private_imports, private_names, with_preamble
 
-__all__ = ["ROOT", "DIST", "FMI_VERSIONS", "available", "script", "dist", "build", "build_all", "build_script",
+__all__ = ["ROOT", "DIST", "FMI_VERSIONS", "KEY_SUFFIX", "available", "script", "dist", "build", "build_all", "build_script",
            "ensure_built", "update", "replace_text", "private_names", "private_imports", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -88,6 +88,7 @@ DIST = ROOT / "fmus" / "dist"
 """Where project FMUs are built."""
 
 FMI_VERSIONS = ("2.0", "3.0")
+KEY_SUFFIX = ".buildkey"  # <Name>.fmu.buildkey: the build key (named .sha256 before, which read as the FMU's hash)
 """The FMI versions the builder makes."""
 
 _LOG = logging.getLogger(__name__)
@@ -380,7 +381,7 @@ def _build_and_record(name: str, script: Path, dest: Path, root: Path, fmi_versi
     # The key of the files as built: a source edited meanwhile forces a rebuild later. The
     # record beside it says which files a later rebuild is for.
     replace_text(dest / f"{name}.fmu.inputs.json", json.dumps(inputs.record, indent=1, sort_keys=True))
-    replace_text(dest / f"{name}.fmu.sha256", inputs.key)
+    replace_text(dest / f"{name}.fmu{KEY_SUFFIX}", inputs.key)
     return path
 
 
@@ -405,7 +406,7 @@ def _out_of_date(fmu: Path, inputs: _Inputs) -> str | None:
     """Why the FMU at ``fmu`` must be built from ``inputs``, or None if it is up to date."""
     if not fmu.is_file():
         return "not built yet"
-    sidecar = fmu.with_name(f"{fmu.name}.sha256")
+    sidecar = fmu.with_name(f"{fmu.name}{KEY_SUFFIX}")
     if sidecar.is_file() and sidecar.read_text() == inputs.key:
         return None
     try:

@@ -180,7 +180,7 @@ def test_a_build_says_which_fmu_it_makes_and_why(tmp_path, caplog):
     (root / "fmus" / "dist" / "CartPendulum.fmu.inputs.json").unlink()
     plant.write_text(plant.read_text() + "\n# edited again\n")
     assert whys() == ["no record of what it was built from", "fmus/cart_pendulum/physics.py changed since its last build"]
-    (root / "fmus" / "dist" / "CartPendulum.fmu.sha256").unlink()
+    (root / "fmus" / "dist" / "CartPendulum.fmu.buildkey").unlink()
     assert whys() == ["its recorded build key is missing or does not match its sources", None]
 
 
