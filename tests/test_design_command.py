@@ -134,11 +134,14 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
     assert moving["plant.theta"][-1] == pytest.approx(np.arcsin(0.002 / c), abs=0.05)  # the spring at rest, x ~ 0
     assert np.max(np.abs(moving["plant.theta"])) < 1.2  # inside the operating range, where G_n != 0
     # A sine of 2 cm, five times c = 3.9 mm (the most c sin(theta) can hold at rest, where the
-    # spring keeps x at 0), drives the law's powers to overflow: the FMU discards that step
-    # with a message, and does not die.
+    # spring keeps x at 0), swings the rotor out of the description's range |theta| <= 1.4 rad
+    # (where G_n was checked): the controller discards that step, naming theta, its value, the
+    # range and the time, before its powers overflow (they did, at a later step, before the
+    # domain check), and does not die.
     sine = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.02, "controller.ref_period": 4.0}
-    with pytest.raises(SimulationError, match=r"controller at t = 0\.\d+: fmi2DoStep returned discard; .*"
-                                              r"the law's arithmetic failed \(OverflowError"):
+    with pytest.raises(SimulationError, match=r"controller at t = 0\.\d+: fmi2DoStep returned discard; FMU log: "
+                                              r"controller: theta = 1\.4\d* at t = 0\.\d+ s is outside the "
+                                              r"controller's domain \[-1\.4, 1\.4\]"):
         run_nstsmc(tmp_path / "tora", "tora", sine, record)
 
 
