@@ -10,7 +10,7 @@ compared to the digits the page shows, except wall times (``in 0.603 s``) and va
 for the folder.
 
 Coverage, by marker:
-- default suite: each page's commands up to its first slow one (:data:`SLOW`): in
+- default suite: each page's commands but the slow ones (:data:`SLOW`): in
   own-underactuated-plant.md the untuned crane's design, its run, and the refused description;
 - ``-m benchmark``: every command of those pages, the tuning and the designs after it
   included (the tune alone takes minutes).
@@ -31,7 +31,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 OWN_TEST = {"ci.md"}
-SLOW = re.compile(r"orchestrate tune |orchestrate design controllers/design/examples/(tora|gantry_crane)\.toml")
+# The tunings, the designs of the shipped (tuned) examples, and what reads the tuned design.
+SLOW = re.compile(r"orchestrate tune |orchestrate design controllers/design/examples/(tora|gantry_crane)\.toml|"
+                  r"gantry_crane/sweep\.toml|report results/gantry_crane_sweep")
 LINKED = ("controllers", "sweeps", "docs")
 BLOCK = re.compile(r"```\w*\n(.*?)```", re.S)
 NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
@@ -74,14 +76,14 @@ def _matches(shown: str, got: str) -> bool:
     return all(_same_number(e, a) for e, a in zip(NUMBER.findall(shown), NUMBER.findall(got)))
 
 
-def _follow(page: Path, folder: Path, stop_at_slow: bool) -> int:
+def _follow(page: Path, folder: Path, skip_slow: bool) -> int:
     for name in LINKED:
         (folder / name).symlink_to(ROOT / name)
     env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS",)}
     status, ran = 0, 0
     for command, shown in transcripts(page):
-        if stop_at_slow and SLOW.search(command):
-            break
+        if skip_slow and SLOW.search(command):
+            continue
         command = command.replace("$?", str(status))
         done = subprocess.run(["bash", "-c", command], cwd=folder, capture_output=True, text=True, env=env,
                               timeout=3600)
@@ -99,13 +101,13 @@ def _follow(page: Path, folder: Path, stop_at_slow: bool) -> int:
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
 def test_the_pages_fast_commands_print_what_it_shows(page: Path, tmp_path: Path) -> None:
-    assert _follow(page, tmp_path, stop_at_slow=True) >= 1
+    assert _follow(page, tmp_path, skip_slow=True) >= 1
 
 
 @pytest.mark.benchmark  # the tunings and the designs of several examples: many minutes on 2 cores
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
 def test_every_command_of_the_page_prints_what_it_shows(page: Path, tmp_path: Path) -> None:
-    assert _follow(page, tmp_path, stop_at_slow=False) == len(transcripts(page))
+    assert _follow(page, tmp_path, skip_slow=False) == len(transcripts(page))
 
 
 def test_numbers_are_compared_to_the_shown_digits() -> None:
