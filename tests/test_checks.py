@@ -258,3 +258,53 @@ def test_a_failed_run_fails_every_check_on_it_and_every_statistic() -> None:
     assert results[3].message == "max of plant.theta.iae over 3 runs = NaN, expected <= 1 (NaN: a run failed or " \
                                  "did not settle)"
     assert [r.passed for r in finished(rows)] == [True, False, True]
+
+
+TUNE = """\
+name = "{name}"
+system = "cart_pendulum_nstsmc"
+record = ["plant.theta", "controller.F"]
+
+[simulation]
+stop_time = 8.0
+
+[parameters]
+"plant.theta0" = 0.3
+
+[metrics]
+"plant.theta" = {{ target = 0.0, band = 1e-3 }}
+"controller.F" = {{ effort = true }}
+
+[tune]
+popsize = 5
+
+[tune.parameters]
+"controller.alpha_bar" = {{ low = 2.0, high = 4.0 }}
+
+[tune.objective]
+"plant.theta.settling_time" = 1.0
+
+[tune.budget]
+evaluations = 5
+
+[checks]
+"plant.theta.settling_time" = {{ max = {bound} }}
+"""
+
+
+def test_a_tunings_checks_judge_its_best_candidate(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "tune.toml"
+    path.write_text(TUNE.format(name="tuned", bound=1.0), encoding="utf-8")
+    out = tmp_path / "tuned"
+    assert main(["tune", str(path), "--workers", "2", "--out", str(out), "--junit", str(tmp_path / "t.xml")]) == 3
+    text = capsys.readouterr().out
+    best = next(line for line in text.splitlines() if line.startswith("best: candidate "))
+    candidate = int(best.split()[2].rstrip(":"))
+    summary = _summary(out)
+    settling = summary.loc[summary["candidate"] == candidate, "plant.theta.settling_time"].item()
+    assert f"objective {settling:.6g}" in best  # one scenario: the objective is its settling time
+    assert f"failed: scenario tune-0: plant.theta.settling_time = {settling:.4g}, expected <= 1" in text
+    # The same bound above the best settling time passes, read back from the folder (the checks change no result).
+    path.write_text(TUNE.format(name="tuned", bound=settling + 0.01), encoding="utf-8")
+    assert main(["tune", str(path), "--out", str(out)]) == 0
+    assert "checks: 1 of 1 passed" in capsys.readouterr().out

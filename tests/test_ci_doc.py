@@ -4,7 +4,8 @@ The files come from the page (a fenced block after a line ending in "`ci/NAME`:"
 from its two CI files (which must be the same), the expected output from its console blocks.
 The project's CartPendulum.fmu stands in for the user's MyCart.fmu. The default suite runs the
 commands with the project's own environment in place of the two install commands; the
-benchmark runs those too, on a fresh venv and a fresh clone (about 3 minutes of pip install).
+benchmark runs those too, on a fresh venv and a fresh clone (3 min of pip install, 8 min in all on a
+busy machine).
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ def test_the_ci_commands_after_the_install(tmp_path: Path, built) -> None:
     _follow(tmp_path, commands[2:])
 
 
-@pytest.mark.benchmark  # a fresh venv installs every dependency: about 3 minutes on 2 shared cores
+@pytest.mark.benchmark  # a fresh venv installs every dependency: 3 min of pip install, 8 min in all here
 def test_the_ci_commands_on_a_fresh_venv_and_clone(tmp_path: Path, built) -> None:
     _lay_out(tmp_path, built("CartPendulum"))
     clone = subprocess.run(["git", "clone", "--quiet", "--depth", "1", f"file://{ROOT}", "nstsmc-cosim"],
