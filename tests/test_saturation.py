@@ -5,11 +5,10 @@ the rotor limit w_max. The RBF estimators hold their weights while the input is 
 (controllers.cart_pendulum, controllers.quadcopter), so nothing in the laws winds up.
 """
 
-import math
-
 import numpy as np
 import pytest
 
+from orchestrator.engine.result import SimulationError
 from orchestrator.engine.simulator import Simulator
 from orchestrator.study.metrics import tracking_metrics
 from orchestrator.system.loader import load_system
@@ -56,8 +55,12 @@ def test_smooth_baselines_settle_against_the_tight_limit(cart, kind):
 
 
 def test_below_the_tight_limit_the_nstsmc_drops_the_rod_and_the_linear_smc_does_not(cart):
-    assert settling_time(cart("nstsmc", F_max=TOO_TIGHT)) == math.inf
-    assert np.abs(cart("nstsmc", F_max=TOO_TIGHT)["plant.theta"]).max() > math.pi / 2  # fallen
+    # The rod falls past horizontal, out of the law's domain: the controller ends the run there,
+    # naming theta (tests/test_controller_domain.py), and the partial result shows the fall.
+    with pytest.raises(SimulationError, match=r"controller: theta = -?1\.57\d* at t = [0-9.]+ s is outside the "
+                                              r"controller's domain \(-1\.5708, 1\.5708\)") as fallen:
+        cart("nstsmc", F_max=TOO_TIGHT)
+    assert np.abs(fallen.value.result["plant.theta"]).max() > 1.5
     assert settling_time(cart("smc", F_max=TOO_TIGHT)) <= SETTLE_TIME
 
 
