@@ -308,3 +308,16 @@ def test_a_tunings_checks_judge_its_best_candidate(tmp_path: Path, capsys: pytes
     path.write_text(TUNE.format(name="tuned", bound=settling + 0.01), encoding="utf-8")
     assert main(["tune", str(path), "--out", str(out)]) == 0
     assert "checks: 1 of 1 passed" in capsys.readouterr().out
+
+
+def test_a_failed_run_exits_1_and_the_junit_report_says_why(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = _write(tmp_path, "falls", '[checks]\n"plant.theta.settling_time" = { max = 6.0 }')
+    path.write_text(path.read_text(encoding="utf-8").replace("[0.1, 0.3]", "[0.1, 1.58]"), encoding="utf-8")
+    report = tmp_path / "falls.xml"
+    assert main([str(path), "--workers", "2", "--out", str(tmp_path / "falls"), "--junit", str(report)]) == 1
+    assert "failed: run 1: the run failed: controller at t = 0.0: fmi2DoStep returned discard" in capsys.readouterr().out
+    suite = next(iter(junitparser.JUnitXml.fromfile(str(report))))
+    failed = {(case.classname, case.name): case.result[0].message for case in suite if not case.is_passed}
+    assert set(failed) == {("falls.run 1", "run finishes"), ("falls.run 1", "plant.theta.settling_time <= 6")}
+    assert "controller: theta = 1.58 at t = 0.0 s is outside the controller's domain" in \
+        failed[("falls.run 1", "run finishes")]
