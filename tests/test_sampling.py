@@ -63,12 +63,17 @@ def test_a_sample_period_that_is_not_a_whole_number_of_steps_is_refused(cart):
         cart("lqr", -0.01)
 
 
+# A diverging loop is stopped by the controller's domain check when theta leaves (-pi/2, pi/2).
+DIVERGED = (r"controller: theta = -?\d[0-9.e+-]* at t = [0-9.]+ s is outside the controller's domain "
+            r"\(-1\.5708, 1\.5708\)")
+
+
 def test_nstsmc_settles_and_stays_smooth_up_to_50_ms_and_diverges_at_100_ms(cart):
     fast, slow = cart("nstsmc", 0.001), cart("nstsmc", 0.05)
     assert settling_time(slow) <= settling_time(fast)
     tv = lambda r: effort_metrics(r.time, r["controller.F"])["total_variation"]  # as the sweep's summary
     assert tv(slow) <= NSTSMC_TV_GROWTH * tv(fast)
-    with pytest.raises(SimulationError, match="non-finite state"):
+    with pytest.raises(SimulationError, match=DIVERGED):  # the rod swings past horizontal: refused there
         cart("nstsmc", 0.1)
 
 
@@ -99,7 +104,7 @@ def test_lqr_loses_stability_where_its_sampled_linearisation_does(cart):
     print(f"LQR sample-time margin of the linearisation: {margin * 1e3:.1f} ms")
     below, above = (round(f * margin / H) * H for f in LQR_MARGIN_FACTORS)
     assert settling_time(cart("lqr", below)) <= SETTLED_BY
-    with pytest.raises(SimulationError, match=r"plant at t = "):
+    with pytest.raises(SimulationError, match=DIVERGED):
         cart("lqr", above)
 
 
