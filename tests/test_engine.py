@@ -381,7 +381,8 @@ def test_cli_errors(tmp_path: Path, fmu_dir: Path, capsys: pytest.CaptureFixture
     assert "'xo' in the overrides; did you mean 'x' or 'x0'?" in capsys.readouterr().err
     assert main(["run", system, "--set", "x0"]) == 2
     assert main(["run", system, "--step-size", "3e-3"]) == 2
-    assert "integer multiple of step_size" in capsys.readouterr().err
+    assert "--step-size 0.003: the system's output_interval = 0.01 s is not a whole number of steps" in \
+        capsys.readouterr().err  # the option is to blame, not the file (tests/test_newcomer.py)
     assert main(["sweep.toml"]) == 2
     assert main(["build", "CartPendulm"]) == 2
     assert "unknown project FMU 'CartPendulm'; did you mean 'CartPendulum'" in capsys.readouterr().err
