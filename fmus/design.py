@@ -36,6 +36,7 @@ from controllers.design import DesignError, derive, law_module, load, module_nam
 from controllers.design.derivation import Derivation
 from controllers.design.description import PlantDescription
 from controllers.design.errors import DescriptionError
+from controllers.design.limits import check_generated
 from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
@@ -263,7 +264,8 @@ def law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
     """
     p = resolve(_TABLES, kind, values)
     model = {p.name}Model(**{{name: p[f"{{name}}_nom"] for name in _MODEL}})
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    # C4 (controllers.design.description.DESIGN_STEP_SMOOTHNESS): the designed laws track y* unshaped.
+    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"], smoothness=4)
     u_max = p["{u}_max"]
     if kind == "nstsmc":
         rbf = RBFSettings(spans=(p["rbf_span_{z}"], p["rbf_span_{zd}"]), nodes=p["rbf_nodes"], width=p["rbf_width"],
@@ -590,6 +592,15 @@ def _ignore_in_project(folder: Path) -> None:
                                             "checkout is build output\n*\n")
 
 
+def _keep_input(description: Path, written: list[Path]) -> None:
+    """Refuse a design that would write over its own description (by resolved path, or inode: a hard link)."""
+    for path in written:
+        if path.resolve() == description.resolve() or (path.exists() and path.samefile(description)):
+            raise DesignError(f"--out {path.parent}: the design would overwrite its description {description} with "
+                              f"its {path.name}; expected a design folder that does not hold the description there "
+                              f"(give another --out, or move the description)")
+
+
 def design(description: str | Path, out: str | Path | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
@@ -599,8 +610,11 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
             replaced; a file where the folder should be is refused.
 
     Raises:
-        DesignError: the description is refused, or ``out`` is not a folder; nothing is written.
+        DesignError: the description is refused, ``out`` is empty or not a folder, or the design
+            would overwrite the description; nothing is written.
     """
+    if out is not None and str(out) == "":  # Path("") would be the current folder
+        raise DesignError("--out: received an empty path; expected a folder name for the design")
     plant = load(description)
     folder = Path(out) if out is not None else Path(_snake(plant.name))
     if folder.exists() and not folder.is_dir():
@@ -608,11 +622,13 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
                                f"location")
     p = _Plant(plant, derive(plant))
     texts = _texts(p, folder.as_posix())
+    check_generated(texts, plant.name)
+    scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
+    _keep_input(Path(plant.source), [*(folder / rel for rel in texts), *(folder / f"{s.stem}.fmu" for s in scripts)])
     for rel, text in texts.items():
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
         replace_text(folder / rel, text)
     _ignore_in_project(folder)
-    scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
     return Design(
         name=p.name, folder=folder, fmus=fmus,
