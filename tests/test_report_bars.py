@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from orchestrator.results.report import _by
+from orchestrator.results.report.plots import by
 
 
 def test_bars_of_equal_values_are_drawn(tmp_path: Path) -> None:
@@ -13,5 +13,5 @@ def test_bars_of_equal_values_are_drawn(tmp_path: Path) -> None:
     frame = pd.DataFrame({"system": ["a"] * 3 + ["b"] * 2, "u.peak": [0.1] * 3 + [1.0, 2.0]})
     assert frame[frame.system == "a"]["u.peak"].mean() > 0.1
     (tmp_path / "plots").mkdir()
-    path = _by(tmp_path, "system", frame, ["u.peak"])
+    path = by(tmp_path, "system", frame, ["u.peak"])
     assert path == tmp_path / "plots" / "metrics_by_system.png" and path.stat().st_size > 0

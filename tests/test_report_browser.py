@@ -1,5 +1,6 @@
-"""The report as a browser shows it: rendered headless in Chromium, every image loads and the
-page logs no error. Skipped where no Chromium or Chrome is on PATH (.ci/run installs one)."""
+"""The report as a browser shows it: rendered headless in Chromium, every image loads, the
+page logs no error, and at 1,400 px the comparison is on the first screen with no horizontal
+scroll. Skipped where no Chromium or Chrome is on PATH (.ci/run installs one)."""
 
 from __future__ import annotations
 
@@ -79,6 +80,30 @@ def test_every_image_loads_without_console_errors(reported: Path) -> None:
     assert set(seen.images) == written, "the page and the folder disagree on the figures"
     assert [name for name, ok in seen.images.items() if not ok] == []
     assert seen.console_errors == [] and seen.failed_requests == []
+
+
+WINDOW = {"width": 1400, "height": 900}  # the reader's window of issue 28: 1,400 px wide
+
+
+def test_the_comparison_is_on_the_first_screen_without_a_horizontal_scroll(reported: Path, tmp_path: Path) -> None:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=BROWSER)
+        try:
+            page = browser.new_page(viewport=WINDOW)
+            page.goto((reported / "report.html").resolve().as_uri(), wait_until="load")
+            shot = page.screenshot(path=tmp_path / "first-screen.png")
+            width = page.evaluate("[document.documentElement.scrollWidth, document.documentElement.clientWidth]")
+            box = page.locator("#comparison").bounding_box()
+            # The configuration comes last, collapsed.
+            last = page.evaluate("[document.body.lastElementChild.tagName, document.body.lastElementChild.open]")
+        finally:
+            browser.close()
+    assert shot[:8] == b"\x89PNG\r\n\x1a\n"
+    assert width[0] <= width[1] == WINDOW["width"], f"the page is {width[0]} px wide in a {width[1]} px window"
+    assert box is not None and box["y"] >= 0 and box["y"] + box["height"] <= WINDOW["height"], box
+    assert last == ["DETAILS", False]
 
 
 def test_a_missing_image_is_caught(reported: Path, tmp_path: Path) -> None:

@@ -15,6 +15,7 @@ from matplotlib.container import ErrorbarContainer
 from matplotlib.figure import Figure
 
 from orchestrator.results import report
+from orchestrator.results.report import plots
 from orchestrator.cli import main
 from orchestrator.results.folder import read_run
 
@@ -83,7 +84,7 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, F
     folder = tmp_path_factory.mktemp("report")
     (folder / "content.toml").write_text(SWEEP)
     figures: dict[str, Figure] = {}
-    save = report._save
+    save = plots._save
 
     def keep(figure: Figure, path: Path) -> None:
         figures[path.name] = figure
@@ -92,7 +93,7 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, F
     with pytest.MonkeyPatch.context() as patch:
         patch.chdir(folder)
         assert main(["content.toml", "--workers", "1", "--out", "out"]) == 0
-        patch.setattr(report, "_save", keep)
+        patch.setattr(plots, "_save", keep)
         assert main(["report", "out"]) == 0
     return folder / "out", figures, (folder / "out" / "report.html").read_text(encoding="utf-8")
 
@@ -111,14 +112,18 @@ def _summary_table(page: str) -> pd.DataFrame:
     return pd.DataFrame([[c[0] for c in r] for r in rows[1:]], columns=[c[0] for c in rows[0]])
 
 
-def test_units_come_from_the_model_descriptions(written: tuple) -> None:
+def test_units_come_from_the_manifest_as_the_model_descriptions_give_them(written: tuple) -> None:
     folder, _, _ = written
     manifest = json.loads((folder / "manifest.json").read_text())
-    units, unreadable = report.read_units(manifest)
+    units, unreadable, recorded = report.read_units(manifest)
     plant = next(c for c in manifest["systems"]["cart_pendulum_lqr"]["components"] if c["name"] == "plant")
     declared = {v.name: v.unit for v in read_model_description(plant["fmu"]).modelVariables if v.unit}
-    assert unreadable == [] and all(units[f"plant.{name}"] == unit for name, unit in declared.items())
+    assert recorded and unreadable == [] and units == manifest["units"]
+    assert declared and all(units[f"plant.{name}"] == unit for name, unit in declared.items())
     assert (units["plant.theta"], units["plant.x"], units["controller.F"]) == ("rad", "m", "N")
+    # A folder written before units were recorded: the same units, read from its FMU files.
+    older = report.read_units({key: value for key, value in manifest.items() if key != "units"})
+    assert older == (units, [], False)
 
 
 def test_axis_labels_carry_units(written: tuple) -> None:
@@ -157,12 +162,12 @@ def test_bars_by_system_are_their_own_section(written: tuple) -> None:
 
 def test_single_run_bars_have_no_whiskers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     figures: list[Figure] = []
-    monkeypatch.setattr(report, "_save", lambda figure, path: figures.append(figure))
+    monkeypatch.setattr(plots, "_save", lambda figure, path: figures.append(figure))
     (tmp_path / "plots").mkdir()
     single = pd.DataFrame({"system": ["a", "b"], "u.peak": [1.0, 2.0]})
-    report._by(tmp_path, "system", single, ["u.peak"])
+    plots.by(tmp_path, "system", single, ["u.peak"])
     mixed = pd.DataFrame({"system": ["a", "b", "b"], "u.peak": [1.0, 2.0, 4.0]})
-    report._by(tmp_path, "system", mixed, ["u.peak"])
+    plots.by(tmp_path, "system", mixed, ["u.peak"])
     lone, several = (f.axes[0] for f in figures)
     assert not [c for c in lone.containers if isinstance(c, ErrorbarContainer)]
     (whiskers,) = [c for c in several.containers if isinstance(c, ErrorbarContainer)]
@@ -239,3 +244,89 @@ def test_what_was_run(written: tuple) -> None:
     assert ["controller.F", "plant.F", "N"] in text and ["plant.theta", "controller.theta", "rad"] in text
     assert ["plant.omega0", "0", "rad/s"] in text  # fixed
     assert ["plant.x0", "0, 0.2", "m"] in text and ["system", "cart_pendulum_nstsmc, cart_pendulum_lqr", ""] in text
+
+
+def _cells(rows: list[list[tuple[str, str]]]) -> pd.DataFrame:
+    return pd.DataFrame([[c[0] for c in r] for r in rows[1:]], columns=[c[0] for c in rows[0]])
+
+
+def test_the_comparison_comes_first_with_key_metrics_units_and_the_best_marked(written: tuple) -> None:
+    folder, _, page = written
+    assert page.index("<h2>Comparison</h2>") < page.index("<h2>Time histories</h2>") < page.index(
+        "<h2>Metrics</h2>") < page.index("<h2>Summary</h2>") < page.index("<details><summary><h2>What was run")
+    (rows,) = _tables(page)["Comparison"]
+    shown = _cells(rows)
+    assert list(shown.columns) == ["run", "system", "plant.x0", "plant.theta0",
+                                   "plant.thetasettling_time [s]", "plant.thetaiae [rad·s]",
+                                   "plant.xsettling_time [s]", "plant.xiae [m·s]", "controller.Fenergy [N²·s]",
+                                   "controller.Fpeak [N]", "controller.Ftotal_variation [N]"]
+    summary = pd.read_parquet(folder / "summary.parquet")
+    for k, column in enumerate(["plant.theta.iae", "controller.F.peak", "controller.F.energy"], start=5):
+        header = shown.columns[[5, 9, 8][k - 5]]
+        best, _ = report.best_and_worst(summary, column)
+        marked = [int(r[0][0]) for r in rows[1:] if "best" in r[list(shown.columns).index(header)][1]]
+        assert marked == best
+        moved = summary[summary[column] != 0.0]
+        for run in moved["run"]:  # 4 significant digits
+            assert float(shown.loc[run, header].replace(",", "")) == pytest.approx(summary.loc[run, column], rel=5e-4)
+            assert len(shown.loc[run, header].replace(",", "").replace(".", "").lstrip("0")) <= 4
+    assert list(shown["plant.thetasettling_time [s]"][[0, 2]]) == ["0 \u2021"] * 2
+
+
+def test_a_metric_spanning_more_than_100x_is_drawn_on_a_log_scale(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    figures: list[Figure] = []
+    monkeypatch.setattr(plots, "_save", lambda figure, path: figures.append(figure))
+    frame = pd.DataFrame({"system": ["nstsmc", "twisting", "smc", "lqr"],
+                          "F.total_variation": [160.1, 72608.0, 72.56, 93.26],  # the paper comparison's
+                          "F.peak": [60.3, 31.7, 28.4, 37.4]})
+    plots.by(tmp_path, "system", frame, ["F.total_variation", "F.peak"])
+    spread, narrow = figures[0].axes[:2]
+    assert (spread.get_yscale(), narrow.get_yscale()) == ("log", "linear")
+    assert plots.spans_decades([1.0, 100.0]) is False and plots.spans_decades([1.0, 100.1]) is True
+    assert plots.spans_decades([0.0, 1e6]) is False  # a zero has no place on a log axis
+
+
+@pytest.fixture(scope="module")
+def moved(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A two-run sweep of FMU files copied beside its system file, reported, then the copies deleted."""
+    from fmus.build import ensure_built
+
+    folder = tmp_path_factory.mktemp("moved")
+    builtin = Path(__file__).parents[1] / "fmus" / "cart_pendulum" / "systems" / "cart_pendulum_lqr.toml"
+    system = builtin.read_text(encoding="utf-8")
+    for name in ("CartPendulum", "CartPendulumLQR"):
+        (folder / f"{name}.fmu").write_bytes(Path(ensure_built(name)).read_bytes())
+        system = system.replace(f'fmu = "{name}"', f'fmu = "{name}.fmu"')
+    (folder / "lqr.toml").write_text(system, encoding="utf-8")
+    (folder / "moved.toml").write_text('''name = "moved"
+record = ["plant.theta", "controller.F"]
+[simulation]
+stop_time = 0.3
+[sweep.axes]
+system = { values = ["lqr.toml"] }
+"plant.theta0" = { values = [0.1, 0.2] }
+[metrics]
+"plant.theta" = { target = 0.0, band = 1e-2 }
+"controller.F" = { effort = true }
+''', encoding="utf-8")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(folder)
+        assert main(["moved.toml", "--workers", "1", "--out", "out"]) == 0
+        assert main(["report", "out"]) == 0
+    return folder
+
+
+def test_the_report_needs_no_fmu(moved: Path) -> None:
+    before = (moved / "out" / "report.html").read_text(encoding="utf-8")
+    for fmu in moved.glob("*.fmu"):
+        fmu.unlink()
+    assert main(["report", str(moved / "out")]) == 0
+    after = (moved / "out" / "report.html").read_text(encoding="utf-8")
+    assert after == before and "[rad]" in after and "peak [N]" in after
+    # A folder written before units were recorded, whose FMUs are gone: reported without units, saying why.
+    manifest = json.loads((moved / "out" / "manifest.json").read_text(encoding="utf-8"))
+    del manifest["units"]
+    (moved / "out" / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    assert main(["report", str(moved / "out")]) == 0
+    older = (moved / "out" / "report.html").read_text(encoding="utf-8")
+    assert "[rad]" not in older and "could not be from CartPendulum.fmu, CartPendulumLQR.fmu." in older

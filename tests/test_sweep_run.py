@@ -172,7 +172,7 @@ def test_report_and_mat_export(cart_reference: Path, work: Path) -> None:
     assert plots == ["metrics_by_system.png", "metrics_vs_plant.x0.png", "time_controller.F.png",
                      "time_plant.theta.png", "time_plant.x.png"]
     assert all((cart_reference / "plots" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in plots)
-    runs = page.split("<h2>Summary</h2>")[1]
+    runs = page.split("<h2>Summary</h2>")[1].split("<details>")[0]
     assert all(f'src="plots/{p}"' in page for p in plots) and runs.count("</tr>") == 5  # header + 4 runs
     orchestrate("export", str(cart_reference), "--mat", cwd=work)
     run = scipy.io.loadmat(cart_reference / "mat" / "run-000002.mat", simplify_cells=True)

@@ -51,6 +51,7 @@ import pyarrow.parquet as pq
 from ..errors import ConfigError, OutputError
 from ..study.metrics import metric_columns, score
 from ..study.sweep import Run, SweepPlan
+from ..system.check import system_units
 from ..system.serial import system_description
 from .outcome import Outcome
 from .schema import (
@@ -432,8 +433,16 @@ class ResultsFolder:
             sessions=[*earlier.sessions, {"started": _now(), "finished": None, "executor": self._executor}],
             status="running",
             counts=self.counts(),
+            units=self._units(),
         ), **self._extra)
         write_manifest(self.out, self._manifest)
+
+    def _units(self) -> dict[str, str]:
+        units: dict[str, str] = {}
+        for system in self.plan.systems.values():
+            for key, unit in system_units(system).items():
+                units.setdefault(key, unit)  # the first system's unit where two differ
+        return units
 
     def _table(self) -> list[dict[str, Any]]:
         return [{"run": r.id, "system": r.system, **r.values} for r in self.plan.runs]

@@ -102,6 +102,9 @@ class Manifest:
         status: ``running``, ``complete``, ``incomplete`` or ``interrupted``.
         counts: finished runs by status (``ok``, ``failed``) and ``missing``.
         tune: a tuning's settings, defaults and scenarios; None for a sweep (and absent from the file).
+        units: the unit of every variable of the systems that declares one, by ``instance.variable``
+            (where systems differ, the first system's), read from the FMUs when the sweep runs so
+            that the report needs no FMU; None in a folder written before units were recorded.
     """
 
     format: int = MANIFEST_FORMAT
@@ -128,6 +131,7 @@ class Manifest:
     status: str = ""
     counts: dict[str, int] = field(default_factory=dict)
     tune: dict[str, Any] | None = None
+    units: dict[str, str] | None = None
 
     @property
     def is_tuning(self) -> bool:

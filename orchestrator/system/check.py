@@ -12,12 +12,18 @@ from .fmu import Model, read_model
 from .model import TRANSFER_TYPES, System
 from .values import check_start
 
-__all__ = ["check_system", "models_of"]
+__all__ = ["check_system", "models_of", "system_units"]
 
 
 def models_of(system: System) -> dict[str, Model]:
     """The model of each instance of an already checked system, by instance name."""
     return {c.name: read_model(c.fmu, f"component {c.name!r}") for c in system.components}
+
+
+def system_units(system: System) -> dict[str, str]:
+    """The unit of every variable of an already checked system that declares one, by ``instance.variable``."""
+    return {f"{instance}.{name}": unit for instance, model in models_of(system).items()
+            for name, unit in model.units.items()}
 
 
 def check_system(system: System) -> dict[str, Model]:

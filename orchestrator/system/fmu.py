@@ -43,6 +43,16 @@ class Model:
         except KeyError:
             raise unknown_name(f"variable of {instance} ({self.path.name})", name, self.variables, where) from None
 
+    @property
+    def units(self) -> dict[str, str]:
+        """The unit of every variable that declares one (its own, else its declared type's), by name."""
+        found = {}
+        for name, variable in self.variables.items():
+            unit = variable.unit or getattr(variable.declaredType, "unit", None)
+            if unit:
+                found[name] = unit
+        return found
+
 
 # FMI 3.0 scalar types the engine handles -> their FMI 2.0 names (same C types). An FMI 3.0
 # Enumeration is an Int64, which nothing here transfers.
