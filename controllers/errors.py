@@ -1,6 +1,9 @@
 """Exceptions of the control laws (built on builtins, as python-control does)."""
 
-__all__ = ["ControllerError", "GainError"]
+import difflib
+from collections.abc import Iterable
+
+__all__ = ["ControllerError", "GainError", "require", "closest"]
 
 
 class ControllerError(Exception):
@@ -22,3 +25,13 @@ def require(name: str, value: float, ok: bool, expected: str) -> None:
     """
     if not ok or value != value:  # value != value: NaN passes every comparison check
         raise GainError(f"{name} must be {expected}, received {value!r}")
+
+
+def closest(received: str, valid: Iterable[str]) -> str:
+    """' (did you mean 'a' or 'b'?)' for the names of ``valid`` closest to ``received``, else ''.
+
+    The one did-you-mean of :mod:`controllers` (the orchestrator, which imports nothing of
+    ours outside itself, has its own: ``orchestrator.errors.unknown_name``).
+    """
+    near = difflib.get_close_matches(received, sorted(valid), n=3, cutoff=0.5)
+    return f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import difflib
-from typing import Mapping, NamedTuple
+from typing import Mapping, NamedTuple, Sequence
 
-from .errors import GainError
+from .errors import GainError, closest, require
 from .fixed_time import FixedTimeGains, ReachingGains
+from .rbf import RBFSettings
 
 __all__ = ["Parameter", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
-           "reaching_gains"]
+           "reaching_gains", "rbf_parameters", "rbf_settings"]
 
 _FIXED_TIME = ("alpha", "beta", "mu", "eta", "rho", "eps")  # FixedTimeGains' fields, in order
 _REACHING = ("alpha", "beta", "mu", "eta")  # ReachingGains' fields, in order
@@ -40,9 +40,7 @@ def resolve(tables: Mapping[str, Mapping[str, Parameter]], kind: str,
     table = table_of(tables, kind)
     for name in values:
         if name not in table:
-            close = difflib.get_close_matches(name, table, n=3)
-            hint = f"; did you mean {', '.join(close)}" if close else ""
-            raise GainError(f"unknown parameter {name!r} for {kind}{hint}; valid: {', '.join(table)}")
+            raise GainError(f"unknown parameter {name!r} for {kind}{closest(name, table)}; valid: {', '.join(table)}")
     return {name: values.get(name, par.default) for name, par in table.items()}
 
 
@@ -90,3 +88,42 @@ def fixed_time_gains(values: Mapping[str, float | int | bool], suffix: str) -> F
 def reaching_gains(values: Mapping[str, float | int | bool], suffix: str) -> ReachingGains:
     """The gains of :func:`reaching_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
     return ReachingGains(*(values[f"{g}_bar{suffix}"] for g in _REACHING), name=suffix)
+
+
+def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, str]], defaults: RBFSettings,
+                   gain: str | None) -> dict[str, Parameter]:
+    """The parameters of an RBF estimator (29)-(39): ``rbf_on``, its centres, width and adaptation.
+
+    Args:
+        on: the description of ``rbf_on`` (what is estimated).
+        nodes: the description of ``rbf_nodes`` (the inputs the centres lie over).
+        spans: per span parameter (e.g. ``"rbf_span_theta"``): default, unit, description.
+        defaults: the defaults of every other parameter (its ``spans`` are not used).
+        gain: the name of the nominal input gain the estimate corrects (e.g. ``"Gbar_2"``), or
+            None to describe it in words.
+    """
+    ratio = f"Ghat / {gain} nominal" if gain else "the estimated over the nominal input gain"
+    keeps = f"; 0 keeps Ghat at the nominal {gain}" if gain else ""
+    d = defaults
+    return {
+        "rbf_on": Parameter(True, "", on),
+        "rbf_nodes": Parameter(d.nodes, "1", nodes),
+        **{name: Parameter(*row) for name, row in spans.items()},
+        "rbf_width": Parameter(d.width, "1", "Gaussian width b_j in span units (30)"),
+        "rbf_gamma_f": Parameter(d.gamma_f, "1", "adaptation rate of W_F (39)"),
+        "rbf_gamma_g": Parameter(d.gamma_g, "1", f"adaptation rate of W_G (39){keeps}"),
+        "rbf_sigma": Parameter(d.sigma, "1/s", "sigma-modification leakage"),
+        "rbf_w_max": Parameter(d.w_max, "1", "bound on the norm of each weight vector (projection)"),
+        "rbf_g_low": Parameter(d.g_low, "1", f"lower bound of {ratio}, in (0, 1]"),
+        "rbf_g_high": Parameter(d.g_high, "1", f"upper bound of {ratio}, >= 1"),
+    }
+
+
+def rbf_settings(values: Mapping[str, float | int | bool], spans: Sequence[str]) -> RBFSettings:
+    """The settings of :func:`rbf_parameters` from resolved ``values``, over the span parameters ``spans``."""
+    for name in spans:
+        require(name, values[name], values[name] > 0.0, "> 0")
+    return RBFSettings(spans=tuple(values[name] for name in spans), nodes=values["rbf_nodes"],
+                       width=values["rbf_width"], gamma_f=values["rbf_gamma_f"], gamma_g=values["rbf_gamma_g"],
+                       sigma=values["rbf_sigma"], w_max=values["rbf_w_max"], g_low=values["rbf_g_low"],
+                       g_high=values["rbf_g_high"])

@@ -50,16 +50,12 @@ from typing import Any, Mapping
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 
+from fmus.pythonfmu_layout import LOGGER_LAYOUT
 from fmus.slave import HOST_CHANNEL, Kit, PlantAdapter, Status, Var, check_finite, guard
 
 __all__ = ["FMI2", "LOGGER_LAYOUT", "Var", "real", "integer", "boolean", "guard", "check_finite", "PlantAdapter",
            "errors_reach_host"]
 
-LOGGER_LAYOUT = {"debug_logging": 0x08, "instance_name": 0x10, "categories": 0x30, "callbacks": 0x48}
-"""Byte offsets in pythonfmu 0.7's C++ ``Fmi2Logger``, whose address the slave receives as the
-keyword ``logger``: its ``debugLogging_`` flag, the ``std::string`` instance name, the
-``std::vector<std::string>`` of categories and the host's ``const fmi2CallbackFunctions*``.
-:mod:`fmus.build` checks them against the machine code of the binary it ships."""
 _STRING_SIZE = 32  # sizeof(std::string), libstdc++ on 64 bits
 _ERROR_CATEGORY = b"logStatusError"  # pythonfmu's category for error messages
 # fmi2CallbackFunctions (FMI 2.0 fmi2FunctionTypes.h): logger first, componentEnvironment fifth.

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -36,6 +37,7 @@ from .engine.result import Result, SimulationError
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_file_target
+from .study.metrics import tracking_metrics
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
@@ -159,11 +161,13 @@ def _check_design(made, window: float) -> int:
             print(f"check: {made.systems['nstsmc']} from {start} failed: {exc}\n"
                   f"the default gains do not stabilise {made.name}; tune them: {tune}")
             return 0
-    tail = result.time >= result.time[-1] - window
+    band_y, band_z = made.bands
+    # Settled: inside both bands for the last window, as the sweeps' settling_time with hold says.
+    settled = all(math.isfinite(tracking_metrics(result.time, result[signal], target, band, hold=window)["settling_time"])
+                  for signal, target, band in ((made.tracking, 0.0, band_y), (made.unactuated, made.z_target, band_z)))
+    tail = result.time >= result.time[-1] - window  # the largest errors there, for the reader
     y_error = float(max(abs(result[made.tracking][tail])))
     z_error = float(max(abs(result[made.unactuated][tail] - made.z_target)))
-    band_y, band_z = made.bands
-    settled = y_error <= band_y and z_error <= band_z
     print(f"check: {made.systems['nstsmc']} for {result.time[-1]:g} s from {start}: over the last "
           f"{window:g} s max |y - y*| = {y_error:.3g} {y_unit} (band {band_y:.3g}), "
           f"max |{made.unactuated} - {made.z_target:g}| = {z_error:.3g} {z_unit} (band {band_z:.3g})")

@@ -1,5 +1,7 @@
 """Typed reading of TOML files and their parsed tables: the one set of readers behind system, sweep and tune files.
 
+A file is read once, by :func:`read_toml` (or its text parsed by :func:`parse_toml`).
+
 Every reader raises :class:`~orchestrator.errors.ConfigError` naming the place (``where``)
 and saying expected vs received; unknown keys are refused with the closest valid ones.
 """
@@ -8,6 +10,7 @@ from __future__ import annotations
 
 import codecs
 import math
+import tomllib
 import types
 import typing
 from collections.abc import Iterable, Mapping
@@ -17,7 +20,7 @@ from typing import Any
 
 from .errors import ConfigError, unknown_name
 
-__all__ = ["read_text", "check_keys", "as_table", "typed", "build", "qualified"]
+__all__ = ["read_text", "parse_toml", "read_toml", "check_keys", "as_table", "typed", "build", "qualified"]
 
 _TYPE_NAMES = {str: "a string", int: "an integer", float: "a finite number", bool: "true or false"}
 _BOMS = ((codecs.BOM_UTF8, "UTF-8"), (codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
@@ -48,6 +51,26 @@ def read_text(path: Path, what: str) -> str:
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: the {what} is not UTF-8 text ({exc.reason} at byte {exc.start}); expected a "
                           f"UTF-8 TOML file: save it as UTF-8") from None
+
+
+def parse_toml(text: str, path: Path) -> dict[str, Any]:
+    """The parsed table of a TOML file's ``text``; a syntax error names the file (``path``)."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}; fix the syntax there") from None
+
+
+def read_toml(path: str | Path, what: str) -> tuple[Path, str, dict[str, Any]]:
+    """The path, text and parsed table of a TOML file; every error names the file.
+
+    Args:
+        path: the file.
+        what: what it is, for the messages (``"sweep file"``, ``"tune file"``, ``"system file"``).
+    """
+    path = Path(path)
+    text = read_text(path, what)
+    return path, text, parse_toml(text, path)
 
 
 def check_keys(table: Mapping[str, Any], valid: Iterable[str], where: str) -> None:

@@ -156,7 +156,7 @@ def test_linearisation_matches_the_plant():
 
 
 def test_unknown_parameter_lists_the_valid_ones():
-    with pytest.raises(GainError, match=r"unknown parameter 'alpha_1' for nstsmc; did you mean alpha1"):
+    with pytest.raises(GainError, match=r"unknown parameter 'alpha_1' for nstsmc \(did you mean 'alpha1'"):
         cart_pendulum_law("nstsmc", alpha_1=1.0)
     with pytest.raises(GainError, match=r"unknown controller kind 'pid'; expected one of nstsmc, smc, twisting, lqr"):
         cart_pendulum_law("pid")

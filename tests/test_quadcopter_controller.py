@@ -255,7 +255,7 @@ def test_bad_values_are_named(kind, name, value, message):
 
 
 def test_unknown_parameter_suggests_the_closest():
-    with pytest.raises(GainError, match=r"unknown parameter 'alpha_zz' for nstsmc; did you mean alpha_z"):
+    with pytest.raises(GainError, match=r"unknown parameter 'alpha_zz' for nstsmc \(did you mean 'alpha_z'"):
         quadcopter_law("nstsmc", alpha_zz=1.0)
 
 

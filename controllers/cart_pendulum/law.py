@@ -61,6 +61,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..errors import require
+from ..blocks import lqr_gain, saturate
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
@@ -75,7 +76,7 @@ __all__ = [
     "linear_smc",
     "twisting",
     "LQRController",
-    "lqr_gain",
+    "lqr_gain",  # re-exported from controllers.blocks until the designer's templates import it from there
     "saturate",
 ]
 
@@ -195,13 +196,6 @@ class SlidingOutput(NamedTuple):
     def residual_gain(self) -> float:
         """D: on the nominal model, Upsilon_2' - reaching = D * theta'' exactly."""
         return self.terms.d
-
-
-def saturate(value: float, limit: float) -> float:
-    """Clip to [-limit, limit]; limit <= 0 means no limit."""
-    if limit <= 0.0:
-        return value
-    return min(max(value, -limit), limit)
 
 
 class SlidingLaw:
@@ -338,23 +332,6 @@ def twisting(
         None,
         f_max,
     )
-
-
-def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """K of u = -K x minimising int x'Qx + u'Ru, from the stable subspace of the Hamiltonian.
-
-    Written here (not scipy.linalg.solve_continuous_are) so the controller FMUs need numpy only.
-    """
-    r_inv = np.linalg.inv(r)
-    n = a.shape[0]
-    hamiltonian = np.block([[a, -b @ r_inv @ b.T], [-q, -a.T]])
-    values, vectors = np.linalg.eig(hamiltonian)
-    stable = vectors[:, values.real < 0.0]
-    if stable.shape[1] != n:
-        raise ValueError(f"LQR: expected {n} stable Hamiltonian eigenvalues, found {stable.shape[1]} "
-                         "(is (A, B) stabilisable and Q >= 0?)")
-    p = np.real(stable[n:] @ np.linalg.inv(stable[:n]))
-    return r_inv @ b.T @ p
 
 
 class LQROutput(NamedTuple):

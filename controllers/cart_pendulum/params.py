@@ -35,7 +35,7 @@ the command that gives them.
 from __future__ import annotations
 
 from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
-                          resolve, table_of)
+                          rbf_parameters, rbf_settings, resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
@@ -55,19 +55,12 @@ _COMMON = {
     "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none"),
 }
 
-_RBF = {
-    "rbf_on": Parameter(True, "", "RBF estimator of Fbar_2, Gbar_2 on (off: nominal model only) (29)"),
-    "rbf_nodes": Parameter(5, "1", "RBF centres per input (theta, omega); nodes^2 in all"),
-    "rbf_span_theta": Parameter(0.5, "rad", "RBF centres span [-span, span] in theta"),
-    "rbf_span_omega": Parameter(2.0, "rad/s", "RBF centres span [-span, span] in omega"),
-    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)"),
-    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)"),
-    "rbf_gamma_g": Parameter(0.0, "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_2"),
-    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage"),
-    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)"),
-    "rbf_g_low": Parameter(0.5, "1", "lower bound of Ghat / Gbar_2 nominal, in (0, 1]"),
-    "rbf_g_high": Parameter(2.0, "1", "upper bound of Ghat / Gbar_2 nominal, >= 1"),
-}
+_RBF = rbf_parameters(
+    "RBF estimator of Fbar_2, Gbar_2 on (off: nominal model only) (29)",
+    "RBF centres per input (theta, omega); nodes^2 in all",
+    {"rbf_span_theta": (0.5, "rad", "RBF centres span [-span, span] in theta"),
+     "rbf_span_omega": (2.0, "rad/s", "RBF centres span [-span, span] in omega")},
+    RBFSettings(spans=(0.5, 2.0), nodes=5, gamma_f=20.0, gamma_g=0.0), "Gbar_2")
 
 _TABLES: dict[str, dict[str, Parameter]] = {
     "nstsmc": {
@@ -123,17 +116,7 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     if kind == "nstsmc":
         rbf = None
         if p["rbf_on"]:
-            rbf = RBFSettings(
-                spans=(p["rbf_span_theta"], p["rbf_span_omega"]),
-                nodes=p["rbf_nodes"],
-                width=p["rbf_width"],
-                gamma_f=p["rbf_gamma_f"],
-                gamma_g=p["rbf_gamma_g"],
-                sigma=p["rbf_sigma"],
-                w_max=p["rbf_w_max"],
-                g_low=p["rbf_g_low"],
-                g_high=p["rbf_g_high"],
-            )
+            rbf = rbf_settings(p, ("rbf_span_theta", "rbf_span_omega"))
         return nstsmc(model, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""), rbf,
                       f_max)
     if kind == "smc":

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import difflib
-from collections.abc import Iterable
-
-from ..errors import ControllerError
+from ..errors import ControllerError, closest
 
 __all__ = ["DesignError", "DescriptionError", "ExpressionError", "DimensionError", "ClassError", "closest"]
 
@@ -28,9 +25,3 @@ class DimensionError(DescriptionError):
 
 class ClassError(DesignError):
     """The plant is outside the paper's class (3) or fails a condition of the design."""
-
-
-def closest(received: str, valid: Iterable[str]) -> str:
-    """' (did you mean 'a' or 'b'?)' for the names of ``valid`` closest to ``received``, else ''."""
-    near = difflib.get_close_matches(received, sorted(valid), n=3, cutoff=0.5)
-    return f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""

@@ -42,9 +42,8 @@ from __future__ import annotations
 
 from functools import partial
 
-from ..errors import require
 from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
-                          resolve, table_of)
+                          rbf_parameters, rbf_settings, resolve, table_of)
 from ..rbf import RBFSettings
 from .fosmc import CascadeHorizontal, FractionalChannel, FractionalGains
 from .law import FlightEstimators, FlightLaw
@@ -87,19 +86,12 @@ _COMMON = {
     "a_max": Parameter(4.0, "m/s2", "clamp of the demanded horizontal acceleration per axis, > 0"),
 }
 
-_RBF = {
-    "rbf_on": Parameter(True, "", "RBF estimators of the drift and gain of z'', phi'', theta'', psi'' (29)"),
-    "rbf_nodes": Parameter(3, "1", "RBF centres per estimator (input: the channel's rate)"),
-    "rbf_span_v": Parameter(1.0, "m/s", "centres of the z estimator span [-span, span] in vz"),
-    "rbf_span_rate": Parameter(1.0, "rad/s", "centres of the attitude estimators span [-span, span] in p, q, r"),
-    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)"),
-    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)"),
-    "rbf_gamma_g": Parameter(1.0, "1", "adaptation rate of W_G (39)"),
-    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage"),
-    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)"),
-    "rbf_g_low": Parameter(0.5, "1", "lower bound of the estimated over the nominal input gain, in (0, 1]"),
-    "rbf_g_high": Parameter(2.0, "1", "upper bound of the estimated over the nominal input gain, >= 1"),
-}
+_RBF = rbf_parameters(
+    "RBF estimators of the drift and gain of z'', phi'', theta'', psi'' (29)",
+    "RBF centres per estimator (input: the channel's rate)",
+    {"rbf_span_v": (1.0, "m/s", "centres of the z estimator span [-span, span] in vz"),
+     "rbf_span_rate": (1.0, "rad/s", "centres of the attitude estimators span [-span, span] in p, q, r")},
+    RBFSettings(spans=(1.0,), nodes=3, gamma_f=20.0, gamma_g=1.0), None)
 
 _TABLES: dict[str, dict[str, Parameter]] = {
     "nstsmc": {
@@ -156,13 +148,8 @@ def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
                                       AxisGains(level("_y1"), level("_y2"), reach("_y")), p["a_max"])
         estimators = None
         if p["rbf_on"]:
-            for name in ("rbf_span_v", "rbf_span_rate"):
-                require(name, p[name], p[name] > 0.0, "> 0")
-            rbf = lambda span: RBFSettings(spans=(span,), nodes=p["rbf_nodes"], width=p["rbf_width"],
-                                           gamma_f=p["rbf_gamma_f"], gamma_g=p["rbf_gamma_g"], sigma=p["rbf_sigma"],
-                                           w_max=p["rbf_w_max"], g_low=p["rbf_g_low"], g_high=p["rbf_g_high"])
-            rate = rbf(p["rbf_span_rate"])
-            estimators = FlightEstimators(rbf(p["rbf_span_v"]), rate, rate, rate)
+            rate = rbf_settings(p, ("rbf_span_rate",))
+            estimators = FlightEstimators(rbf_settings(p, ("rbf_span_v",)), rate, rate, rate)
         return FlightLaw(model, reference, FixedTimeChannel(level("_z"), reach("_z")),
                          FixedTimeChannel(level("_psi"), reach("_psi")), horizontal, rotors, estimators)
     fo = lambda c: FractionalGains(p[f"lambda_{c}"], p[f"k_{c}"], p[f"K_{c}"], p[f"boundary_{c}"], p["fo_alpha"],

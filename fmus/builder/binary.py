@@ -17,7 +17,7 @@ from pathlib import Path
 import pythonfmu
 import pythonfmu3
 
-from fmus import fmi
+from fmus.pythonfmu_layout import LOGGER_LAYOUT
 
 __all__ = ["patched", "link_python"]
 
@@ -89,7 +89,7 @@ def _functions(library: bytes) -> dict[bytes, tuple[int, int]]:
 def _binary_mismatch(expected: str) -> RuntimeError:
     return RuntimeError(f"pythonfmu binary: expected {expected}, received another binary (pythonfmu "
                         f"{pythonfmu.__version__}, pythonfmu3 {pythonfmu3.__version__}); update fmus.build and "
-                        f"fmus.fmi.LOGGER_LAYOUT for it")
+                        f"fmus.pythonfmu_layout.LOGGER_LAYOUT for it")
 
 
 def _disarm_exit_destructor(library: bytes) -> bytes:
@@ -138,13 +138,13 @@ def _error_from_exit_initialization(library: bytes, fmi_version: str) -> bytes:
 
 
 def _check_logger_layout(library: bytes) -> None:
-    """Refuse a pythonfmu binary whose C++ logger is not laid out as :data:`fmus.fmi.LOGGER_LAYOUT` says.
+    """Refuse a pythonfmu binary whose C++ logger is not laid out as :data:`fmus.pythonfmu_layout.LOGGER_LAYOUT` says.
 
     The slave reads that logger's fields (:func:`fmus.fmi.errors_reach_host`); these are the
     instructions of pythonfmu 0.7 that read them: ``Fmi2Logger::debugLog`` loads the callbacks
     and the instance name, ``PyLogger::log`` tests the flag and walks the categories.
     """
-    layout = fmi.LOGGER_LAYOUT
+    layout = LOGGER_LAYOUT
     functions = _functions(library)
     expected = {
         _FMI2_DEBUG_LOG: [bytes([0x48, 0x8B, 0x47, layout["callbacks"]]),  # mov callbacks(%rdi),%rax

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import os
 import tempfile
-import tomllib
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..tables import read_toml
 from ..system.loader import load_system
 from ..system.ssp import export_ssp, with_start_values
 from .sweep import load_sweep, prepare
@@ -31,10 +31,7 @@ def export_source(source: str, out: str | os.PathLike[str]) -> Path:
     """
     path = Path(source)
     if path.suffix == ".toml" and path.is_file():
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read it as TOML: {exc}") from None
+        _, _, data = read_toml(path, "system or sweep file")
         if "components" not in data:
             return _export_sweep(path, out)
     return export_ssp(load_system(source), out)

@@ -14,7 +14,6 @@ import hashlib
 import json
 import math
 import re
-import tomllib
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -34,7 +33,7 @@ from ..system.model import SETTING_KEYS, StartValue, System, split_name
 from ..system.serial import system_data
 from ..system.toml import system_from_table
 from ..system.values import check_start
-from ..tables import as_table, build, check_keys, qualified, read_text, typed
+from ..tables import as_table, build, check_keys, qualified, read_toml, typed
 from .expand import Axis, SweepSettings, Value, expand
 from .metrics import MetricSpec
 
@@ -48,7 +47,6 @@ __all__ = [
     "load_sweep",
     "parse_sweep",
     "prepare",
-    "read_toml",
     "find_variable",
     "read_axes",
     "sha256_file",
@@ -263,21 +261,6 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
     executor = build(ExecutorSettings, as_table(data.get("executor", {}), "[executor]"), "[executor]")
     return SweepSpec(Path(path), text, name, description, system, MappingProxyType(dict(simulation)),
                      MappingProxyType(parameters), record, sweep, tuple(metrics), executor)
-
-
-def read_toml(path: str | Path, what: str) -> tuple[Path, str, dict[str, Any]]:
-    """The path, text and parsed table of a TOML file; every error names the file.
-
-    Args:
-        path: the file.
-        what: what it is, for the messages (``"sweep file"``, ``"tune file"``).
-    """
-    path = Path(path)
-    text = read_text(path, what)
-    try:
-        return path, text, tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}; fix the syntax there") from None
 
 
 def load_sweep(path: str | Path) -> SweepSpec:

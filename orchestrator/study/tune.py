@@ -37,10 +37,10 @@ import numpy as np
 from ..errors import ConfigError, unknown_name
 from ..system.check import models_of
 from ..system.values import check_start
-from ..tables import as_table, build, check_keys, qualified, typed
+from ..tables import as_table, build, check_keys, qualified, read_toml, typed
 from .expand import SweepSettings
 from .metrics import metric_columns
-from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare, read_axes, read_toml
+from .sweep import SYSTEM_AXIS, Run, SweepPlan, SweepSpec, find_variable, parse_sweep, prepare, read_axes
 
 __all__ = [
     "SCALES",

@@ -26,13 +26,12 @@ The same tables make a sweep file's ``[system]`` table and an SSP archive's syst
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from ..tables import as_table, check_keys, typed
+from ..tables import as_table, check_keys, parse_toml, typed
 from .check import check_system
 from .fmu import resolve_fmu
 from .model import SETTING_KEYS, Component, Connection, MasterSettings, System, check_instance_name
@@ -111,10 +110,7 @@ def system_from_table(data: Mapping[str, Any], base_dir: Path, name: str = "syst
 
 def load_text(text: str, path: Path, base_dir: Path, name: str, settings: Mapping[str, Any] | None) -> System:
     """Load a system file's text (``path`` names it in messages); check it against its FMUs."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    data = parse_toml(text, path)
     try:
         system = _parse(data, base_dir, name, settings)
         check_system(system)
