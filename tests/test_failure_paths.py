@@ -358,8 +358,10 @@ def test_fresh_starts_over_in_a_folder_of_ours(marked: bool, finished: Path, tmp
     assert cli("report", "res", cwd=tmp_path)[0] == 0
     page = (res / "report.html").read_text()
     assert page.count(results.REPORT_MARK) == 1
-    if not marked:  # as the report was written before it carried the mark
-        (res / "report.html").write_text(page.replace(results.REPORT_MARK, ""))
+    if not marked:  # the head of a report written before it carried the mark (and before its layout changed)
+        (res / "report.html").write_text('<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>s</title><style>'
+                                         'body{font-family:sans-serif;margin:2em} img{max-width:100%;display:block;'
+                                         'margin:1em 0}</style></head><body>\n<h1>s</h1>\n</body></html>\n')
     status, out, err = cli("s.toml", "--out", "res", "--fresh", cwd=tmp_path)
     assert status == 0 and "(3 runs now" in out, err
     assert not (res / "report.html").exists() and not (res / "plots").exists()

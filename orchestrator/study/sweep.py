@@ -29,9 +29,8 @@ from ..system.builtin import builtin_systems
 from ..system.check import models_of
 from ..system.fmu import Model
 from ..system.loader import load_system
-from ..system.model import SETTING_KEYS, StartValue, System, split_name
+from ..system.model import SETTING_KEYS, SettingsError, StartValue, System, split_name
 from ..system.serial import system_data
-from ..system.toml import system_from_table
 from ..system.values import check_start
 from ..tables import as_table, build, check_keys, qualified, read_toml, typed
 from .expand import Axis, SweepSettings, Value, expand
@@ -281,35 +280,14 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _load(label: str | Mapping[str, Any], base: Path, settings: Mapping[str, Any] | None) -> System:
-    if not isinstance(label, str):
-        return system_from_table(label, base, "system", settings)
-    if label.endswith(".toml") or "/" in label:
-        if not label.endswith(".toml"):
-            raise ConfigError(f"expected a built-in system ({', '.join(builtin_systems())}) or a .toml system "
-                              f"file, received {label!r}")
-        return load_system(base / label, settings)
-    return load_system(label, settings)
-
-
 def _system(label: str | Mapping[str, Any], spec: SweepSpec) -> System:
-    base = spec.path.parent
+    if isinstance(label, str) and "/" in label and not label.endswith(".toml"):
+        raise ConfigError(f"expected a built-in system ({', '.join(builtin_systems())}) or a .toml system "
+                          f"file, received {label!r}")
     try:
-        return _load(label, base, dict(spec.simulation))
-    except ConfigError as exc:
-        if not spec.simulation:  # nothing of the sweep's applied: the system alone is to blame
-            raise
-        error = exc
-    try:
-        own = _load(label, base, None)
-    except ConfigError:
-        raise error from None
-    # The system is fine on its own: the sweep's [simulation] table is to blame, so say so.
-    try:
-        own.with_settings(**spec.simulation)
-    except ConfigError as exc:
+        return load_system(label, dict(spec.simulation), spec.path.parent)
+    except SettingsError as exc:  # the system is fine on its own: the sweep's [simulation] table is to blame
         raise ConfigError(f"[simulation] (applied to the system's settings): {exc}") from None
-    raise error
 
 
 def find_variable(models: Mapping[str, Model], key: str, where: str) -> tuple[str, Model, str]:

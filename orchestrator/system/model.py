@@ -26,6 +26,7 @@ __all__ = [
     "INT32",
     "SETTING_KEYS",
     "StartValue",
+    "SettingsError",
     "MasterSettings",
     "Component",
     "Connection",
@@ -65,6 +66,11 @@ def _integer_ratio(numerator: float, denominator: float) -> tuple[int, bool]:
     if abs(ratio - nearest) <= _RATIO_TOL * max(1.0, abs(ratio)):
         return nearest, True
     return math.floor(ratio), False
+
+
+class SettingsError(ConfigError):
+    """Settings given by a caller (a sweep's ``[simulation]``) make a system invalid that is valid with
+    its own; the message says what is wrong with them."""
 
 
 @dataclass(frozen=True)

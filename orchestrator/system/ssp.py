@@ -43,7 +43,7 @@ from fmpy.ssp.ssd import read_ssd
 
 from ..errors import ConfigError
 from .check import check_system
-from .model import StartValue, System, split_name
+from .model import SettingsError, StartValue, System, split_name
 from .toml import system_from_table
 from .values import EXPECTED, parse_text
 
@@ -333,5 +333,7 @@ def read_ssp(path: str | os.PathLike[str], settings: Mapping[str, Any] | None = 
     data = {"simulation": _master_settings(ssd_xml), "components": components, "connections": connections}
     try:
         return system_from_table(data, folder, ssd.name or archive.stem, settings)
+    except SettingsError:
+        raise  # the caller's settings are to blame, not the archive
     except ConfigError as exc:
         raise ConfigError(f"{archive}: {exc}") from None

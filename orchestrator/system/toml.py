@@ -34,9 +34,49 @@ from ..errors import ConfigError
 from ..tables import as_table, check_keys, parse_toml, typed
 from .check import check_system
 from .fmu import resolve_fmu
-from .model import SETTING_KEYS, Component, Connection, MasterSettings, System, check_instance_name
+from .model import SETTING_KEYS, Component, Connection, MasterSettings, SettingsError, System, check_instance_name
 
 __all__ = ["system_from_table", "load_text"]
+
+
+def _master(simulation: Mapping[str, Any], where: str = "[simulation] ") -> MasterSettings:
+    """The settings of a (merged) ``[simulation]`` table; ``where`` names it in messages."""
+    simulation = dict(simulation)
+    for key in ("stop_time", "step_size"):
+        if key not in simulation:
+            raise ConfigError(f"{key} is missing: expected it in [simulation] or from the caller")
+    if "order" in simulation:
+        order = simulation["order"]
+        if not isinstance(order, list | tuple):
+            raise ConfigError(f"{where}order: expected a list of instance names, received {order!r}")
+        simulation["order"] = tuple(order)
+    return MasterSettings(**simulation)
+
+
+def _assemble(components: tuple[Component, ...], connections: tuple[Connection, ...], simulation: Mapping[str, Any],
+              settings: Mapping[str, Any] | None, name: str) -> System:
+    """The system with the caller's ``settings`` over its own ``simulation``.
+
+    Raises:
+        SettingsError: the system is valid with its own settings and the caller's make it invalid
+            (the message says how), so the caller's are to blame; found without reading anything again.
+        ConfigError: anything else.
+    """
+    try:
+        return System(components, connections, _master({**simulation, **(settings or {})}), name)
+    except ConfigError as exc:
+        if not settings:
+            raise
+        error = exc
+    try:
+        System(components, connections, _master(simulation), name)
+    except ConfigError:
+        raise error from None
+    try:  # the caller's settings over the system's own, in their words
+        System(components, connections, _master({**simulation, **settings}, ""), name)
+    except ConfigError as exc:
+        raise SettingsError(str(exc)) from None
+    raise error
 
 
 def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[str, Any] | None) -> System:
@@ -45,16 +85,6 @@ def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[st
     check_keys(simulation, SETTING_KEYS, "in [simulation]")
     if settings:
         check_keys(settings, SETTING_KEYS, "in the settings given by the caller")
-        simulation.update(settings)
-    for key in ("stop_time", "step_size"):
-        if key not in simulation:
-            raise ConfigError(f"{key} is missing: expected it in [simulation] or from the caller")
-    if "order" in simulation:
-        order = simulation["order"]
-        if not isinstance(order, list | tuple):
-            raise ConfigError(f"[simulation] order: expected a list of instance names, received {order!r}")
-        simulation["order"] = tuple(order)
-    master = MasterSettings(**simulation)
 
     components = []
     for instance, entry in as_table(data.get("components", {}), "[components]").items():
@@ -84,7 +114,7 @@ def _parse(data: dict[str, Any], base_dir: Path, name: str, settings: Mapping[st
         connections.append(Connection(typed(entry["from"], str, f"{where} from"),
                                       typed(entry["to"], str, f"{where} to")))
 
-    return System(tuple(components), tuple(connections), master, name)
+    return _assemble(tuple(components), tuple(connections), simulation, settings, name)
 
 
 def system_from_table(data: Mapping[str, Any], base_dir: Path, name: str = "system",
@@ -114,6 +144,8 @@ def load_text(text: str, path: Path, base_dir: Path, name: str, settings: Mappin
     try:
         system = _parse(data, base_dir, name, settings)
         check_system(system)
+    except SettingsError:
+        raise  # the caller's settings are to blame, not this file
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
     return system
