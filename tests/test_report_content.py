@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from fmpy import read_model_description
+from matplotlib.colors import LogNorm
 from matplotlib.container import ErrorbarContainer
 from matplotlib.figure import Figure
 
@@ -284,6 +285,10 @@ def test_a_metric_spanning_more_than_100x_is_drawn_on_a_log_scale(tmp_path: Path
     assert (spread.get_yscale(), narrow.get_yscale()) == ("log", "linear")
     assert plots.spans_decades([1.0, 100.0]) is False and plots.spans_decades([1.0, 100.1]) is True
     assert plots.spans_decades([0.0, 1e6]) is False  # a zero has no place on a log axis
+    grid = pd.DataFrame({"a": [1.0, 1.0, 2.0, 2.0], "b": [1.0, 2.0, 1.0, 2.0], "F.total_variation": [160.1, 72608.0,
+                                                                                                      72.56, 93.26]})
+    plots.heat_map(tmp_path, "F.total_variation", grid, "a", "b", [], {})
+    assert isinstance(figures[-1].axes[0].get_images()[0].norm, LogNorm)
 
 
 @pytest.fixture(scope="module")
