@@ -15,36 +15,47 @@ Exit status: 0 on success; 1 when a run fails (SimulationError: the partial resu
 written to ``--out``), for a sweep when some runs failed (each is recorded with its
 reason), or when results could not be written (OutputError: what was written is kept); 2
 for an invalid system, sweep file, name, value, output location or usage (ConfigError),
-with nothing run and nothing written (``design``: a refused plant description, too); 130 for a sweep interrupted by Ctrl-C (the finished runs
-are kept: run it again to finish it). A tuning exits 0 when it found a feasible candidate, 1
-when none was. A first argument that is not a command is a sweep file.
+with nothing run and nothing written (``design``: a refused plant description, too); 130 for any
+command interrupted by Ctrl-C (SIGINT), 143 for one ended by SIGTERM, each with one line and no
+temporary file left behind (a sweep or tuning keeps its finished runs: run it again to finish
+it). A tuning exits 0 when it found a feasible candidate, 1 when none was. A first argument
+that is not a command is a sweep file. One handler (:func:`_reported`) turns every error into
+its line and status; a command's handler only raises.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import logging
 import math
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from importlib.metadata import version
 from pathlib import Path
+from typing import Any
 
 from fmus import build
 
 from .engine.result import Result, SimulationError
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
-from .paths import check_file_target
+from .paths import check_distinct, check_file_target, check_folder_target
 from .study.metrics import tracking_metrics
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
+from .system.model import System
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
 COMMANDS = ("build", "design", "run", "tune", "report", "export", "export-ssp", "export-fmu")
+DONE, FAILED, BAD_INPUT, INTERRUPTED, TERMINATED = 0, 1, 2, 130, 143
+"""The exit statuses (module docstring): 130 is 128 + SIGINT, 143 is 128 + SIGTERM, as a shell reports them."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -138,7 +149,9 @@ def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
 
     try:
-        made = designer.design(args.description, args.out)
+        out = designer.default_folder(args.description) if args.out is None else args.out
+        check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
+        made = designer.design(args.description, out)
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     print(f"designed {made.name}: {made.report}")
@@ -163,8 +176,9 @@ def _check_design(made, window: float) -> int:
             return 0
     band_y, band_z = made.bands
     # Settled: inside both bands for the last window, as the sweeps' settling_time with hold says.
-    settled = all(math.isfinite(tracking_metrics(result.time, result[signal], target, band, hold=window)["settling_time"])
-                  for signal, target, band in ((made.tracking, 0.0, band_y), (made.unactuated, made.z_target, band_z)))
+    settled = all(
+        math.isfinite(tracking_metrics(result.time, result[signal], target, band, hold=window)["settling_time"])
+        for signal, target, band in ((made.tracking, 0.0, band_y), (made.unactuated, made.z_target, band_z)))
     tail = result.time >= result.time[-1] - window  # the largest errors there, for the reader
     y_error = float(max(abs(result[made.tracking][tail])))
     z_error = float(max(abs(result[made.unactuated][tail] - made.z_target)))
@@ -174,6 +188,11 @@ def _check_design(made, window: float) -> int:
     print(f"the default gains stabilise {made.name}" if settled
           else f"the default gains do not stabilise {made.name}; tune them: {tune}")
     return 0
+
+
+def _inputs(source: str, system: System) -> list[Path]:
+    """What a command that runs or exports ``system`` reads: its file (unless built in) and its components' FMUs."""
+    return [*([Path(source)] if Path(source).is_file() else []), *(c.fmu for c in system.components)]
 
 
 def _overrides(assignments: Sequence[str]) -> dict[str, str]:
@@ -199,21 +218,23 @@ def _summary(name: str, result: Result, seconds: float) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     given = {"stop_time": args.stop_time, "step_size": args.step_size, "output_interval": args.output_interval}
-    if args.out:
-        check_file_target(Path(args.out), "--out", "result.csv")  # before the run: a bad path must not cost it
+    if args.out is not None:
+        check_file_target(args.out, "--out", "result.csv")  # before the run: a bad path must not cost it
     system = load_system(args.system, {key: value for key, value in given.items() if value is not None})
+    if args.out is not None:
+        check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
     start = time.perf_counter()
     with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
         try:
             result = simulator.run(overrides)
         except SimulationError as exc:
-            if args.out:
+            if args.out is not None:
                 exc.result.to_csv(args.out)
                 print(f"orchestrate: partial result ({len(exc.result.time)} rows) written to {args.out}",
                       file=sys.stderr)
             raise
-    if args.out:
+    if args.out is not None:
         result.to_csv(args.out)
     print(_summary(system.name, result, time.perf_counter() - start))
     return 0
@@ -242,15 +263,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
     plan = read_sweep(args.sweep, args.out).plan
-    try:
+    with _kept(plan.out, "finish the sweep"):
         outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
-    except KeyboardInterrupt:
-        print(f"orchestrate: interrupted; the finished runs are kept in {plan.out}: run the same command again "
-              f"to finish the sweep", file=sys.stderr)
-        return 130
-    except OutputError as exc:
-        raise OutputError(f"{exc}; the finished runs are kept in {plan.out}: make it writable (or free space) and run "
-                          f"the same command again to finish the sweep") from None
     print(f"{plan.spec.name}: {counted(outcome.total, 'run')}, {outcome.ok} ok, {outcome.failed} failed "
           f"({counted(outcome.ran, 'run')} now in {outcome.seconds:.1f} s); results in {outcome.out}")
     if outcome.failed:
@@ -266,15 +280,8 @@ def _tune(args: argparse.Namespace) -> int:
     from .run.tune import run_tune
 
     plan = read_tune(args.file, args.out).plan
-    try:
+    with _kept(plan.out, "resume the tuning"):
         outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
-    except KeyboardInterrupt:
-        print(f"orchestrate: interrupted; the finished runs are kept in {plan.out}: run the same command again "
-              f"to resume the tuning", file=sys.stderr)
-        return 130
-    except OutputError as exc:
-        raise OutputError(f"{exc}; the finished runs are kept in {plan.out}: make it writable (or free space) and run "
-                          f"the same command again to resume the tuning") from None
     best, default = outcome.best, outcome.default
     values = ", ".join(f"{key} = {value:.6g}" for key, value in best.values.items())
     print(f"{plan.spec.sweep.name}: {counted(outcome.candidates, 'candidate')} ({counted(outcome.ran, 'run')} now in "
@@ -294,7 +301,8 @@ def _tune(args: argparse.Namespace) -> int:
 def _export_ssp(args: argparse.Namespace) -> int:
     from .study.sources import export_source
 
-    check_file_target(Path(args.out), "OUT.ssp", "system.ssp")
+    check_file_target(args.out, "OUT.ssp", "system.ssp")
+    check_distinct([args.out], [args.source] if Path(args.source).is_file() else [], "OUT.ssp")
     print(export_source(args.source, args.out))
     return 0
 
@@ -302,9 +310,108 @@ def _export_ssp(args: argparse.Namespace) -> int:
 def _export_fmu(args: argparse.Namespace) -> int:
     from .system.container import export_fmu
 
-    check_file_target(Path(args.out), "OUT.fmu", "system.fmu")
-    print(export_fmu(load_system(args.system), args.out))
+    check_file_target(args.out, "OUT.fmu", "system.fmu")
+    system = load_system(args.system)
+    check_distinct([args.out], _inputs(args.system, system), "OUT.fmu")
+    print(export_fmu(system, args.out))
     return 0
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt, so that every cleanup runs alike."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+_LOST: list[KeyboardInterrupt] = []
+"""An interrupt that landed in a finaliser (``__del__``), where Python prints it and goes on, until it is raised again."""
+_AGAIN = 0.05  # [s] after the finaliser, the lost interrupt is raised again (from SIGALRM) where the command runs
+
+
+def _lost(unraisable: Any) -> None:
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        _LOST.append(unraisable.exc_value)
+        signal.setitimer(signal.ITIMER_REAL, _AGAIN)
+    else:
+        sys.__unraisablehook__(unraisable)
+
+
+def _raise_lost(signum: int, frame: object) -> None:
+    if _LOST:
+        raise _LOST.pop()
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Within: SIGTERM raises :class:`Terminated`, and no interrupt is lost in a finaliser (the main thread only;
+    elsewhere signals cannot be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate), signal.signal(signal.SIGALRM, _raise_lost)
+    hook, sys.unraisablehook = sys.unraisablehook, _lost
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGTERM, previous[0])
+        signal.signal(signal.SIGALRM, previous[1])
+        sys.unraisablehook = hook
+        _LOST.clear()
+
+
+@contextlib.contextmanager
+def _kept(folder: Path, finish: str) -> Iterator[None]:
+    """Say, when a sweep or a tuning is interrupted or cannot write, that its finished runs are kept and how to go on."""
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        exc.add_note(f"the finished runs are kept in {folder}: run the same command again to {finish}")
+        raise
+    except OutputError as exc:
+        exc.add_note(f"the finished runs are kept in {folder}: make it writable (or free space) and run the same "
+                     f"command again to {finish}")
+        raise
+
+
+def _line(exc: BaseException, text: str) -> str:
+    return "; ".join([text, *getattr(exc, "__notes__", ())])
+
+
+def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """The one error handler of every command: each error the project raises, Ctrl-C and SIGTERM become one
+    line on stderr and the exit status of the module docstring."""
+
+    @functools.wraps(handler)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            with _sigterm_raises():
+                return handler(args)
+        except KeyboardInterrupt as exc:
+            terminated = isinstance(exc, Terminated)
+            print(f"orchestrate: {_line(exc, 'terminated (SIGTERM)' if terminated else 'interrupted')}", file=sys.stderr)
+            return TERMINATED if terminated else INTERRUPTED
+        except ConfigError as exc:
+            print(f"orchestrate: error: {_line(exc, str(exc))}", file=sys.stderr)
+            return BAD_INPUT
+        except OutputError as exc:
+            print(f"orchestrate: error: {_line(exc, str(exc))}", file=sys.stderr)
+            return FAILED
+        except SimulationError as exc:
+            print(f"orchestrate: simulation failed: {_line(exc, str(exc))}", file=sys.stderr)
+            return FAILED
+        except MemoryError:
+            print("orchestrate: error: out of memory; what was written before is kept (a shorter run, fewer "
+                  "recorded signals or fewer workers need less)", file=sys.stderr)
+            return FAILED
+        except OSError as exc:  # the file system failed where no check could foresee it (a full disk, say)
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(f"orchestrate: error: {where}{exc.strerror or exc}; what was written before is kept", file=sys.stderr)
+            return FAILED
+
+    return run
 
 
 class _BuildNotes(logging.Handler):
@@ -330,21 +437,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         namespace.handler = _sweep
     else:
         namespace = _parser().parse_args(args)
-    try:
-        return namespace.handler(namespace)
-    except ConfigError as exc:
-        print(f"orchestrate: error: {exc}", file=sys.stderr)
-        return 2
-    except OutputError as exc:
-        print(f"orchestrate: error: {exc}", file=sys.stderr)
-        return 1
-    except SimulationError as exc:
-        print(f"orchestrate: simulation failed: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # the file system failed where no check could foresee it (a full disk, say)
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"orchestrate: error: {where}{exc.strerror or exc}; what was written before is kept", file=sys.stderr)
-        return 1
+    return _reported(namespace.handler)(namespace)
 
 
 if __name__ == "__main__":
