@@ -29,14 +29,11 @@ import keyword
 import math
 import re
 from pathlib import PurePosixPath
-from typing import TYPE_CHECKING
+from typing import Any
 
 import sympy as sp
 
 from .errors import DescriptionError, ExpressionError
-
-if TYPE_CHECKING:  # description.py imports this module
-    from .description import PlantDescription
 
 __all__ = ["MAX_NAME", "MAX_EXPRESSION", "MAX_DEPTH", "MAX_MAGNITUDE", "MAX_EXPONENT", "MAX_STOP_TIME",
            "check_name", "check_expression_text", "check_number", "check_power", "check_description",
@@ -113,7 +110,7 @@ def check_power(base: sp.Expr, exponent: sp.Expr, where: str) -> None:
                               f"exponent of at most {MAX_EXPONENT} in size")
 
 
-def check_description(plant: PlantDescription) -> None:
+def check_description(plant: Any) -> None:  # a description.PlantDescription; not imported: description imports this module
     """Refuse a loaded description whose run cannot be made: too long a run, an initial state outside its range.
 
     Raises:
