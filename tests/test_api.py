@@ -194,7 +194,7 @@ def test_sweep_errors_are_the_cli_errors(swept: orc.Results, work: Path, tmp_pat
     with pytest.raises(ConfigError) as raised:
         orc.read_sweep(tmp_path / "typo.toml")
     assert cli.getvalue() == f"orchestrate: error: {raised.value}\n"
-    with pytest.raises(ConfigError, match=r"--workers: expected an integer >= 1, received 0"):
+    with pytest.raises(ConfigError, match=r"workers: expected at least 1 worker process, received 0"):
         orc.read_sweep(work / "cart.toml", out=swept.folder).run(workers=0)
     with pytest.raises(ConfigError, match=r"no run 4; expected a run id from 0 to 3"):
         swept.run(4)
