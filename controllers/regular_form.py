@@ -29,6 +29,7 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
+from .blocks import lqr_gain, saturate
 from .errors import require
 from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
 from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value,
@@ -36,7 +37,7 @@ from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
 
-__all__ = ["QUADRATURE_NODES", "KINDS", "DESIGN_STEP_SMOOTHNESS", "saturate", "lqr_gain", "gauss_legendre",
+__all__ = ["QUADRATURE_NODES", "KINDS", "DESIGN_STEP_SMOOTHNESS", "gauss_legendre",
            "parameter_type", "model", "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput",
            "LQRController", "tables", "parameters", "law", "per_second"]
 
@@ -50,30 +51,6 @@ DESIGN_STEP_SMOOTHNESS = 4
 """The designed laws' smooth step is C4: the designs were checked and tuned on it, and they track y* unshaped."""
 
 Manifold = Callable[[float], PhiValue]
-
-
-def saturate(value: float, limit: float) -> float:
-    """Clip to [-limit, limit]; limit <= 0 means no limit."""
-    if limit <= 0.0:
-        return value
-    return min(max(value, -limit), limit)
-
-
-def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """K of u = -K x minimising int x'Qx + u'Ru, from the stable subspace of the Hamiltonian.
-
-    Written here (not scipy.linalg.solve_continuous_are) so the controller FMUs need numpy only.
-    """
-    r_inv = np.linalg.inv(r)
-    n = a.shape[0]
-    hamiltonian = np.block([[a, -b @ r_inv @ b.T], [-q, -a.T]])
-    values, vectors = np.linalg.eig(hamiltonian)
-    stable = vectors[:, values.real < 0.0]
-    if stable.shape[1] != n:
-        raise ValueError(f"LQR: expected {n} stable Hamiltonian eigenvalues, found {stable.shape[1]} "
-                         "(is (A, B) stabilisable and Q >= 0?)")
-    p = np.real(stable[n:] @ np.linalg.inv(stable[:n]))
-    return r_inv @ b.T @ p
 
 
 def gauss_legendre(rate: Callable[[float, Any], float], start: float, end: float, panels: int, params: Any) -> float:

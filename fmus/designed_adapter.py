@@ -16,6 +16,7 @@ from types import ModuleType
 from typing import Any, Callable
 
 from controllers import regular_form
+from controllers.domain import Interval
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, PlantAdapter, Var
 
@@ -93,5 +94,6 @@ def controller(slave: Any, kit: Kit, laws: ModuleType, kind: str) -> ControllerA
         kind: the controller kind.
     """
     outputs = lqr_outputs(laws) if kind == "lqr" else sliding_outputs(laws)
+    domain = {name: Interval(low, high, closed=True) for name, (low, high) in laws.DOMAIN.items()}
     return ControllerAdapter(slave, partial(regular_form.law, laws, kind), regular_form.parameters(laws, kind),
-                             states(laws), outputs, kit)
+                             states(laws), outputs, kit, domain=domain)

@@ -63,10 +63,10 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..errors import require
+from ..blocks import lqr_gain, saturate
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
-from ..regular_form import lqr_gain, saturate
 from ..shaping import ZeroDynamics, regular_form
 
 __all__ = [
@@ -79,7 +79,7 @@ __all__ = [
     "linear_smc",
     "twisting",
     "LQRController",
-    "lqr_gain",
+    "lqr_gain",  # re-exported from controllers.blocks until the designer's templates import it from there
     "saturate",
 ]
 

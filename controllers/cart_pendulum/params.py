@@ -34,18 +34,19 @@ the command that gives them.
 
 from __future__ import annotations
 
+import math
+
+from ..domain import Domain, Interval
 from ..errors import require
-from ..parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Interval, Parameter,
-                          fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters, resolve,
-                          table_of)
+from ..parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, fixed_time_gains,
+                          fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
+                          resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
 from ..shaping import shape_reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
-__all__ = ["KINDS", "parameters", "cart_pendulum_law"]
-
-_TARGETS = Interval(0.0, 1.0, low_open=False, high_open=False)  # ref_target: 0 x*, 1 y*
+__all__ = ["KINDS", "parameters", "domain", "cart_pendulum_law"]
 
 _COMMON = {
     "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", POSITIVE),
@@ -55,7 +56,7 @@ _COMMON = {
     "x_ref": Parameter(0.0, "m", "constant part of the reference: of the cart position x* (ref_target 0), "
                                  "of the output y* of (43) (ref_target 1)"),
     "ref_target": Parameter(0, "1", "what the reference is for: 0 the cart position x (y* shaped so that x "
-                                    "follows x*), 1 the paper's output y (43)", _TARGETS),
+                                    "follows x*), 1 the paper's output y (43)", BINARY),
     "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)", REFERENCE_SHAPES),
     "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
     "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0", POSITIVE),
@@ -63,19 +64,12 @@ _COMMON = {
     "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none", NON_NEGATIVE),
 }
 
-_RBF = {
-    "rbf_on": Parameter(True, "", "RBF estimator of Fbar_2, Gbar_2 on (off: nominal model only) (29)"),
-    "rbf_nodes": Parameter(5, "1", "RBF centres per input (theta, omega); nodes^2 in all", AT_LEAST_ONE),
-    "rbf_span_theta": Parameter(0.5, "rad", "RBF centres span [-span, span] in theta", POSITIVE),
-    "rbf_span_omega": Parameter(2.0, "rad/s", "RBF centres span [-span, span] in omega", POSITIVE),
-    "rbf_width": Parameter(0.5, "1", "Gaussian width b_j in span units (30)", POSITIVE),
-    "rbf_gamma_f": Parameter(20.0, "1", "adaptation rate of W_F (39)", NON_NEGATIVE),
-    "rbf_gamma_g": Parameter(0.0, "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_2", NON_NEGATIVE),
-    "rbf_sigma": Parameter(0.01, "1/s", "sigma-modification leakage", NON_NEGATIVE),
-    "rbf_w_max": Parameter(50.0, "1", "bound on the norm of each weight vector (projection)", POSITIVE),
-    "rbf_g_low": Parameter(0.5, "1", "lower bound of Ghat / Gbar_2 nominal, in (0, 1]", G_LOW),
-    "rbf_g_high": Parameter(2.0, "1", "upper bound of Ghat / Gbar_2 nominal, >= 1", AT_LEAST_ONE),
-}
+_RBF = rbf_parameters(
+    "RBF estimator of Fbar_2, Gbar_2 on (off: nominal model only) (29)",
+    "RBF centres per input (theta, omega); nodes^2 in all",
+    {"rbf_span_theta": (0.5, "rad", "RBF centres span [-span, span] in theta"),
+     "rbf_span_omega": (2.0, "rad/s", "RBF centres span [-span, span] in omega")},
+    RBFSettings(spans=(0.5, 2.0), nodes=5, gamma_f=20.0, gamma_g=0.0), "Gbar_2")
 
 _TABLES: dict[str, dict[str, Parameter]] = {
     "nstsmc": {
@@ -119,6 +113,17 @@ def parameters(kind: str) -> dict[str, Parameter]:
     return table_of(_TABLES, kind)
 
 
+def domain(kind: str) -> Domain:
+    """Where the law of ``kind`` is defined (:mod:`controllers.domain`).
+
+    Every law of this plant needs |theta| < pi/2: there Gbar_2 = -cos(theta) / (l rho) of (44)
+    (:meth:`CartPendulumModel.drift_and_gain`) changes sign, and y (43), which the LQR reports
+    too, and tan(theta) (48) leave the reals.
+    """
+    table_of(_TABLES, kind)  # an unknown kind is named here as in parameters()
+    return {"theta": Interval(-math.pi / 2, math.pi / 2)}
+
+
 def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | LQRController:
     """Build a controller of ``kind`` from parameter values (defaults for those not given).
 
@@ -136,17 +141,7 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     if kind == "nstsmc":
         rbf = None
         if p["rbf_on"]:
-            rbf = RBFSettings(
-                spans=(p["rbf_span_theta"], p["rbf_span_omega"]),
-                nodes=p["rbf_nodes"],
-                width=p["rbf_width"],
-                gamma_f=p["rbf_gamma_f"],
-                gamma_g=p["rbf_gamma_g"],
-                sigma=p["rbf_sigma"],
-                w_max=p["rbf_w_max"],
-                g_low=p["rbf_g_low"],
-                g_high=p["rbf_g_high"],
-            )
+            rbf = rbf_settings(p, ("rbf_span_theta", "rbf_span_omega"))
         return nstsmc(model, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""), rbf,
                       f_max)
     if kind == "smc":

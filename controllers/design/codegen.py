@@ -285,7 +285,7 @@ def law_module(der: Derivation) -> str:
         "from controllers.parameters import Interval, Parameter",
         *(["from controllers.regular_form import gauss_legendre"] if der.psi.closed is None else []),
         "",
-        '__all__ = ["NAME", "DESCRIPTION", "COORDINATES", "STATE", "INPUT", "EQUILIBRIUM", "PARAMETERS", "GAINS",',
+        '__all__ = ["NAME", "DESCRIPTION", "COORDINATES", "STATE", "INPUT", "EQUILIBRIUM", "DOMAIN", "PARAMETERS", "GAINS",',
         '           "REFERENCE", "STOP_TIME", "psi", "stage1", "stage2", "stage3", "linearisation"]',
         "",
         f"NAME = {p.name!r}",
@@ -294,6 +294,8 @@ def law_module(der: Derivation) -> str:
         f"STATE = {p.state_names!r}",
         f"INPUT = {(p.input.name, fmi_unit(p.input.unit), p.input.description)!r}",
         f"EQUILIBRIUM = {tuple(float(v) for x in p.equilibrium for v in (x, 0.0))!r}",
+        f"DOMAIN = {({c.name: (float(c.range[0]), float(c.range[1])) for c in p.coordinates if c.range is not None})!r}"
+        "  # the declared operating ranges, where Gbar_n != 0 was checked: the laws' domain",
         "PARAMETERS = {",
         *declarations,
         "}",
