@@ -25,7 +25,7 @@ from .derivation import P1, P2, PSI, Derivation, _QUADRATURE_NODES
 from .description import Parameter
 from .errors import DescriptionError
 
-__all__ = ["plant_module", "law_module", "write_modules", "module_names", "import_generated"]
+__all__ = ["plant_accelerations", "plant_module", "law_module", "write_modules", "module_names", "import_generated"]
 
 RESERVED = {"t", "state", "u", "params", "model", "reference", "manifold", "attractor", "reaching", "exact",
             "u_max", "math", "np", "self", "dt", "wanted", "zdd", "p1", "p2"}
@@ -130,6 +130,30 @@ def _straight_line(outputs: list[tuple[str, sp.Expr, str]], stages: list[list[st
     return lines
 
 
+def plant_accelerations(der: Derivation) -> list[tuple[str, sp.Expr, str]]:
+    """(name, expression, comment) lines that end in ``<q>_dd`` for each coordinate: the plant's (3).
+
+    One list for every back-end (this module's Python, fmus/native's C); an expression may use
+    an earlier line by its name.
+    """
+    p = der.plant
+    if der.mass_matrix is not None:
+        # M(q) q'' = Q + b U solved by Cramer's rule: the generated plant reads like (and costs
+        # about what) the hand-written one does, where F + G U would repeat det M in every term.
+        (n1, n2) = (c.name for c in p.coordinates)
+        m11, m12, m22, f1, f2, det = (sp.Symbol(n) for n in ("_m11", "_m12", "_m22", "_f1", "_f2", "_det"))
+        return [("_m11", der.mass_matrix[0, 0], "inertia matrix M(q) = d^2 T / dq'^2"),
+                ("_m12", der.mass_matrix[0, 1], ""), ("_m22", der.mass_matrix[1, 1], ""),
+                ("_f1", der.rhs[0], f"generalised force on {n1}, input included"),
+                ("_f2", der.rhs[1], f"generalised force on {n2}, input included"),
+                ("_det", m11 * m22 - m12**2, "det M > 0"),
+                (f"{n1}_dd", (m22 * f1 - m12 * f2) / det, f"(3): F_{n1} + G_{n1} {p.input.name}"),
+                (f"{n2}_dd", (m11 * f2 - m12 * f1) / det, f"(3): F_{n2} + G_{n2} {p.input.name}")]
+    else:
+        return [(f"{c.name}_dd", f + g * der.u, f"(3): F_{c.name} + G_{c.name} {p.input.name}")
+                for c, f, g in zip(p.coordinates, der.F, der.G)]
+
+
 def plant_module(der: Derivation) -> str:
     """Source of the plant module: ``{Name}Params`` and ``dynamics(t, state, u, params)``."""
     _check_names(der)
@@ -138,21 +162,7 @@ def plant_module(der: Derivation) -> str:
     units = ", ".join(f"{c.name} [{c.unit}], {c.rate} [{c.unit}/s]" for c in p.coordinates)
     origin = ("Lagrange's equations of the description's T and V, with viscous friction"
               if der.mass_matrix is not None else "the description's F_i and G_i")
-    if der.mass_matrix is not None:
-        # M(q) q'' = Q + b U solved by Cramer's rule: the generated plant reads like (and costs
-        # about what) the hand-written one does, where F + G U would repeat det M in every term.
-        (n1, n2) = (c.name for c in p.coordinates)
-        m11, m12, m22, f1, f2, det = (sp.Symbol(n) for n in ("_m11", "_m12", "_m22", "_f1", "_f2", "_det"))
-        outs = [("_m11", der.mass_matrix[0, 0], "inertia matrix M(q) = d^2 T / dq'^2"),
-                ("_m12", der.mass_matrix[0, 1], ""), ("_m22", der.mass_matrix[1, 1], ""),
-                ("_f1", der.rhs[0], f"generalised force on {n1}, input included"),
-                ("_f2", der.rhs[1], f"generalised force on {n2}, input included"),
-                ("_det", m11 * m22 - m12**2, "det M > 0"),
-                (f"{n1}_dd", (m22 * f1 - m12 * f2) / det, f"(3): F_{n1} + G_{n1} {p.input.name}"),
-                (f"{n2}_dd", (m11 * f2 - m12 * f1) / det, f"(3): F_{n2} + G_{n2} {p.input.name}")]
-    else:
-        outs = [(f"{c.name}_dd", f + g * der.u, f"(3): F_{c.name} + G_{c.name} {p.input.name}")
-                for c, f, g in zip(p.coordinates, der.F, der.G)]
+    outs = plant_accelerations(der)
     inp = p.input.name
     body = _unpack(der, "params")
     if inp != "u":
@@ -371,8 +381,10 @@ def law_module(der: Derivation) -> str:
         "            return out",
         "        h = self.estimator.features((state[2], state[3]))",
         "        f_hat, g_hat = self.estimator.estimate(h, out.fbar_n, out.gbar_n)",
-        "        u = saturate((out.zdd - f_hat) / g_hat, self.u_max)  # (5) with the estimates (33)",
-        "        self.estimator.update(h, out.ups2, out.b, u, dt)  # (39), with the input applied",
+        "        asked = (out.zdd - f_hat) / g_hat  # (5) with the estimates (33)",
+        "        u = saturate(asked, self.u_max)",
+        "        if u == asked:  # (39); the weights are held while the input saturates (conditional integration)",
+        "            self.estimator.update(h, out.ups2, out.b, u, dt)",
         "        return out._replace(u=u, f_hat=f_hat, g_hat=g_hat)",
         "",
         "",

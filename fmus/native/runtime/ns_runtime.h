@@ -1,0 +1,157 @@
+/* The native FMUs' runtime: one hand-written core shared by every plant and controller FMU.
+ *
+ * The core knows no FMI version: ns_fmi2.c (and ns_fmi3.c) wrap it in the entry points of
+ * one version. What is plant-specific (the expressions from the sympy derivation and the
+ * variable tables from the Python declarations) comes in as one const ns_model, written by
+ * fmus/native/ccode.py into model.c. Every value lives in the instance (ns_instance); the
+ * core allocates nothing after instantiation. C99, no dependency but libc and libm.
+ */
+#ifndef NS_RUNTIME_H
+#define NS_RUNTIME_H
+
+#include <stddef.h>
+
+#define NS_MAX_VARS 160       /* value references 0 .. n_vars - 1 */
+#define NS_MAX_STATES 8
+#define NS_MAX_PARAMS 24
+#define NS_RBF_MAX_NODES 16   /* rbf_nodes per input; nodes^2 weights per vector */
+#define NS_RBF_MAX_WEIGHTS (NS_RBF_MAX_NODES * NS_RBF_MAX_NODES)
+#define NS_MESSAGE 1024
+
+enum ns_type { NS_REAL, NS_INTEGER, NS_BOOLEAN };
+enum ns_causality { NS_PARAMETER, NS_INPUT, NS_OUTPUT };
+enum ns_kind { NS_PLANT, NS_NSTSMC, NS_SMC, NS_LQR };
+enum ns_status { NS_OK = 0, NS_WARNING = 1, NS_DISCARD = 2, NS_ERROR = 3, NS_FATAL = 4 };
+
+/* How a parameter check words its refusal, as the Python FMU does:
+ * NS_INTERVAL  "parameter <label>: expected a value in <interval>, received <value>" (fmus/validation.py);
+ * NS_REQUIRE   "<label> must be <expected>, received <value>" (controllers/errors.py require). */
+enum ns_style { NS_INTERVAL, NS_REQUIRE };
+
+typedef struct {
+    const char *name;
+    int type;          /* enum ns_type */
+    int causality;     /* enum ns_causality */
+    double start;
+} ns_variable;
+
+typedef struct {
+    int vr;            /* the value checked */
+    int style;         /* enum ns_style */
+    const char *label; /* the name the message gives */
+    const char *expected;
+    int has_low, low_open, has_high, high_open;
+    double low, high;
+    int finite;        /* NS_REQUIRE: refuse inf too (NS_INTERVAL always does) */
+    int when;          /* check only if the Boolean at this value reference is true; -1: always */
+} ns_check;
+
+typedef struct {
+    int state;         /* index into the state */
+    int bounded;       /* 0: any finite value */
+    double low, high;
+} ns_domain;
+
+/* The values of the sliding chain, stage by stage (fmus/native/ccode.py writes the stages). */
+typedef struct {
+    double psi, y, xi, dxi;                   /* stage 1 */
+    double p1[3];                              /* runtime: phi_1(xi) and its derivatives */
+    double varpi, ups1;                        /* stage 2 */
+    double p2[3];                              /* runtime: phi_2(Upsilon_1) */
+    double dups1, e, ups2, a, b, d, fbar_n, gbar_n; /* stage 3 */
+} ns_chain;
+
+/* Roles: the value reference of each variable the core reads or writes by meaning (-1: absent). */
+enum ns_role {
+    NS_MAX_SUBSTEP,
+    NS_SAMPLE_PERIOD, NS_Y_REF, NS_REF_SHAPE, NS_REF_AMPLITUDE, NS_REF_PERIOD, NS_REF_START, NS_U_MAX,
+    NS_ALPHA1, NS_BETA1, NS_MU1, NS_ETA1, NS_RHO1, NS_EPS1,
+    NS_ALPHA2, NS_BETA2, NS_MU2, NS_ETA2, NS_RHO2, NS_EPS2,
+    NS_ALPHA_BAR, NS_BETA_BAR, NS_MU_BAR, NS_ETA_BAR,
+    NS_RBF_ON, NS_RBF_NODES, NS_RBF_SPAN_Z, NS_RBF_SPAN_ZD, NS_RBF_WIDTH, NS_RBF_GAMMA_F, NS_RBF_GAMMA_G,
+    NS_RBF_SIGMA, NS_RBF_W_MAX, NS_RBF_G_LOW, NS_RBF_G_HIGH,
+    NS_LAMBDA1, NS_LAMBDA2, NS_K, NS_Q, NS_BOUNDARY,
+    NS_Q_W0, NS_Q_W1, NS_Q_W2, NS_Q_W3, NS_R_U,
+    NS_OUT_Y, NS_OUT_XI, NS_OUT_VARPI, NS_OUT_UPS1, NS_OUT_UPS2, NS_OUT_REACHING, NS_OUT_D, NS_OUT_E,
+    NS_OUT_F_HAT, NS_OUT_G_HAT, NS_OUT_ERROR,
+    NS_ROLES
+};
+
+typedef struct ns_model {
+    const char *name;          /* model identifier */
+    const char *guid;
+    int kind;                  /* enum ns_kind */
+    int n_vars;
+    const ns_variable *vars;   /* indexed by value reference */
+    int n_checks;
+    const ns_check *checks;    /* in the order the Python FMU checks */
+    int n_states;
+    const int *state;          /* plant: the outputs; controller: the inputs (state order) */
+    const int *initial;        /* plant: <state>0 */
+    int n_params;
+    const int *param;          /* plant: the physical parameters; controller: the nominal model */
+    int u;                     /* plant: the input; controller: its output */
+    int role[NS_ROLES];
+    /* plant */
+    void (*rhs)(const double *p, const double *x, double u, double *dx);
+    /* sliding controllers: the chain, staged as the Python runtime's */
+    void (*stage1)(const double *p, const double *x, const double *r, ns_chain *c);
+    void (*stage2)(const double *p, const double *x, const double *r, ns_chain *c);
+    void (*stage3)(const double *p, const double *x, const double *r, ns_chain *c);
+    /* LQR: A (row-major n x n), B (n) at the equilibrium, the input holding it, the equilibrium */
+    void (*linearisation)(const double *p, double *a, double *b);
+    double (*u_eq)(const double *p);
+    const double *equilibrium; /* of the state */
+    int n_domain;
+    const ns_domain *domain;
+} ns_model;
+
+/* Everything an instance changes after instantiation: FMU state = one copy of this struct. */
+typedef struct {
+    double v[NS_MAX_VARS];     /* every variable's value by value reference (Integers, Booleans exactly) */
+    int phase;
+    /* plant */
+    double x[NS_MAX_STATES];
+    int has_state;
+    double p[NS_MAX_PARAMS];   /* the physical parameters or the nominal model, checked */
+    /* controller */
+    double next_sample;
+    int rbf_n;                 /* weights per vector (0: estimator off) */
+    double rbf_axis[NS_RBF_MAX_NODES];
+    double w_f[NS_RBF_MAX_WEIGHTS], w_g[NS_RBF_MAX_WEIGHTS];
+    double gain[NS_MAX_STATES];/* LQR */
+    double u_eq;
+} ns_state;
+
+typedef void (*ns_logger)(void *instance, int status, const char *category, const char *message);
+
+typedef struct {
+    const ns_model *m;
+    char name[256];
+    ns_logger log;             /* the FMI layer's: it knows the host's callback */
+    void *host;                /* the FMI layer's own data (its callbacks) */
+    int logging;
+    ns_state s;
+} ns_instance;
+
+/* Phases of the state machine (FMI 2 names; FMI 3 maps its own onto them). */
+enum ns_phase { NS_INSTANTIATED, NS_INITIALIZATION, NS_STEP, NS_TERMINATED, NS_FAILED };
+
+extern const ns_model NS_MODEL;
+
+/* core */
+void ns_init(ns_instance *in, const ns_model *m, const char *name, ns_logger log, void *host);
+void ns_reset(ns_instance *in);
+int ns_exit_initialization(ns_instance *in);
+int ns_step(ns_instance *in, double t, double h);
+double ns_get(const ns_instance *in, int vr);
+int ns_set(ns_instance *in, int vr, double value);   /* NS_ERROR (logged) if not settable now */
+int ns_check_vr(ns_instance *in, const char *function, int vr, size_t n);
+void ns_logf(ns_instance *in, int status, const char *fmt, ...);
+void ns_repr(double value, char *out, size_t size);  /* Python's repr of a float */
+
+/* math the generated code calls */
+double ns_gauss_legendre(double (*rate)(const double *p, double q), const double *p, double from, double to,
+                         int panels);
+
+#endif
