@@ -40,7 +40,7 @@ from controllers.parameters import Parameter, fixed_time_parameters, reaching_pa
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
 
-__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design"]
+__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
@@ -68,6 +68,7 @@ class Design:
     z_target: float  # z at the equilibrium [unit of z]
     units: tuple[str, str]  # of y and of z
     bands: tuple[float, float]  # settling bands of |y - y*| and |z - z*| (_bands), in those units
+    native: tuple[Path, ...] = ()  # the native twins in DIR/native/ (plant, NSTSMC, SMC, LQR), () with native=False
 
 
 def _snake(name: str) -> str:
@@ -571,13 +572,39 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     return texts
 
 
-def design(description: str | Path, out: str | Path | None = None) -> Design:
+def native_texts(p: _Plant, folder: str) -> dict[str, str]:
+    """The files of ``DIR/native/`` beside the native FMUs: the same systems, sweep and tune file.
+
+    Their FMU paths are relative and the FMUs keep their names, so the texts are the pythonfmu
+    folder's; only the commands in their comments name the native folder.
+    """
+    tables = _tables(p)
+    return {**{f"{p.snake}_{kind}.toml": _system(p, kind) for kind in ("nstsmc", "smc", "lqr")},
+            "sweep.toml": _sweep(p, f"{folder}/native"), "tune.toml": _tune(p, f"{folder}/native", tables)}
+
+
+def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platforms: tuple[str, ...] = ()) -> tuple[Path, ...]:
+    """The native twins of the four FMUs in ``folder/native/`` with their systems, sweep and tune file."""
+    from fmus.native.build import build_twin  # the C back-end: only where twins are asked for
+
+    native = folder / "native"
+    native.mkdir(parents=True, exist_ok=True)
+    for rel, text in native_texts(p, folder.as_posix()).items():
+        replace_text(native / rel, text)
+    return tuple(build_twin(p, kind, fmu, native, platforms) for kind, fmu in zip(KINDS.values(), pythonfmus))
+
+
+def design(description: str | Path, out: str | Path | None = None, *, native: bool = True,
+           platforms: tuple[str, ...] = ()) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
     Args:
         description: the plant description file (TOML).
         out: the design folder; None means ``./<snake name>/``. Existing files of a design are
             replaced; a file where the folder should be is refused.
+        native: also write the native twins (C FMUs) in ``DIR/native/`` (fmus/native).
+        platforms: FMI 2 platforms to cross-compile the twins for besides this machine's
+            (``linux64``, ``win64``, ``darwin64``; zig).
 
     Raises:
         DesignError: the description is refused, or ``out`` is not a folder; nothing is written.
@@ -594,11 +621,12 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
         replace_text(folder / rel, text)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
+    twins = build_native(p, folder, fmus, platforms) if native else ()
     return Design(
         name=p.name, folder=folder, fmus=fmus,
         systems={kind: folder / f"{p.snake}_{kind}.toml" for kind in ("nstsmc", "smc", "lqr")},
         sweep=folder / "sweep.toml", tune=folder / "tune.toml", report=folder / f"{p.snake}_derivation.md",
         initial=dict(zip(plant.state_names, plant.initial)),
         tracking="controller.xi1", unactuated=f"plant.{p.z.name}", z_target=plant.equilibrium[1],
-        units=(p.y_unit, p.z_unit), bands=_bands(p),
+        units=(p.y_unit, p.z_unit), bands=_bands(p), native=twins,
     )

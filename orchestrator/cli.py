@@ -61,6 +61,11 @@ def _parser() -> argparse.ArgumentParser:
                                                 "its FMUs, and check that the default gains stabilise it")
     design.add_argument("description", metavar="PLANT.toml", help="the plant description (docs/designer.md)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
+    design.add_argument("--no-native", action="store_true",
+                        help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
+    design.add_argument("--platforms", metavar="LIST", default="",
+                        help="cross-compile the native twins for these FMI 2 platforms too: all, or a list of "
+                             "linux64,win64,darwin64 (zig, the ziglang package)")
     design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
@@ -135,14 +140,27 @@ def _build(args: argparse.Namespace) -> int:
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
 
+    platforms = _platforms(args.platforms)
     try:
-        made = designer.design(args.description, args.out)
+        made = designer.design(args.description, args.out, native=not args.no_native, platforms=platforms)
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     print(f"designed {made.name}: {made.report}")
-    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune):
+    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune, *made.native):
         print(f"wrote {path}")
     return _check_design(made, designer.SETTLED_FOR)
+
+
+def _platforms(text: str) -> tuple[str, ...]:
+    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of FMI 2 platforms."""
+    known = ("linux64", "win64", "darwin64")
+    if text.strip() == "all":
+        return known
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    for name in names:
+        if name not in known:
+            raise unknown_name("platform", name, known)
+    return names
 
 
 def _check_design(made, window: float) -> int:

@@ -42,7 +42,7 @@ PLATFORMS = {  # FMI 2 platform folder -> (zig target, library suffix)
     "win64": ("x86_64-windows-gnu", ".dll"),
     "darwin64": ("x86_64-macos", ".dylib"),
 }
-_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-fvisibility=hidden")
+_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 

@@ -204,12 +204,13 @@ def _sliding_functions(der: Derivation, names: _Names) -> list[str]:
                          ("_fbar_n", der.fbarn), ("_gbar_n", der.gbarn)]
     levels = {x.name: 2 for x in P1} | {x.name: 3 for x in P2} | ({} if psi_out else {PSI.name: 1})
     order = _ordered(outputs, names, levels)
+    outputs_named = {n for n, _ in outputs}
     by_name = {n: (e, lv) for n, e, lv in order}
     stored = {"_psi": 1, "_y": 1, "_xi": 1, "_dxi": 1, "_varpi": 2, "_ups1": 2}  # kept in ns_chain by stage
     out = list(helper)
     for k in (1, 2, 3):
         lo = 0 if k == 1 else k
-        wanted = {n for n, _, lv in order if lo <= lv <= k}
+        wanted = {n for n, _, lv in order if lo <= lv <= k and n in outputs_named}
         if k == 1 and not psi_out:
             wanted.discard("_psi")
         # the earlier levels' temporaries a line needs are computed again (the stored values are read)

@@ -16,9 +16,16 @@ typedef struct {
 static void host_log(void *instance, int status, const char *category, const char *message)
 {
     fmi2_instance *in = (fmi2_instance *)instance;
+    char escaped[2 * NS_MESSAGE];
+    size_t i, k = 0;
+    /* the message is the format, its '%' doubled: a host that prints the format as it is reads it right */
+    for (i = 0; message[i] != '\0' && k + 2 < sizeof escaped; i++) {
+        if (message[i] == '%') escaped[k++] = '%';
+        escaped[k++] = message[i];
+    }
+    escaped[k] = '\0';
     if (in->callbacks.logger != NULL)
-        in->callbacks.logger(in->callbacks.componentEnvironment, in->core.name, (fmi2Status)status, category, "%s",
-                             message);
+        in->callbacks.logger(in->callbacks.componentEnvironment, in->core.name, (fmi2Status)status, category, escaped);
 }
 
 /* The phases each call is allowed in, as bits of 1 << enum ns_phase. */

@@ -1,0 +1,368 @@
+"""Native twins (issue 23): the C FMUs of ``orchestrate design`` against their pythonfmu FMUs.
+
+The twins are built from the same declarations and the same sympy expressions (fmus/native);
+these tests hold them to that: the same closed loops through orchestrate, the same model
+variables, self-contained binaries, refusals worded as the Python FMU's, FMU state that
+round-trips bit for bit, and a C host without Python that closes the loop.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+import orchestrator as orc
+from fmus import design as designer
+from fmus.native.build import host_platform
+from fmus.native.ccode import ROLES
+
+EXAMPLES = Path(designer.__file__).resolve().parents[1] / "controllers" / "design" / "examples"
+RUNTIME = Path(designer.__file__).resolve().parent / "native" / "runtime"
+AGREEMENT = 1e-9  # of each signal's peak over the run (issue 23)
+STOP = 10.0  # [s]
+
+
+class _Designs(dict):
+    """Every shipped design example, designed with its native twins on first use (no check run)."""
+
+    def __init__(self, factory):
+        super().__init__()
+        self._factory = factory
+
+    def __missing__(self, example: str):
+        made = designer.design(EXAMPLES / f"{example}.toml", self._factory.mktemp(example))
+        self[example] = made
+        return made
+
+
+@pytest.fixture(scope="module")
+def designs(tmp_path_factory):
+    return _Designs(tmp_path_factory)
+
+
+def _run(system: Path, start: dict) -> orc.Result:
+    return orc.simulate(system, start, ["plant.*", "controller.*"], stop_time=STOP)
+
+
+def _outcome(system: Path, start: dict) -> tuple[orc.Result, float | None]:
+    """The run's result, and the time it failed at (None: it did not); a failed run's rows up to then."""
+    from orchestrator.engine.result import SimulationError
+
+    try:
+        return _run(system, start), None
+    except SimulationError as err:  # a diverging loop (the TORA's default SMC gains): both must fail alike
+        return err.result, err.time
+
+
+def _agree(design, kind: str, start: dict) -> float:
+    """Worst |native - pythonfmu| over the run, relative to each signal's peak; both fail at one step or neither."""
+    python, failed = _outcome(design.systems[kind], start)
+    native, native_failed = _outcome(design.folder / "native" / design.systems[kind].name, start)
+    if failed is not None:
+        # A loop that diverges (the TORA's default SMC and LQR gains do, within 0.2 s) amplifies
+        # any round-off exponentially: both must fail, the twin no later (it checks its domain at
+        # every step, ns_core.c, and may refuse before the plant overflows); values are not compared.
+        assert native_failed is not None and native_failed <= failed
+        return 0.0
+    assert native_failed is None
+    assert python.names == native.names
+    assert np.array_equal(python.time, native.time)
+    worst = 0.0
+    for name in python.names:
+        a, b = np.asarray(native[name]), np.asarray(python[name])
+        peak = np.max(np.abs(b))
+        if peak > 0.0:
+            worst = max(worst, float(np.max(np.abs(a - b)) / peak))
+        else:
+            assert np.max(np.abs(a)) == 0.0, name
+    return worst
+
+
+CART_CASES = {
+    "nstsmc, RBF off": ("nstsmc", {}),
+    "nstsmc, RBF on": ("nstsmc", {"controller.rbf_on": True}),
+    "nstsmc, RBF on, force saturating at 20 N": ("nstsmc", {"controller.rbf_on": True, "controller.F_max": 20.0}),
+    "nstsmc, RBF on, sine reference": ("nstsmc", {"controller.rbf_on": True, "controller.ref_shape": 1,
+                                                  "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0}),
+    "smc, sine reference": ("smc", {"controller.ref_shape": 1, "controller.ref_amplitude": 0.3,
+                                    "controller.ref_period": 5.0}),
+    "lqr": ("lqr", {}),
+}
+
+
+@pytest.mark.parametrize("case", CART_CASES)
+def test_cart_twin_follows_the_pythonfmu_fmu(designs, case):
+    kind, start = CART_CASES[case]
+    assert _agree(designs["cart_pendulum"], kind, start) <= AGREEMENT
+
+
+def test_saturating_case_saturates(designs):
+    """The saturating case above is one: |F| sits at its limit for a while, with the weights held."""
+    result = _run(designs["cart_pendulum"].folder / "native" / "cart_pendulum_nstsmc.toml",
+                  {"controller.rbf_on": True, "controller.F_max": 20.0})
+    force = np.abs(np.asarray(result["controller.F"]))
+    assert np.count_nonzero(force == 20.0) >= 10
+
+
+@pytest.mark.parametrize("example", ["gantry_crane", "tora", "inertia_wheel_pendulum"])
+@pytest.mark.parametrize("kind", ["nstsmc", "smc", "lqr"])
+def test_every_example_twin_follows_its_pythonfmu_fmu(designs, example, kind):
+    assert _agree(designs[example], kind, {}) <= AGREEMENT
+
+
+def _variables(fmu: Path):
+    md = read_model_description(str(fmu))
+    return md, [(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, v.start, v.unit,
+                 v.declaredType and v.declaredType.name, v.min, v.max, v.description) for v in md.modelVariables]
+
+
+def test_model_descriptions_match_the_pythonfmu_twins(designs):
+    d = designs["cart_pendulum"]
+    for fmu, twin in zip(d.fmus, d.native):
+        assert twin.name == fmu.name
+        python_md, python_vars = _variables(fmu)
+        native_md, native_vars = _variables(twin)
+        assert native_vars == python_vars
+        assert native_md.guid != python_md.guid
+        cs = native_md.coSimulation
+        assert cs.modelIdentifier == python_md.coSimulation.modelIdentifier
+        assert (cs.canGetAndSetFMUstate, cs.canSerializeFMUstate, cs.needsExecutionTool,
+                cs.canBeInstantiatedOnlyOncePerProcess) == (True, True, False, False)
+        with zipfile.ZipFile(twin) as z:
+            root = ElementTree.fromstring(z.read("modelDescription.xml"))
+            listed = [f.get("name") for f in root.find("CoSimulation/SourceFiles")]
+            assert listed == ["model.c", "ns_core.c", "ns_fmi2.c"]
+            assert all(f"sources/{name}" in z.namelist() for name in listed)
+
+
+def test_fmpy_validate_is_clean(designs):
+    from fmpy.validation import validate_fmu
+
+    for twin in designs["cart_pendulum"].native:
+        assert validate_fmu(str(twin)) == [], twin.name
+
+
+def test_self_contained(designs):
+    """No .py inside; the linux64 binary needs libc and libm only."""
+    from elftools.elf.dynamic import DynamicSection
+    from elftools.elf.elffile import ELFFile
+
+    for twin in designs["cart_pendulum"].native:
+        with zipfile.ZipFile(twin) as z:
+            names = z.namelist()
+            assert not [n for n in names if n.endswith(".py")]
+            binary = [n for n in names if n.startswith("binaries/linux64/")]
+            assert binary == [f"binaries/linux64/{twin.stem}.so"]
+            import io
+
+            elf = ELFFile(io.BytesIO(z.read(binary[0])))
+            needed = {tag.needed for section in elf.iter_sections() if isinstance(section, DynamicSection)
+                      for tag in section.iter_tags() if tag.entry.d_tag == "DT_NEEDED"}
+            assert needed <= {"libc.so.6", "libm.so.6"}, needed
+
+
+def test_roles_are_the_runtime_enum():
+    """The generator's role list is enum ns_role of the runtime header, in its order."""
+    header = (RUNTIME / "ns_runtime.h").read_text()
+    body = header[header.index("enum ns_role {"):header.index("NS_ROLES\n};")]
+    assert tuple(re.findall(r"NS_[A-Z0-9_]+", body)[:]) == ROLES
+
+
+# ---- one process, many instances, bad values ----
+
+class _Log:
+    def __init__(self):
+        self.messages = []
+
+    def __call__(self, env, name, status, category, message):
+        self.messages.append((name.decode(), status, message.decode()))
+
+
+def _open(fmu: Path, name: str, log: _Log | None = None, where: Path | None = None):
+    md = read_model_description(str(fmu))
+    unzipped = extract(str(fmu), str(where) if where else None)
+    f = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=name)
+    f.instantiate(loggingOn=False, callbacks=None if log is None else _callbacks(log))
+    return f, {v.name: v for v in md.modelVariables}
+
+
+def _callbacks(log):
+    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
+        fmi2CallbackFreeMemoryTYPE, calloc, free
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    log._keep = callbacks
+    return callbacks
+
+
+def _set(f, variables, **values):
+    for name, value in values.items():
+        v = variables[name]
+        if v.type == "Boolean":
+            f.setBoolean([v.valueReference], [bool(value)])
+        elif v.type == "Integer":
+            f.setInteger([v.valueReference], [int(value)])
+        else:
+            f.setReal([v.valueReference], [float(value)])
+
+
+def _initialise(f, variables, **values):
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    _set(f, variables, **values)
+    f.exitInitializationMode()
+
+
+BAD = {  # FMU, parameter, value -> what the Python FMU logs (fmus/validation.py, controllers/errors.py)
+    ("CartPendulum", "M", -1.0): "parameter M: expected a value in (0, inf), received -1.0",
+    ("CartPendulum", "friction_cart", math.nan): "parameter friction_cart: expected a value in [0, inf), received nan",
+    ("CartPendulum", "theta0", math.inf): "parameter theta0: expected a value in (-inf, inf), received inf",
+    ("CartPendulumNSTSMC", "alpha1", -1.0): "alpha1 must be > 0, received -1.0",
+    ("CartPendulumNSTSMC", "eta2", 1.5): "eta2 must be in (0, 1), received 1.5",
+    ("CartPendulumNSTSMC", "m_nom", -0.23): "parameter m: expected a value in (0, inf), received -0.23",
+    ("CartPendulumNSTSMC", "F_max", math.nan): "u_max must be >= 0 (0: no saturation), received nan",
+    ("CartPendulumSMC", "k", 0.0): "k must be > 0, received 0.0",
+    ("CartPendulumLQR", "r_F", -2.0): "LQR weights: expected 4 weights q >= 0 and r > 0, received "
+                                      "q = [10.0, 1.0, 100.0, 1.0], r = -2.0",
+}
+
+
+def _python_message(fmu: Path, name: str, value: float) -> str:
+    """What the pythonfmu FMU logs for the same refusal."""
+    log = _Log()
+    f, variables = _open(fmu, "py", log)
+    with pytest.raises(FMICallException):
+        _initialise(f, variables, **{name: value})
+    f.freeInstance()
+    return [m for _, status, m in log.messages if status >= 3][0]
+
+
+@pytest.mark.parametrize("case", BAD, ids=[f"{a}.{b}={c}" for a, b, c in BAD])
+def test_bad_values_are_refused_as_the_python_fmu_refuses_them(designs, case, tmp_path):
+    fmu_name, name, value = case
+    d = designs["cart_pendulum"]
+    twin = d.folder / "native" / f"{fmu_name}.fmu"
+    log = _Log()
+    bad, variables = _open(twin, "bad", log, tmp_path / "a")
+    good, _ = _open(twin, "good", None, tmp_path / "b")  # a second instance in the same process
+    with pytest.raises(FMICallException, match=r"status 3 \(error\)"):
+        _initialise(bad, variables, **{name: value})
+    errors = [m for _, status, m in log.messages if status == 3]
+    assert errors == [f"bad: {BAD[case]}"]
+    assert _python_message(d.folder / f"{fmu_name}.fmu", name, value) == f"py: {BAD[case]}"
+    _initialise(good, variables)
+    good.doStep(0.0, 1e-3)  # raises unless fmi2OK
+    bad.reset()  # the refused instance is usable again
+    _initialise(bad, variables)
+    bad.doStep(0.0, 1e-3)
+    bad.freeInstance()
+    good.freeInstance()
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, 1.3])
+def test_inputs_outside_the_domain_discard_the_step(designs, value, tmp_path):
+    twin = designs["cart_pendulum"].folder / "native" / "CartPendulumNSTSMC.fmu"
+    log = _Log()
+    f, variables = _open(twin, "ctl", log, tmp_path)
+    _initialise(f, variables)
+    _set(f, variables, theta=value)
+    with pytest.raises(FMICallException, match=r"status 2 \(discard\)"):
+        f.doStep(0.5, 1e-3)
+    domain = "[-1.2, 1.2]"
+    text = {1.3: "1.3", math.inf: "inf"}.get(value, "nan")
+    assert [m for _, s, m in log.messages if s == 3] == [
+        f"ctl: theta = {text} at t = 0.5 s is outside the controller's domain {domain}"]
+    _set(f, variables, theta=0.1)
+    f.doStep(0.5, 1e-3)  # the instance stays usable (raises unless fmi2OK)
+    f.freeInstance()
+
+
+def test_fmu_state_round_trips_bit_for_bit(designs, tmp_path):
+    """Get, serialise, deserialise, set: the rolled-back instance reruns the same steps exactly (RBF weights too)."""
+    d = designs["cart_pendulum"]
+    plant, pv = _open(d.folder / "native" / "CartPendulum.fmu", "plant", None, tmp_path / "p")
+    ctl, cv = _open(d.folder / "native" / "CartPendulumNSTSMC.fmu", "ctl", None, tmp_path / "c")
+    _initialise(plant, pv, x0=0.5, theta0=0.3)
+    _initialise(ctl, cv, rbf_on=True)
+    states = ["x", "v", "theta", "omega"]
+
+    def steps(k0: int, n: int):
+        rows = []
+        for k in range(k0, k0 + n):
+            t = k * 1e-3
+            x = plant.getReal([pv[s].valueReference for s in states])
+            ctl.setReal([cv[s].valueReference for s in states], x)
+            ctl.doStep(t, 1e-3)
+            u = ctl.getReal([cv["F"].valueReference, cv["f_hat"].valueReference])
+            plant.setReal([pv["F"].valueReference], u[:1])
+            plant.doStep(t, 1e-3)
+            rows.append((*x, *u))
+        return rows
+
+    steps(0, 300)
+    saved = [f.deSerializeFMUstate(f.serializeFMUstate(f.getFMUstate())) for f in (plant, ctl)]
+    first = steps(300, 300)
+    for f, s in zip((plant, ctl), saved):
+        f.setFMUstate(s)
+    assert steps(300, 300) == first
+    plant.freeInstance()
+    ctl.freeInstance()
+
+
+# ---- the sources inside rebuild, and a C host without Python closes the loop ----
+
+from test_hosts import STATES, STEP, host, run_host  # noqa: E402,F401  (host: the C host, a fixture)
+
+
+def _rebuilt(fmu: Path, out: Path, cc: str) -> Path:
+    """``fmu`` with its linux64 binary compiled again from the sources it carries, with plain cc."""
+    src = out / f"{fmu.stem}-sources"
+    src.mkdir()
+    with zipfile.ZipFile(fmu) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    for name, data in members.items():
+        if name.startswith("sources/"):
+            (src / Path(name).name).write_bytes(data)
+    library = out / f"{fmu.stem}.so"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-shared", "-fPIC", "-o", str(library),
+                    *map(str, sorted(src.glob("*.c"))), "-lm"], check=True, capture_output=True, text=True)
+    members[f"binaries/linux64/{fmu.stem}.so"] = library.read_bytes()
+    rebuilt = out / fmu.name
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+    return rebuilt
+
+
+def test_sources_rebuild_with_cc_and_a_c_host_closes_the_loop(designs, host, tmp_path):
+    """The FMUs' own sources, compiled with plain cc, run plant + NSTSMC in the C host under env -i
+    exactly (bit for bit) as orchestrate runs the shipped binaries."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    native = designs["cart_pendulum"].folder / "native"
+    controller = _rebuilt(native / "CartPendulumNSTSMC.fmu", tmp_path, cc)
+    plant = _rebuilt(native / "CartPendulum.fmu", tmp_path, cc)
+    steps = 2000
+    child, rows = run_host(host, controller, plant, tmp_path, steps, {})  # env -i: an empty environment
+    assert child.returncode == 0, child.stderr[-3000:]
+    result = orc.simulate(native / "cart_pendulum_nstsmc.toml", None, ["plant.*", "controller.F"],
+                          stop_time=steps * STEP, output_interval=STEP)
+    expected = np.column_stack([result.time] + [result[f"plant.{n}"] for n in STATES] + [result["controller.F"]])
+    assert rows.shape == expected.shape
+    assert np.array_equal(rows, expected)
