@@ -113,7 +113,8 @@ _FLAVOURS = {
 # own as its module), the plant designer (sympy). Files: the analysis code, which needs scipy,
 # matplotlib or the whole loop, and the designer's FMU half (sympy), which no FMU imports.
 _LEFT_OUT_OF_FMUS = frozenset({"fmus/dist", *(f"fmus/{f.sources}" for f in _FLAVOURS.values()), "controllers/design",
-                               "controllers/settling.py", "fmus/inprocess.py", "fmus/design.py"})
+                               "controllers/settling.py", "fmus/inprocess.py", "fmus/design.py",
+                               "fmus/native"})  # the native twins' C back-end (sympy, C sources)
 _SCRIPT_FOLDERS = frozenset(f.scripts for f in _FLAVOURS.values())
 
 

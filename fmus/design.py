@@ -40,7 +40,8 @@ from controllers.parameters import Parameter, fixed_time_parameters, reaching_pa
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
 
-__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts"]
+__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts",
+           "SHIPPED_NATIVE", "native_dist"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
@@ -592,6 +593,45 @@ def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platform
     for rel, text in native_texts(p, folder.as_posix()).items():
         replace_text(native / rel, text)
     return tuple(build_twin(p, kind, fmu, native, platforms) for kind, fmu in zip(KINDS.values(), pythonfmus))
+
+
+SHIPPED_NATIVE = ("cart_pendulum",)
+"""The design examples whose native twins ``orchestrate build --native`` puts in fmus/dist/native/ (the
+quadcopter is no plant of the designer's class and stays pythonfmu)."""
+
+
+def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> list[tuple[Path, str]]:
+    """Build the shipped plants' native twins and their system files into ``dest`` (fmus/dist/native/).
+
+    Through the same path as ``orchestrate design``: each example description is designed into a
+    temporary folder and its ``native/`` folder copied. Keyed by a hash of what they are made
+    from (the descriptions, the designer, the C back-end and runtime), so an unchanged build is
+    not redone. Returns (path, why) per file, why "" when it was up to date.
+    """
+    import hashlib
+    import shutil
+    import tempfile
+
+    from fmus.build import DIST, ROOT
+
+    dest = dest or DIST / "native"
+    examples = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples"
+    inputs = sorted([*(examples / f"{name}.toml" for name in SHIPPED_NATIVE), *(ROOT / "controllers" / "design").glob("*.py"),
+                     Path(__file__), *(ROOT / "fmus" / "native").rglob("*.[chp]*")])
+    key = hashlib.sha256(repr(platforms).encode() + b"".join(p.read_bytes() for p in inputs if p.is_file())).hexdigest()
+    stamp = dest / ".key"
+    if stamp.exists() and stamp.read_text() == key:
+        return [(path, "") for path in sorted(dest.iterdir()) if path.name != ".key"]
+    dest.mkdir(parents=True, exist_ok=True)
+    built = []
+    for name in SHIPPED_NATIVE:
+        with tempfile.TemporaryDirectory(prefix="nstsmc-native-design-") as tmp:
+            design(examples / f"{name}.toml", Path(tmp), platforms=platforms)
+            for path in sorted((Path(tmp) / "native").iterdir()):
+                shutil.copyfile(path, dest / path.name)
+                built.append((dest / path.name, f"native twin from {name}.toml"))
+    replace_text(stamp, key)
+    return built
 
 
 def design(description: str | Path, out: str | Path | None = None, *, native: bool = True,

@@ -55,6 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     build_command = commands.add_parser("build", help="build project FMUs that are missing or out of date, FMI 2.0 "
                                                       "into fmus/dist/, FMI 3.0 into fmus/dist/fmi3/")
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
+    build_command.add_argument("--native", action="store_true",
+                               help="also build the native twins (C FMUs) of the cart-pendulum's design and their "
+                                    "system files into fmus/dist/native/ (docs/fmu-hosts.md)")
     build_command.set_defaults(handler=_build)
 
     design = commands.add_parser("design", help="derive the paper's design for a plant description file, build "
@@ -134,6 +137,11 @@ def _build(args: argparse.Namespace) -> int:
             raise unknown_name("project FMU", name, names)
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
+    if args.native:
+        from fmus import design as designer  # the designer (sympy) and the C back-end: for --native only
+
+        for path, why in designer.native_dist():
+            print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 

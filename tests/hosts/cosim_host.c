@@ -16,6 +16,8 @@
  *   VR=VALUE              Real start values of the plant
  * Prints CSV to stdout: t, the plant's outputs, the controller's outputs (held over the step
  * that ended at t), one row for t = 0 and one per step, with 17 significant digits.
+ * With COSIM_HOST_TIMING set in the environment it prints no rows but the loop's wall-clock
+ * time per step [s] (benchmarks/native_fmu_cost.py).
  * Exit status: 0 ok, 1 an FMI call failed, 2 usage or loading error (dlerror() on stderr).
  */
 #include <dlfcn.h>
@@ -23,6 +25,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2FunctionTypes.h"
 
@@ -124,7 +127,8 @@ int main(int argc, char **argv) {
     size_t ny, nu;
     double h;
     long n, k;
-    int i;
+    int i, timing = getenv("COSIM_HOST_TIMING") != NULL;
+    struct timespec start, end;
 
     if (argc < 13) {
         fprintf(stderr, "usage: %s CTRL_DIR CTRL_ID CTRL_GUID PLANT_DIR PLANT_ID PLANT_GUID H N "
@@ -164,7 +168,8 @@ int main(int argc, char **argv) {
 
     check(plant.get_real(plant.component, plant_out, ny, y), &plant, "fmi2GetReal", 0.0);
     check(controller.get_real(controller.component, ctrl_out, nu, u), &controller, "fmi2GetReal", 0.0);
-    print_row(0.0, y, ny, u, nu);
+    if (!timing) print_row(0.0, y, ny, u, nu);
+    clock_gettime(CLOCK_MONOTONIC, &start);
     for (k = 0; k < n; k++) {
         double t = k * h;
         check(controller.set_real(controller.component, ctrl_in, ny, y), &controller, "fmi2SetReal", t);
@@ -173,8 +178,11 @@ int main(int argc, char **argv) {
         check(plant.set_real(plant.component, plant_in, nu, u), &plant, "fmi2SetReal", t);
         check(plant.do_step(plant.component, t, h, fmi2True), &plant, "fmi2DoStep", t);
         check(plant.get_real(plant.component, plant_out, ny, y), &plant, "fmi2GetReal", t);
-        print_row((k + 1) * h, y, ny, u, nu);
+        if (!timing) print_row((k + 1) * h, y, ny, u, nu);
     }
+    clock_gettime(CLOCK_MONOTONIC, &end);
+    if (timing)
+        printf("%.9g\n", ((double)(end.tv_sec - start.tv_sec) + 1e-9 * (double)(end.tv_nsec - start.tv_nsec)) / (double)n);
     check(controller.terminate(controller.component), &controller, "fmi2Terminate", n * h);
     check(plant.terminate(plant.component), &plant, "fmi2Terminate", n * h);
     controller.free_instance(controller.component);
