@@ -366,3 +366,29 @@ def test_sources_rebuild_with_cc_and_a_c_host_closes_the_loop(designs, host, tmp
     expected = np.column_stack([result.time] + [result[f"plant.{n}"] for n in STATES] + [result["controller.F"]])
     assert rows.shape == expected.shape
     assert np.array_equal(rows, expected)
+
+
+# ---- other platforms (zig): slow the first time (zig builds a Windows libc, ~140 s), so a benchmark ----
+
+_EXPORTS = ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate", "fmi2SerializeFMUstate")
+
+
+@pytest.mark.benchmark
+def test_cross_compiled_binaries_are_libraries_exporting_the_fmi_functions(tmp_path):
+    made = designer.design(EXAMPLES / "cart_pendulum.toml", tmp_path / "cart", platforms=("win64", "darwin64"))
+    for twin in made.native:
+        with zipfile.ZipFile(twin) as z:
+            dll = z.read(f"binaries/win64/{twin.stem}.dll")
+            dylib = z.read(f"binaries/darwin64/{twin.stem}.dylib")
+        # PE: the MZ stub points at "PE\0\0", a DLL (IMAGE_FILE_DLL) for x86-64; names in its export table
+        pe = int.from_bytes(dll[0x3C:0x40], "little")
+        assert dll[:2] == b"MZ" and dll[pe:pe + 4] == b"PE\0\0"
+        assert int.from_bytes(dll[pe + 4:pe + 6], "little") == 0x8664
+        assert int.from_bytes(dll[pe + 22:pe + 24], "little") & 0x2000
+        # Mach-O 64-bit x86-64 dylib (MH_DYLIB = 6); exported C names carry a leading underscore
+        assert int.from_bytes(dylib[:4], "little") == 0xFEEDFACF
+        assert int.from_bytes(dylib[4:8], "little") == 0x01000007
+        assert int.from_bytes(dylib[12:16], "little") == 6
+        for name in _EXPORTS:
+            assert name.encode() + b"\0" in dll, name
+            assert b"_" + name.encode() + b"\0" in dylib, name
