@@ -39,8 +39,9 @@ from controllers.design.errors import DescriptionError
 from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
+from fmus.native.build import NativeBuildError, build_twin
 
-__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts",
+__all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts",
            "SHIPPED_NATIVE", "native_dist"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
@@ -586,8 +587,6 @@ def native_texts(p: _Plant, folder: str) -> dict[str, str]:
 
 def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platforms: tuple[str, ...] = ()) -> tuple[Path, ...]:
     """The native twins of the four FMUs in ``folder/native/`` with their systems, sweep and tune file."""
-    from fmus.native.build import build_twin  # the C back-end: only where twins are asked for
-
     native = folder / "native"
     native.mkdir(parents=True, exist_ok=True)
     for rel, text in native_texts(p, folder.as_posix()).items():

@@ -153,6 +153,9 @@ def _design(args: argparse.Namespace) -> int:
         made = designer.design(args.description, args.out, native=not args.no_native, platforms=platforms)
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
+    except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
+        print(f"orchestrate design: the native twins were not built: {exc}\n(--no-native skips them)", file=sys.stderr)
+        return 1
     print(f"designed {made.name}: {made.report}")
     for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune, *made.native):
         print(f"wrote {path}")
