@@ -392,3 +392,25 @@ def test_cross_compiled_binaries_are_libraries_exporting_the_fmi_functions(tmp_p
         for name in _EXPORTS:
             assert name.encode() + b"\0" in dll, name
             assert b"_" + name.encode() + b"\0" in dylib, name
+
+
+def test_messages_print_floats_as_python_repr(tmp_path):
+    """ns_repr (the runtime's numbers in messages) is Python's repr, on edge cases and random doubles."""
+    import random
+    import struct
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    main = tmp_path / "main.c"
+    main.write_text('#include <stdio.h>\n#include <stdlib.h>\n#include "ns_runtime.h"\nconst ns_model NS_MODEL;\n'
+                    "int main(int argc, char **argv) { char b[64]; int i; for (i = 1; i < argc; i++) "
+                    '{ ns_repr(strtod(argv[i], NULL), b, sizeof b); printf("%s\\n", b); } return 0; }\n')
+    exe = tmp_path / "repr"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", f"-I{RUNTIME}", "-o", str(exe), str(main),
+                    str(RUNTIME / "ns_core.c"), "-lm"], check=True, capture_output=True)
+    rng = random.Random(1)
+    values = [0.5, -1.0, 1e-5, 1e-4, 0.0001234, 1e16, 1e15, 123456789012345.0, 1.5e300, -2.5e-300, 5e-324, 0.1,
+              1 / 3, 2.0**53, 9.81, -0.23, 1e22, 0.0, -0.0, math.inf, -math.inf, math.nan]
+    values += [v for v in (struct.unpack("d", struct.pack("Q", rng.getrandbits(64)))[0] for _ in range(300))
+               if math.isfinite(v)]
+    printed = subprocess.run([str(exe), *map(repr, values)], capture_output=True, text=True, check=True).stdout.split()
+    assert printed == [repr(v) for v in values]
