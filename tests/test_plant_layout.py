@@ -25,7 +25,8 @@ from orchestrator.system.builtin import builtin_files
 from imports import import_graph
 
 PACKAGES = ("controllers", "fmus")
-LEFT_OUT = ("controllers/settling.py", "fmus/inprocess.py", "fmus/design.py")  # analysis and designer code, never carried
+LEFT_OUT = ("controllers/settling.py", "fmus/inprocess.py", "fmus/design.py",  # analysis and designer code,
+            "fmus/native/ccode.py", "fmus/native/build.py")  # and the native twins' C back-end: never carried
 ANALYSIS_LIBRARIES = re.compile(rb"^\s*(import|from) (scipy|matplotlib)\b", re.M)
 TILT = 0.1  # rad: the rod's angle fed to the controller, away from the upright
 
