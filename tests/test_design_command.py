@@ -99,7 +99,7 @@ def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(capsys, tmp_path
     monkeypatch.chdir(tmp_path)
     status, out, err = design(capsys, EXAMPLES / "gantry_crane.toml")
     assert status == 0 and err == ""
-    assert "the default gains stabilise GantryCrane" in out
+    assert "the description's gains stabilise GantryCrane" in out
     folder = tmp_path / "gantry_crane"
     assert sorted(p.name for p in folder.glob("*.fmu")) == ["GantryCrane.fmu", "GantryCraneLQR.fmu",
                                                             "GantryCraneNSTSMC.fmu", "GantryCraneSMC.fmu"]
@@ -117,7 +117,7 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
     # (stop_time: the spring's slow mode does not settle that far in 15 s).
     status, out, err = design(capsys, EXAMPLES / "tora.toml", tmp_path / "tora")
     assert status == 0 and err == ""
-    assert "for 40 s from x = 0.003" in out and "the default gains stabilise Tora" in out
+    assert "for 40 s from x = 0.003" in out and "the description's gains stabilise Tora" in out
     record = ["plant.x", "plant.theta", "controller.xi1", "controller.y"]
     step = {"controller.ref_shape": 2, "controller.ref_amplitude": 0.002, "controller.ref_period": 4.0,
             "controller.ref_start": 1.0}  # y* steps by 2 mm over 4 s: the rotor must hold asin(2 mm / c)
@@ -135,17 +135,20 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
     assert moving["plant.theta"][-1] == pytest.approx(np.arcsin(0.002 / c), abs=0.05)  # the spring at rest, x ~ 0
     assert np.max(np.abs(moving["plant.theta"])) < 1.2  # inside the operating range, where G_n != 0
     # A sine of 2 cm, five times c = 3.9 mm (the most c sin(theta) can hold at rest, where the
-    # spring keeps x at 0), drives the law's powers to overflow: the FMU discards that step
-    # with a message, and does not die.
+    # spring keeps x at 0), swings the rotor out of the description's range |theta| <= 1.4 rad
+    # (where G_n was checked): the controller discards that step, naming theta, its value, the
+    # range and the time, before its powers overflow (they did, at a later step, before the
+    # domain check), and does not die.
     sine = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.02, "controller.ref_period": 4.0}
-    with pytest.raises(SimulationError, match=r"controller at t = 0\.\d+: fmi2DoStep returned discard; .*"
-                                              r"the law's arithmetic failed \(OverflowError"):
+    with pytest.raises(SimulationError, match=r"controller at t = 0\.\d+: fmi2DoStep returned discard; FMU log: "
+                                              r"controller: theta = 1\.4\d* at t = 0\.\d+ s is outside the "
+                                              r"controller's domain \[-1\.4, 1\.4\]"):
         run_nstsmc(tmp_path / "tora", "tora", sine, record)
 
 
 def test_the_inertia_wheel_pendulum_stays_up_and_tracks_a_sine(capsys, tmp_path):
     status, out, err = design(capsys, EXAMPLES / "inertia_wheel_pendulum.toml", tmp_path / "iwp")
-    assert status == 0 and "the default gains stabilise InertiaWheelPendulum" in out
+    assert status == 0 and "the description's gains stabilise InertiaWheelPendulum" in out
     sine = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.02, "controller.ref_period": 10.0,
             "controller.ref_start": 1.0}
     r = run_nstsmc(tmp_path / "iwp", "inertia_wheel_pendulum", sine,
