@@ -6,7 +6,8 @@ stage 3: Upsilon_1', E, Upsilon_2, a, b, d, Fbar_n, Gbar_n), the linearisation a
 from the same sympy expressions as the Python modules (sympy's C99 printer after ``cse``),
 and the tables: every variable of the pythonfmu twin's model description (so the two FMUs
 have one list of variables), the checks in the order the Python FMU makes them, the roles the
-runtime reads by meaning and the controller's domain. Everything else (the FMI entry points,
+runtime reads by meaning and the controller's domain (every declared coordinate range, as the
+Python adapter's, controllers/domain.py). Everything else (the FMI entry points,
 the laws, the RBF estimator, RK4, the references, the checks' wording) is the hand-written
 runtime in ``fmus/native/runtime/``, the same for every plant.
 """
@@ -374,10 +375,9 @@ def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, 
         domain: list[str] = []
     else:
         params = [vr[f"{x.name}_nom"] for x in p.plant.parameters]
-        gn = der.gbarn.free_symbols
         domain = []
         for i, c in enumerate(p.plant.coordinates):
-            bounded = kind != "lqr" and c.range is not None and c.symbol in gn
+            bounded = c.range is not None  # as fmus/design.py's DOMAIN: every declared range, for every kind
             low, high = c.range if bounded else (0.0, 0.0)
             domain += [f"    {{{2 * i}, {int(bounded)}, {_number(low)}, {_number(high)}}},",
                        f"    {{{2 * i + 1}, 0, 0.0, 0.0}},"]
