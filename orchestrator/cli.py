@@ -76,6 +76,9 @@ def _parser() -> argparse.ArgumentParser:
     build_command = commands.add_parser("build", help="build project FMUs that are missing or out of date, FMI 2.0 "
                                                       "into fmus/dist/, FMI 3.0 into fmus/dist/fmi3/")
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
+    build_command.add_argument("--native", action="store_true",
+                               help="also build the native twins (C FMUs) of the cart-pendulum's design and their "
+                                    "system files into fmus/dist/native/ (docs/fmu-hosts.md)")
     build_command.set_defaults(handler=_build)
 
     design = commands.add_parser("design", help="derive the paper's design for a plant description file (or a "
@@ -84,6 +87,11 @@ def _parser() -> argparse.ArgumentParser:
     design.add_argument("description", metavar="PLANT.toml",
                         help="the plant description (docs/designer.md), or a shipped example's name (gantry_crane)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
+    design.add_argument("--no-native", action="store_true",
+                        help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
+    design.add_argument("--platforms", metavar="LIST", default="",
+                        help="cross-compile the native twins for these FMI 2 platforms too: all, or a list of "
+                             "linux64,win64,darwin64 (zig, the ziglang package)")
     design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
@@ -154,22 +162,43 @@ def _build(args: argparse.Namespace) -> int:
             raise unknown_name("project FMU", name, names)
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
+    if args.native:
+        from fmus import design as designer  # the designer (sympy) and the C back-end: for --native only
+
+        for path, why in designer.native_dist():
+            print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
 
+    platforms = _platforms(args.platforms)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
-        made = designer.design(args.description, out)
+        made = designer.design(args.description, out, native=not args.no_native, platforms=platforms)
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
+    except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
+        print(f"orchestrate design: the native twins were not built: {exc}\n(--no-native skips them)", file=sys.stderr)
+        return 1
     print(f"designed {made.name}: {made.report}")
-    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune):
+    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune, *made.native):
         print(f"wrote {path}")
     return _check_design(made, designer.SETTLED_FOR)
+
+
+def _platforms(text: str) -> tuple[str, ...]:
+    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of FMI 2 platforms."""
+    known = ("linux64", "win64", "darwin64")
+    if text.strip() == "all":
+        return known
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    for name in names:
+        if name not in known:
+            raise unknown_name("platform", name, known)
+    return names
 
 
 def _check_design(made, window: float) -> int:
