@@ -49,8 +49,8 @@ from fmus import designed_adapter
 from fmus.build import build_script, replace_text
 from fmus.native.build import NativeBuildError, build_twin
 
-__all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts",
-           "SHIPPED_NATIVE", "native_dist"]
+__all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design",
+           "build_native", "native_texts", "SHIPPED_NATIVE", "native_dist"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
@@ -348,7 +348,7 @@ def native_texts(p: _Plant, folder: str) -> dict[str, str]:
     Their FMU paths are relative and the FMUs keep their names, so the texts are the pythonfmu
     folder's; only the commands in their comments name the native folder.
     """
-    tables = _tables(p)
+    tables = regular_form.tables(_laws(law_module(p.der), p.snake))
     return {**{f"{p.snake}_{kind}.toml": _system(p, kind) for kind in ("nstsmc", "smc", "lqr")},
             "sweep.toml": _sweep(p, f"{folder}/native"), "tune.toml": _tune(p, f"{folder}/native", tables)}
 
