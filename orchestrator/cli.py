@@ -43,7 +43,7 @@ from fmus import build
 from .engine.result import Result, SimulationError
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
-from .paths import check_distinct, check_file_target, check_folder_target
+from .paths import check_distinct, check_file_target, check_folder_target, output_path
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
@@ -257,7 +257,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
-    plan = read_sweep(args.sweep, args.out).plan
+    plan = read_sweep(args.sweep, None if args.out is None else output_path(args.out, "--out")).plan
     with _kept(plan.out, "finish the sweep"):
         outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
     print(f"{plan.spec.name}: {counted(outcome.total, 'run')}, {outcome.ok} ok, {outcome.failed} failed "
@@ -274,7 +274,7 @@ def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
     from .run.tune import run_tune
 
-    plan = read_tune(args.file, args.out).plan
+    plan = read_tune(args.file, None if args.out is None else output_path(args.out, "--out")).plan
     with _kept(plan.out, "resume the tuning"):
         outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
     best, default = outcome.best, outcome.default

@@ -498,14 +498,14 @@ OUTPUTS = {
     **{f"{command[0]} {option} the empty string": (lambda case: None, None, (*command, option, ""),
                                                    rf"{re.escape(shown)}: received an empty path; expected a file or "
                                                    rf"folder name")
-       for command, option, shown in ((("s.toml",), "--out", "out"), (("tune", "t.toml"), "--out", "out"),
+       for command, option, shown in ((("s.toml",), "--out", "--out"), (("tune", "t.toml"), "--out", "--out"),
                                       (("run", "sys.toml"), "--out", "--out"))},
     "export-fmu onto the empty string": (lambda case: None, None, ("export-fmu", "sys.toml", ""),
                                          r"OUT\.fmu: received an empty path"),
     "sweep --out a dangling link": (_dangling("gone"), None, ("s.toml", "--out", "gone"),
-                                    r"out gone: gone is a symbolic link to .*nowhere, which does not exist"),
+                                    r"--out gone: gone is a symbolic link to .*nowhere, which does not exist"),
     "sweep --out under a dangling link": (_dangling("gone"), None, ("s.toml", "--out", "gone/res"),
-                                          r"out gone/res: gone is a symbolic link to .*nowhere, which does not exist"),
+                                          r"--out gone/res: gone is a symbolic link to .*nowhere, which does not exist"),
     "run --out a dangling link": (_dangling("r.csv"), None, ("run", "sys.toml", "--out", "r.csv"),
                                   r"--out r\.csv: r\.csv is a symbolic link to .*nowhere, which does not exist"),
     "export-ssp onto a dangling link": (_dangling("x.ssp"), None, ("export-ssp", "sys.toml", "x.ssp"),
