@@ -9,7 +9,9 @@ with Fbar_1 = g + (4/3) l omega^2 / cos(theta): the expression printed after (44
 because its bracket (4/3 - cos^2) m + (4/3) M equals rho(theta). Fbar_1 >= g > 0 for
 |theta| < pi/2, so tan(theta) serves as the virtual input (48). The output the laws track is
 y, the paper's y_1 (Remark 2), not the cart position x: x = y - (4l/3) artanh(sin theta), so
-under acceleration the cart runs about (4l/3) y*''/g behind y (docs/cart-pendulum-law.md).
+under acceleration the cart runs about (4l/3) y*''/g off y*. By default (params' ref_target = 0)
+the y* a law gets is shaped (controllers.shaping, :meth:`CartPendulumModel.zero_dynamics`) so that
+x follows the user's x* instead (docs/cart-pendulum-law.md, section 7); the laws are the same.
 
 The virtual input with a moving reference, (48)-(49) derived again because the printed form
 is wrong there. With xi = y - y* (45) and varpi_1 = xi' + phi_1(xi) (47), xi'' = Fbar_1
@@ -64,6 +66,7 @@ from ..errors import require
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
+from ..shaping import ZeroDynamics, regular_form
 
 __all__ = [
     "CartPendulumModel",
@@ -125,6 +128,20 @@ class CartPendulumModel:
     def transformed_position(self, x: float, theta: float) -> float:
         """y of (43): x + (4l/3) ln|sec + tan| = x + (4l/3) artanh(sin theta) [m]."""
         return x + self.k * math.atanh(math.sin(theta))
+
+    def zero_dynamics(self) -> ZeroDynamics:
+        """The rod's motion while the cart is held on x*(t), from the regular form (43)-(44).
+
+        psi(theta) = -k artanh(sin theta) ((43) is y = x - psi), y'' = Fbar_1 tan(theta) (44),
+        Phi_0 = g; it reduces to the rod's row of (42) with x'' = x*'',
+        k theta'' = g sin(theta) - x*'' cos(theta), and a^2 = k/g: unstable, the upright rod.
+        """
+        k, g = self.k, self.g
+        return regular_form(psi=lambda theta: -k * np.arctanh(np.sin(theta)),
+                            dpsi=lambda theta: -k / np.cos(theta),
+                            ddpsi=lambda theta: -k * np.sin(theta) / np.cos(theta) ** 2,
+                            fbar1=lambda theta, omega, x, v: (g + k * omega**2 / np.cos(theta)) * np.tan(theta),
+                            phi0=g)
 
 
 class SurfaceTerms(NamedTuple):
