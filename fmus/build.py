@@ -67,9 +67,9 @@ import json
 import logging
 import os
 import re
+import secrets
 import shutil
 import sys
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Sequence
@@ -287,12 +287,19 @@ def temporary_folder(parent: Path, prefix: str) -> Iterator[Path]:
     (a second Ctrl-C, or the first one just as the work ended) is raised once it is gone, so
     that no half-removed folder stays behind.
     """
-    folder = Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-", dir=parent))
+    # Named before it is made (not tempfile.mkdtemp): an interrupt right after the mkdir is then inside the try.
+    folder = Path(parent) / f"{prefix}{os.getpid()}-{secrets.token_hex(8)}"
+    taken = False  # by another folder of that name (64 random bits: never in practice), which is not ours to remove
     try:
+        try:
+            folder.mkdir(mode=0o700)
+        except FileExistsError:
+            taken = True
+            raise
         yield folder
     finally:
         interrupted: BaseException | None = None
-        while os.path.lexists(folder):
+        while not taken and os.path.lexists(folder):
             try:
                 shutil.rmtree(folder)
             except KeyboardInterrupt as exc:  # SIGTERM's Terminated included
