@@ -14,7 +14,6 @@ import hashlib
 import json
 import math
 import re
-import tomllib
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -30,13 +29,13 @@ from ..system.builtin import builtin_systems
 from ..system.check import models_of
 from ..system.fmu import Model
 from ..system.loader import load_system
-from ..system.model import SETTING_KEYS, StartValue, System, split_name
+from ..system.model import SETTING_KEYS, SettingsError, StartValue, System, split_name
 from ..system.serial import system_data
-from ..system.toml import system_from_table
 from ..system.values import check_start
-from ..tables import as_table, build, check_keys, qualified, read_text, typed
+from ..tables import as_table, build, check_keys, qualified, read_toml, typed
+from .checks import Checks, parse_checks
 from .expand import Axis, SweepSettings, Value, expand
-from .metrics import MetricSpec
+from .metrics import MetricSpec, metric_columns
 
 __all__ = [
     "SYSTEM_AXIS",
@@ -48,7 +47,6 @@ __all__ = [
     "load_sweep",
     "parse_sweep",
     "prepare",
-    "read_toml",
     "find_variable",
     "read_axes",
     "sha256_file",
@@ -113,6 +111,7 @@ class SweepSpec:
         sweep: the ``[sweep]`` table.
         metrics: the ``[metrics]`` table.
         executor: the ``[executor]`` table.
+        checks: the ``[checks]`` table (pass/fail bounds evaluated after the runs).
     """
 
     path: Path
@@ -126,6 +125,7 @@ class SweepSpec:
     sweep: SweepSettings = field(default_factory=SweepSettings)
     metrics: tuple[MetricSpec, ...] = ()
     executor: ExecutorSettings = field(default_factory=ExecutorSettings)
+    checks: Checks = field(default_factory=Checks)
 
 
 @dataclass(frozen=True)
@@ -219,7 +219,7 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
     Raises:
         ConfigError: an unknown key, a wrong type or an inconsistent value, with its place.
     """
-    valid = ("name", "description", "system", "simulation", "parameters", "record", "sweep", "metrics", "executor")
+    valid = ("name", "description", "system", "simulation", "parameters", "record", "sweep", "metrics", "executor", "checks")
     if "tune" in data:
         raise ConfigError("[tune]: a file with a [tune] table is a tuning; expected orchestrate tune FILE "
                           "(or a sweep file without [tune])")
@@ -261,23 +261,9 @@ def parse_sweep(data: Mapping[str, Any], path: Path, text: str = "") -> SweepSpe
             qualified(metric.target, f"{where} target")
         metrics.append(metric)
     executor = build(ExecutorSettings, as_table(data.get("executor", {}), "[executor]"), "[executor]")
+    checks = parse_checks(data.get("checks", {}), metric_columns(metrics), Path(path).parent)
     return SweepSpec(Path(path), text, name, description, system, MappingProxyType(dict(simulation)),
-                     MappingProxyType(parameters), record, sweep, tuple(metrics), executor)
-
-
-def read_toml(path: str | Path, what: str) -> tuple[Path, str, dict[str, Any]]:
-    """The path, text and parsed table of a TOML file; every error names the file.
-
-    Args:
-        path: the file.
-        what: what it is, for the messages (``"sweep file"``, ``"tune file"``).
-    """
-    path = Path(path)
-    text = read_text(path, what)
-    try:
-        return path, text, tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}; fix the syntax there") from None
+                     MappingProxyType(parameters), record, sweep, tuple(metrics), executor, checks)
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
@@ -298,35 +284,14 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _load(label: str | Mapping[str, Any], base: Path, settings: Mapping[str, Any] | None) -> System:
-    if not isinstance(label, str):
-        return system_from_table(label, base, "system", settings)
-    if label.endswith(".toml") or "/" in label:
-        if not label.endswith(".toml"):
-            raise ConfigError(f"expected a built-in system ({', '.join(builtin_systems())}) or a .toml system "
-                              f"file, received {label!r}")
-        return load_system(base / label, settings)
-    return load_system(label, settings)
-
-
 def _system(label: str | Mapping[str, Any], spec: SweepSpec) -> System:
-    base = spec.path.parent
+    if isinstance(label, str) and "/" in label and not label.endswith(".toml"):
+        raise ConfigError(f"expected a built-in system ({', '.join(builtin_systems())}) or a .toml system "
+                          f"file, received {label!r}")
     try:
-        return _load(label, base, dict(spec.simulation))
-    except ConfigError as exc:
-        if not spec.simulation:  # nothing of the sweep's applied: the system alone is to blame
-            raise
-        error = exc
-    try:
-        own = _load(label, base, None)
-    except ConfigError:
-        raise error from None
-    # The system is fine on its own: the sweep's [simulation] table is to blame, so say so.
-    try:
-        own.with_settings(**spec.simulation)
-    except ConfigError as exc:
+        return load_system(label, dict(spec.simulation), spec.path.parent)
+    except SettingsError as exc:  # the system is fine on its own: the sweep's [simulation] table is to blame
         raise ConfigError(f"[simulation] (applied to the system's settings): {exc}") from None
-    raise error
 
 
 def find_variable(models: Mapping[str, Model], key: str, where: str) -> tuple[str, Model, str]:
