@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -33,6 +34,7 @@ from pathlib import Path
 from fmus import build
 
 from .engine.result import Result, SimulationError
+from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_file_target
@@ -75,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record", action="append", metavar="NAME",
                      help="record INSTANCE.VAR, INSTANCE.* or * (repeatable; default: every output)")
     run.add_argument("--out", metavar="FILE.csv", help="write the recorded signals as CSV")
+    _engine_option(run)
     run.set_defaults(handler=_run)
 
     tune = commands.add_parser("tune", help="tune parameters by differential evolution (a file with [tune])")
@@ -114,7 +117,13 @@ def _sweep_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _engine_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--engine", choices=ENGINES, help="the master loop: python, compiled (the C kernel), or "
+                                                          "auto (default: compiled where a C compiler builds it)")
+
+
 def _session_options(parser: argparse.ArgumentParser) -> None:
+    _engine_option(parser)
     parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
     parser.add_argument("--fresh", action="store_true",
                         help="delete the folder's earlier results and start over (default: resume)")
@@ -188,9 +197,9 @@ def _format(value: float | int | bool) -> str:
     return str(value) if isinstance(value, int) else f"{value:.6g}"
 
 
-def _summary(name: str, result: Result, seconds: float) -> str:
+def _summary(name: str, result: Result, seconds: float, engine: str) -> str:
     values = " ".join(f"{signal}={_format(value)}" for signal, value in result.final().items())
-    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s; {values}"
+    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s ({engine} loop); {values}"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -211,7 +220,7 @@ def _run(args: argparse.Namespace) -> int:
             raise
     if args.out:
         result.to_csv(args.out)
-    print(_summary(system.name, result, time.perf_counter() - start))
+    print(_summary(system.name, result, time.perf_counter() - start, simulator.engine))
     return 0
 
 
@@ -326,6 +335,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         namespace.handler = _sweep
     else:
         namespace = _parser().parse_args(args)
+    engine = os.environ.get(ENGINE_VARIABLE)
+    if getattr(namespace, "engine", None):  # the environment carries it to the worker processes
+        os.environ[ENGINE_VARIABLE] = namespace.engine
     try:
         return namespace.handler(namespace)
     except ConfigError as exc:
@@ -341,6 +353,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"orchestrate: error: {where}{exc.strerror or exc}; what was written before is kept", file=sys.stderr)
         return 1
+    finally:
+        if engine is None:
+            os.environ.pop(ENGINE_VARIABLE, None)
+        else:
+            os.environ[ENGINE_VARIABLE] = engine
 
 
 if __name__ == "__main__":

@@ -38,64 +38,56 @@ read is checked for NaN/inf at every step; a recorded Integer or Boolean that is
 connected is read only on the steps that end on the output grid, the only values of it that
 are recorded (it cannot be NaN, so nothing else needs it). Nothing here knows which FMU it runs.
 
-FMI 3.0 FMUs run the same way (Float64 is Real, Int32 Integer: ``orchestrator.system.fmu``):
-enterInitializationMode takes the experiment's times, and thin wrappers give fmi3Get/Set*
-and fmi3DoStep the FMI 2.0 signatures the loops call (FMI 2.0 FMUs go without them). Their
-log messages come through a logMessage callback per instance.
+The loops never ask which FMI version an FMU implements: each instance is a
+:class:`~.binding.Binding` (FMI 2.0 or 3.0) that gives them its calls with the FMI 2.0
+signatures.
+
+Two loops run the steps, with the same semantics and the same numbers bit for bit
+(tests/test_kernel.py): the Python loops here, the reference and the fallback, and the
+compiled loop (:mod:`.kernel`), a small C function that calls the FMUs' C functions itself
+and returns to Python only every few thousand steps (for Ctrl-C), at a failure and at the
+end. ``engine`` chooses: ``"python"``, ``"compiled"``, or ``"auto"`` (compiled when a C
+compiler builds the kernel here). Why not libcosim or fmpy's container FMU as the inner loop:
+libcosim took ~32 us/step where this loop took 4-12 and the compiled one takes about 1, and
+the container couples by Jacobi only (docs/benchmarks.md, "The master loop's floor").
 
 Length: one class, because its step loops, the ctypes arrays they unpack and the lifetime of
 the FMU instances and their extracted files must change together; the layout (what goes
-where) is apart in :mod:`.layout`, the results in :mod:`.result`.
+where) is apart in :mod:`.layout`, the results in :mod:`.result`, the FMI versions in
+:mod:`.binding`, the compiled loop in :mod:`.kernel`.
 """
 
 from __future__ import annotations
 
 import ctypes
-import itertools
 import math
 import shutil
 import sys
 import weakref
-from collections import deque
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Callable, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-from fmpy import calloc, extract, free
-from fmpy.fmi1 import FMICallException, printLogMessage
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2Real,
-    fmi2Integer,
-    fmi2Boolean,
-    fmi2True,
-    fmi2ValueReference,
-    fmi2Warning,
-)
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3True
-from fmpy.logging import addLoggerProxy
+from fmpy import extract
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from ..errors import ConfigError, OrchestratorError, unknown_name
 from ..system.check import check_system
 from ..system.fmu import Model
 from ..system.model import Component, StartValue, System, split_name
 from ..system.values import check_start
+from . import kernel
+from .binding import Binding, LogSink, bind, status_name
 from .layout import KIND_ORDER, layout, resolve_record
-from .result import LogMessage, Result, SimulationError
+from .result import Result, SimulationError
 
 if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = ["Simulator", "simulate"]
-
-_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-_LOG_LIMIT = 1000  # messages kept per run: enough context, bounded memory for chatty FMUs
 
 # FMI type -> (API kind, ctypes element, numpy dtype); Enumeration uses the Integer API.
 _KINDS = {
@@ -104,8 +96,6 @@ _KINDS = {
     "Enumeration": ("Integer", fmi2Integer, np.int32),
     "Boolean": ("Boolean", fmi2Boolean, np.int32),
 }
-_FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
-_Slave = FMU2Slave | FMU3Slave
 
 
 class _Set(NamedTuple):
@@ -150,7 +140,7 @@ class _Failure(Exception):
     def of_call(cls, function: str, status: int, instance: str | None, time: float, rows: int,
                 during: str = "") -> _Failure:
         """The failure of the FMI call ``function`` that returned ``status`` (discard, error or fatal)."""
-        return cls(instance, time, f"{function} returned {_STATUS[status]}{during}", rows)
+        return cls(instance, time, f"{function} returned {status_name(status)}{during}", rows)
 
 
 # The one place that makes the set and get calls of a step and checks their statuses, for
@@ -174,77 +164,15 @@ def _get_values(instance: str, component: Any, reads: tuple[_Get, ...], t: float
             raise _Failure.of_call(function, status, instance, t, row, during)
 
 
-def _dispatch(environment: int | None, instance: bytes | None, status: int, category: bytes | None,
-              message: bytes | None) -> None:
-    log = _LOGS.get(environment)
-    if log is None:  # an instance this module did not create (e.g. with fmpy's default callbacks)
-        printLogMessage(environment, instance, status, category, message)
-        return
-    log.append(LogMessage(
-        instance.decode(errors="replace") if instance else "",
-        _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
-        category.decode(errors="replace") if category else "",
-        message.decode(errors="replace") if message else "",
-    ))
-
-
-# One logger for the whole process, never freed: fmpy's logger proxy keeps a single static
-# pointer to the last Python logger registered, whichever callbacks struct it came with, so a
-# logger per Simulator would be called for every FMU and crash once its Simulator is gone.
-# The callbacks' componentEnvironment (a token per Simulator) routes each message.
-_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
-_LOGS: dict[int, deque[LogMessage]] = {}
-_TOKENS = itertools.count(1)
-
-
 def _pointer(array: np.ndarray, offset: int, ctype: type) -> Any:
     return ctypes.cast(array.ctypes.data + offset * array.itemsize, ctypes.POINTER(ctype))
 
 
-def _fmi3_logger(log: deque[LogMessage], instance: str) -> Callable[[Any, int, bytes | None, bytes | None], None]:
-    """The logMessage callback of one FMI 3.0 instance (FMI 3.0 passes no instance name)."""
-    def log_message(_environment: Any, status: int, category: bytes | None, message: bytes | None) -> None:
-        log.append(LogMessage(
-            instance,
-            _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
-            category.decode(errors="replace") if category else "",
-            message.decode(errors="replace") if message else "",
-        ))
-    return log_message
-
-
-def _fmi3_access(fmu: FMU3Slave, direction: str, kind: str) -> Callable[[Any, Any, int, Any], int]:
-    """fmi3Get/Set<type> with the FMI 2.0 signature (instance, value references, n, values)."""
-    function = getattr(fmu.dll, f"fmi3{direction}{_FMI3_TYPE[kind]}")
-    if kind != "Boolean":
-        return lambda instance, vr, n, values: function(instance, vr, n, values, n)
-
-    def boolean(instance: Any, vr: Any, n: int, values: Any) -> int:
-        flags = (fmi3Boolean * n)()  # an fmi3Boolean is a C bool, the engine's buffers hold ints
-        if direction == "Set":
-            flags[:] = [bool(values[i]) for i in range(n)]
-            return function(instance, vr, n, flags, n)
-        status = function(instance, vr, n, flags, n)
-        for i in range(n):
-            values[i] = flags[i]
-        return status
-    return boolean
-
-
-def _fmi3_do_step(fmu: FMU3Slave) -> Callable[[Any, float, float, Any], int]:
-    """fmi3DoStep with the FMI 2.0 signature; its four results are not needed (no event mode)."""
-    function = fmu.dll.fmi3DoStep
-    results = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
-    refs = tuple(ctypes.byref(r) for r in results)
-    return lambda instance, t, h, _no_set_fmu_state_prior: function(instance, t, h, fmi3True, *refs)
-
-
-def _release(fmus: list[_Slave], directories: list[str], paths: list[str], token: int,
-             _callbacks: fmi2CallbackFunctions) -> None:
-    # _callbacks: the instances may log while being freed, so the callbacks must outlive them.
-    for fmu in fmus:
-        fmu.freeInstance()
-    _LOGS.pop(token, None)
+def _release(bindings: list[Binding], directories: list[str], paths: list[str], sink: LogSink) -> None:
+    # sink: the instances may log while being freed, so its callbacks must outlive them.
+    for binding in bindings:
+        binding.free()
+    sink.close()
     for path in paths:
         while path in sys.path:
             sys.path.remove(path)
@@ -290,8 +218,9 @@ class Simulator:
     """
 
     def __init__(self, system: System, record: Sequence[str] | None = None, *,
-                 models: Mapping[str, Model] | None = None) -> None:
+                 models: Mapping[str, Model] | None = None, engine: str | None = None) -> None:
         self.system = system
+        self.engine = kernel.choose(engine)
         self._models = check_system(system) if models is None else dict(models)
         self._start = {
             c.name: {name: check_start(self._models[c.name], c.name, name, value) for name, value in c.start.items()}
@@ -300,70 +229,48 @@ class Simulator:
         self._layout = layout(system, self._models, recorded)
         self._values = {kind: np.zeros(len(names), dtype=_KINDS[kind][2]) for kind, names in self._layout.names.items()}
         self._record_plan = [(kind, np.array(idx, dtype=np.intp)) for kind, idx in self._layout.records]
-        self._log: deque[LogMessage] = deque(maxlen=_LOG_LIMIT)
-        self._fmus: dict[str, _Slave] = {}
-        self._fmi3 = {c.name: self._models[c.name].description.fmiVersion == "3.0" for c in system.components}
-        token = next(_TOKENS)
-        _LOGS[token] = self._log
-        self._callbacks = self._make_callbacks(token)
+        self._sink = LogSink()
+        self._log = self._sink.messages
+        self._bindings: dict[str, Binding] = {}
         self._used = False
-        instances: list[_Slave] = []
+        instances: list[Binding] = []
         self._directories: list[str] = []
         self._paths: list[str] = []  # sys.path entries the instantiations added
         self._unzipped: dict[Path, str] = {}
         # The finalizer holds the lists, not self, so a forgotten Simulator is still released.
-        self._finalizer = weakref.finalize(self, _release, instances, self._directories, self._paths,
-                                           token, self._callbacks)
+        self._finalizer = weakref.finalize(self, _release, instances, self._directories, self._paths, self._sink)
         try:
             for component in system.components:
-                self._fmus[component.name] = self._instantiate(component)
-                instances.append(self._fmus[component.name])
+                self._bindings[component.name] = self._instantiate(component)
+                instances.append(self._bindings[component.name])
         except BaseException:
             self.close()
             raise
         self._build_sequences()
+        self._compiled = None if self.engine == "python" else kernel.CompiledLoop(
+            [self._bindings[name] for name in system.order], self._layout, self._values, system.settings)
 
     # -- setup ---------------------------------------------------------------------------
 
-    @staticmethod
-    def _make_callbacks(token: int) -> fmi2CallbackFunctions:
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = _LOGGER
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        callbacks.componentEnvironment = token  # passed back as the logger's first argument
-        # The proxy formats the printf-style arguments that ctypes cannot pass to Python.
-        addLoggerProxy(ctypes.byref(callbacks))
-        return callbacks
-
-    def _instantiate(self, component: Component) -> _Slave:
+    def _instantiate(self, component: Component) -> Binding:
         model = self._models[component.name]
         if model.path not in self._unzipped:
             self._unzipped[model.path] = extract(str(model.path))
             self._directories.append(self._unzipped[model.path])
-        fmi3 = self._fmi3[component.name]
-        fmu = (FMU3Slave if fmi3 else FMU2Slave)(
-            guid=model.description.guid,
-            unzipDirectory=self._unzipped[model.path],
-            modelIdentifier=model.description.coSimulation.modelIdentifier,
-            instanceName=component.name,
-        )
+        binding = bind(model, self._unzipped[model.path], component.name)
         before = list(sys.path)
         try:
-            if fmi3:
-                fmu.instantiate(loggingOn=True, logMessage=_fmi3_logger(self._log, component.name))
-            else:
-                fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            binding.instantiate(self._sink)
             _demote_inserted_paths(before, self._paths)
         except Exception as exc:
-            fmu.freeLibrary()
-            function = "fmi3InstantiateCoSimulation" if fmi3 else "fmi2Instantiate"
+            binding.free_library()
             raise SimulationError(
-                f"{component.name}: {function} failed ({exc}); FMU log: {self._log_text(component.name)}",
+                f"{component.name}: {binding.instantiate_function} failed ({exc}); "
+                f"FMU log: {self._sink.text(component.name)}",
                 result=self._empty_result(), instance=component.name,
                 time=self.system.settings.start_time, log=tuple(self._log),
             ) from None
-        return fmu
+        return binding
 
     def _build_sequences(self) -> None:
         """Prepare, once, the tuples the step loops unpack: C functions, handles, ctypes arrays.
@@ -376,18 +283,11 @@ class Simulator:
         # functions (fmu.dll, argument types set by fmpy) and check the statuses themselves.
         writes, reads, do_steps = {}, {"step": {}, "grid": {}}, {}
         self._step_function = {}
-        for name, fmu in self._fmus.items():
-            fmi3 = self._fmi3[name]
-
-            def access(direction: str, kind: str, fmu: _Slave = fmu, fmi3: bool = fmi3) -> tuple[Any, str]:
-                if fmi3:
-                    return _fmi3_access(fmu, direction, kind), f"fmi3{direction}{_FMI3_TYPE[kind]}"
-                return getattr(fmu.dll, f"fmi2{direction}{kind}"), f"fmi2{direction}{kind}"
-
+        for name, binding in self._bindings.items():
             ops: list[_Set] = []
             for kind, vrs, sources in self._layout.writes[name]:
                 values, ctype = self._values[kind], _KINDS[kind][1]
-                setter, function = access("Set", kind)
+                setter, function = binding.access("Set", kind), binding.function("Set", kind)
                 vr = (fmi2ValueReference * len(vrs))(*vrs)
                 idx = np.array(sources, dtype=np.intp)
                 if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
@@ -402,21 +302,21 @@ class Simulator:
                 for kind, vrs, offset, n, every in self._layout.reads[name]:
                     count = every if when == "step" else n
                     if count:
-                        getter, function = access("Get", kind)
-                        gets.append(_Get(getter, (fmi2ValueReference * count)(*vrs[:count]), count,
-                                         _pointer(self._values[kind], offset, _KINDS[kind][1]), function))
+                        gets.append(_Get(binding.access("Get", kind), (fmi2ValueReference * count)(*vrs[:count]),
+                                         count, _pointer(self._values[kind], offset, _KINDS[kind][1]),
+                                         binding.function("Get", kind)))
                 reads[when][name] = tuple(gets)
-            do_steps[name] = _fmi3_do_step(fmu) if fmi3 else fmu.dll.fmi2DoStep
-            self._step_function[name] = "fmi3DoStep" if fmi3 else "fmi2DoStep"
+            do_steps[name] = binding.do_step()
+            self._step_function[name] = binding.step_function
         order = self.system.order
         self._gauss_seidel = {
-            when: tuple((name, do_steps[name], self._fmus[name].component, writes[name], reads[when][name])
+            when: tuple((name, do_steps[name], self._bindings[name].handle, writes[name], reads[when][name])
                         for name in order)
             for when in ("step", "grid")}
-        self._jacobi_writes = tuple((name, self._fmus[name].component, writes[name]) for name in order if writes[name])
-        self._jacobi_steps = tuple((name, do_steps[name], self._fmus[name].component) for name in order)
+        self._jacobi_writes = tuple((name, self._bindings[name].handle, writes[name]) for name in order if writes[name])
+        self._jacobi_steps = tuple((name, do_steps[name], self._bindings[name].handle) for name in order)
         self._read_all = {
-            when: tuple((name, self._fmus[name].component, reads[when][name]) for name in order if reads[when][name])
+            when: tuple((name, self._bindings[name].handle, reads[when][name]) for name in order if reads[when][name])
             for when in ("step", "grid")}
         # sum() over a memoryview is the cheapest finite check per step (a few 0.1 us): NaN
         # and inf propagate into the sum; a finite overflow is sorted out by _check_finite.
@@ -449,7 +349,9 @@ class Simulator:
         targets = tuple((self._values[kind], idx, records[kind]) for kind, idx in self._record_plan if len(idx))
         try:
             self._initialize(starts, targets)
-            if settings.coupling == "jacobi":
+            if self._compiled is not None:
+                self._loop_compiled(targets, records)
+            elif settings.coupling == "jacobi":
                 self._loop_jacobi(targets)
             else:
                 self._loop_gauss_seidel(targets)
@@ -457,7 +359,7 @@ class Simulator:
         except _Failure as failure:
             result = self._result(time, records, failure.rows, complete=False)
             where = f"{failure.instance} at t = {failure.time!r}" if failure.instance else f"t = {failure.time!r}"
-            log = self._log_text(failure.instance)
+            log = self._sink.text(failure.instance)
             raise SimulationError(
                 f"{where}: {failure.detail}" + (f"; FMU log: {log}" if log else ""),
                 result=result, instance=failure.instance, time=failure.time, log=result.log,
@@ -482,9 +384,7 @@ class Simulator:
                 vrs, vals = by_kind.setdefault(kind, ([], []))
                 vrs.append(variable.valueReference)
                 vals.append(value)
-            fmi3 = self._fmi3[instance]
-            grouped[instance] = [(f"set{_FMI3_TYPE[kind]}" if fmi3 else f"set{kind}", vrs, vals)
-                                 for kind, (vrs, vals) in by_kind.items()]
+            grouped[instance] = [(kind, vrs, vals) for kind, (vrs, vals) in by_kind.items()]
         return grouped
 
     def _initialize(self, starts: dict[str, list[tuple[str, list[int], list[Any]]]], targets: tuple) -> None:
@@ -492,17 +392,10 @@ class Simulator:
         t0 = settings.start_time
         instance = None
         try:
-            for instance, fmu in self._fmus.items():
+            for instance, binding in self._bindings.items():
                 if self._used:
-                    fmu.reset()
-                if self._fmi3[instance]:
-                    fmu.enterInitializationMode(startTime=t0, stopTime=settings.end_time)
-                else:
-                    fmu.setupExperiment(startTime=t0, stopTime=settings.end_time)
-                    fmu.enterInitializationMode()
-                for setter, vrs, values in starts[instance]:
-                    getattr(fmu, setter)(vrs, values)
-                fmu.exitInitializationMode()
+                    binding.reset()
+                binding.initialize(t0, settings.end_time, starts[instance])
             for instance, component, reads in self._read_all["grid"]:
                 _get_values(instance, component, reads, t0, 0, " during initialization")
         except FMICallException as exc:
@@ -562,6 +455,20 @@ class Simulator:
             for values, idx, out in targets:
                 take(values, idx, out=out[row])
 
+    def _loop_compiled(self, targets: tuple, records: dict[str, np.ndarray]) -> None:
+        """Both couplings in the kernel; its stops become the same failures as the Python loops'."""
+        settings = self.system.settings
+        t0, h, every = settings.start_time, settings.step_size, settings.output_every
+        k, end = 0, (settings.n_outputs - 1) * every
+        while (stop := self._compiled.run(records, k, end)) is not None:
+            if stop.function is not None:
+                raise _Failure.of_call(stop.function, stop.status, stop.instance, t0 + stop.k * h, stop.k // every + 1)
+            self._check_finite(stop.k + 1, targets)  # raises: the kernel stops at a non-finite value only
+            k = stop.k + 1
+            if k % every == 0:
+                for values, idx, out in targets:
+                    np.take(values, idx, out=out[k // every])
+
     def _check_finite(self, k: int, targets: tuple) -> None:
         """Raise _Failure naming the non-finite Real values after step k (the sum may only overflow)."""
         real = self._values["Real"]
@@ -582,8 +489,8 @@ class Simulator:
     def _terminate(self, rows: int) -> None:
         instance = None
         try:
-            for instance, fmu in self._fmus.items():
-                fmu.terminate()
+            for instance, binding in self._bindings.items():
+                binding.terminate()
         except FMICallException as exc:
             raise _Failure.of_call(exc.function, exc.status, instance, self.system.settings.end_time, rows) from None
 
@@ -599,10 +506,6 @@ class Simulator:
     def _empty_result(self) -> Result:
         records = {kind: np.empty((0, len(idx)), dtype=self._values[kind].dtype) for kind, idx in self._record_plan}
         return self._result(np.empty(0), records, 0, complete=False)
-
-    def _log_text(self, instance: str | None) -> str:
-        # One line for error messages; the messages as sent stay in SimulationError.log.
-        return " | ".join(" ".join(m.message.split()) for m in self._log if instance is None or m.instance == instance)
 
     # -- lifetime ------------------------------------------------------------------------
 
