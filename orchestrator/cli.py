@@ -118,17 +118,18 @@ def _sweep_parser() -> argparse.ArgumentParser:
 
 
 def _engine_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--engine", choices=ENGINES, help="the master loop: python, compiled (the C kernel), or "
-                                                          "auto (default: compiled where a C compiler builds it)")
+    parser.add_argument("--engine", choices=ENGINES, metavar="LOOP",
+                        help="the master loop: python, compiled (the C kernel), or auto (default: compiled where "
+                             "a C compiler builds it, else python)")
 
 
 def _session_options(parser: argparse.ArgumentParser) -> None:
-    _engine_option(parser)
     parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
     parser.add_argument("--fresh", action="store_true",
                         help="delete the folder's earlier results and start over (default: resume)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes (default: the file's [executor] workers, else every core)")
+    _engine_option(parser)
 
 
 def _build(args: argparse.Namespace) -> int:

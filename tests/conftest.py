@@ -18,3 +18,15 @@ def _project_fmus_up_to_date():
 def built():
     """A function: project FMU name -> path of its up-to-date ``fmus/dist/<name>.fmu``."""
     return functools.cache(build.ensure_built)
+
+
+@pytest.fixture(params=["python", "compiled"])
+def engine(request, monkeypatch):
+    """Each master loop in turn, for the tests of the failure paths: the default of every Simulator
+    of the test, and of the worker processes it starts (they inherit $ORCHESTRATE_ENGINE)."""
+    from orchestrator.engine import kernel
+
+    if request.param == "compiled" and kernel.choose("auto") != "compiled":
+        pytest.skip(kernel.describe("auto"))
+    monkeypatch.setenv(kernel.ENGINE_VARIABLE, request.param)
+    return request.param

@@ -20,8 +20,8 @@ def test_version_names_the_installed_package(capsys: pytest.CaptureFixture) -> N
 def test_sweep_usage_names_the_file_once(capsys: pytest.CaptureFixture) -> None:
     with pytest.raises(SystemExit):
         main(["sweeps/cart_pendulum_paper.toml", "--help"])
-    usage = capsys.readouterr().out.splitlines()[0]
-    assert usage == "usage: orchestrate [-h] [--out DIR] [--fresh] [--workers N] FILE.toml"
+    usage = " ".join(capsys.readouterr().out.split("\n\n")[0].split())  # argparse wraps it at 80 columns
+    assert usage == "usage: orchestrate [-h] [--out DIR] [--fresh] [--workers N] [--engine LOOP] FILE.toml"
 
 
 @pytest.mark.parametrize(("n", "text"), [(0, "0 runs"), (1, "1 run"), (2, "2 runs"), (40, "40 runs")])

@@ -150,7 +150,7 @@ def test_typed_start_values_and_records(fmu_dir: Path) -> None:
 
 # -- failures -------------------------------------------------------------------------------
 
-def test_step_error_carries_partial_result_instance_time_and_log(fmu_dir: Path) -> None:
+def test_step_error_carries_partial_result_instance_time_and_log(fmu_dir: Path, engine: str) -> None:
     with Simulator(probe(fmu_dir, mode=1, fail_time=0.0255)) as simulator:
         with pytest.raises(SimulationError, match=r"probe at t = 0\.026.*fmi2DoStep.*failing at t=0\.026") as info:
             simulator.run()
@@ -164,7 +164,7 @@ def test_step_error_carries_partial_result_instance_time_and_log(fmu_dir: Path) 
     assert recovered.complete and recovered["probe.count"][-1] == 100
 
 
-def test_log_reaches_its_simulator_after_another_one_closed(fmu_dir: Path) -> None:
+def test_log_reaches_its_simulator_after_another_one_closed(fmu_dir: Path, engine: str) -> None:
     # fmpy's logger proxy keeps one static logger per process: a Simulator's messages must not
     # go to (or crash in) the logger of another Simulator that is gone.
     with Simulator(probe(fmu_dir, mode=1, fail_time=0.0055, label="first")) as first:
@@ -180,7 +180,8 @@ def test_log_reaches_its_simulator_after_another_one_closed(fmu_dir: Path) -> No
     (0.0385, 40 * H, 5),  # NaN appears at t = 0.04, a grid point: that row is kept
     (0.0305, 32 * H, 4),  # NaN appears at t = 0.032, between grid points
 ])
-def test_nan_output_names_variable_and_time(fmu_dir: Path, fail_time: float, bad_time: float, rows: int) -> None:
+def test_nan_output_names_variable_and_time(fmu_dir: Path, fail_time: float, bad_time: float, rows: int,
+                                           engine: str) -> None:
     with pytest.raises(SimulationError, match=r"probe at t = .*non-finite value probe\.y = nan") as info:
         simulate(probe(fmu_dir, mode=2, fail_time=fail_time))
     error = info.value
@@ -189,7 +190,7 @@ def test_nan_output_names_variable_and_time(fmu_dir: Path, fail_time: float, bad
     assert math.isnan(error.result["probe.y"][-1]) == (rows == 5)
 
 
-def test_initialization_error_reports_t0_and_the_log_and_is_recovered(fmu_dir: Path) -> None:
+def test_initialization_error_reports_t0_and_the_log_and_is_recovered(fmu_dir: Path, engine: str) -> None:
     with Simulator(probe(fmu_dir)) as simulator:
         for _ in range(4):  # reset after a guarded exception (fmi2Error): no crash, no drift
             with pytest.raises(SimulationError, match=r"probe at t = 0\.0: fmi2ExitInitializationMode returned "
@@ -199,7 +200,7 @@ def test_initialization_error_reports_t0_and_the_log_and_is_recovered(fmu_dir: P
             assert simulator.run()["probe.count"][-1] == 100
 
 
-def test_nan_in_connected_output_is_caught_at_the_step(fmu_dir: Path) -> None:
+def test_nan_in_connected_output_is_caught_at_the_step(fmu_dir: Path, engine: str) -> None:
     system = System(
         (Component("probe", fmu_dir / "Probe.fmu", {"mode": 2, "fail_time": 0.0105}),
          Component("integ", fmu_dir / "Integrator.fmu")),
@@ -388,7 +389,7 @@ def test_cli_errors(tmp_path: Path, fmu_dir: Path, capsys: pytest.CaptureFixture
 
 
 def test_cli_failed_run_still_writes_the_partial_result(tmp_path: Path, fmu_dir: Path,
-                                                        capsys: pytest.CaptureFixture[str]) -> None:
+                                                        capsys: pytest.CaptureFixture[str], engine: str) -> None:
     path = tmp_path / "probe.toml"
     path.write_text(f"""
 [simulation]

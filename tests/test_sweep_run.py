@@ -196,14 +196,15 @@ REASONS = {
 }
 
 
-def test_faulty_runs_are_recorded_and_the_others_unchanged(work: Path) -> None:
+def test_faulty_runs_are_recorded_and_the_others_unchanged(work: Path, engine: str) -> None:
     (work / "faults.toml").write_text(faulty(MODES, extra="[executor]\nworkers = 2\ntimeout = 1.5"))
     (work / "clean.toml").write_text(faulty([0] * len(MODES), extra="[executor]\nworkers = 1"))
-    done = orchestrate("faults.toml", "--out", "faults", cwd=work, check=1)
+    faults, clean_out = f"faults-{engine}", f"clean-{engine}"
+    done = orchestrate("faults.toml", "--out", faults, cwd=work, check=1)
     assert "faulty: 9 runs, 5 ok, 4 failed" in done.stdout
     assert "failed runs: 1, 3, 5, 7 (reasons in the 'error' column of summary.csv)" in done.stderr
-    orchestrate("clean.toml", "--out", "clean", cwd=work)
-    table, clean = summary(work / "faults"), summary(work / "clean")
+    orchestrate("clean.toml", "--out", clean_out, cwd=work)
+    table, clean = summary(work / faults), summary(work / clean_out)
     for run, mode in enumerate(MODES):
         row = table.iloc[run]
         if mode:
@@ -214,7 +215,7 @@ def test_faulty_runs_are_recorded_and_the_others_unchanged(work: Path) -> None:
             # Same numbers as in a sweep without faults, although a fresh worker process may have run it.
             same = ["f.rate", *(c for c in table.columns if c.startswith("f.x."))]
             pd.testing.assert_series_equal(row[same], clean.iloc[run][same], check_exact=True, check_names=False)
-    partial = pd.read_parquet(work / "faults" / "runs" / "run-000003.parquet")  # NaN after the step from 0.05
+    partial = pd.read_parquet(work / faults / "runs" / "run-000003.parquet")  # NaN after the step from 0.05
     assert partial["time"].iloc[-1] == 0.05 and np.isfinite(partial["f.x"]).all()  # the rows before it are kept
 
 
@@ -301,8 +302,8 @@ def interrupt_and_resume(work: Path, out: str) -> None:
     assert f"({40 - finished} run{'' if 40 - finished == 1 else 's'} now" in done.stdout and records(work / out) == 40
 
 
-def test_ctrl_c_stops_the_sweep_at_once_and_keeps_every_finished_run(work: Path) -> None:
-    interrupt_and_resume(work, "ctrl-c")
+def test_ctrl_c_stops_the_sweep_at_once_and_keeps_every_finished_run(work: Path, engine: str) -> None:
+    interrupt_and_resume(work, f"ctrl-c-{engine}")
 
 
 @pytest.mark.benchmark
