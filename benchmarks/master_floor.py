@@ -24,8 +24,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +39,7 @@ from orchestrator.system.ssp import export_ssp
 
 __all__ = ["PlainLoop", "main"]
 
+GOAL = 3.0  # issue 26: the compiled loop within 3x of a plain C loop
 _HERE = Path(__file__).parent
 _TESTS = _HERE.parent / "tests" / "fmus"
 
@@ -161,6 +161,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = options(__doc__.splitlines()[0], argv, repeats=3)
     short, long = (0.5, 2.0) if args.quick else (2.0, 10.0)
     print(f"compiled loop: {kernel.describe('compiled')}")
+    summary = []
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
         library = _plain_library(folder)
@@ -195,6 +196,12 @@ def main(argv: Sequence[str] | None = None) -> None:
                         f"best of {args.repeats} rounds (CPU time)",
                         ("master", "us/step", "vs plain C loop"),
                         [(name, value, f"{value / floor:.2f}x") for name, value in per_step.items()])
+            summary.append((base.name, per_step))
+    print(f"\nratio compiled loop / plain C loop (goal <= {GOAL:g}x), compiled / Python loop, libcosim / Python loop:")
+    for name, per_step in summary:
+        compiled, python = per_step["orchestrate, compiled loop"], per_step["orchestrate, Python loop"]
+        print(f"  {name}: {compiled / per_step['plain C loop']:.2f}x, {compiled / python:.2f}x, "
+              f"{per_step['libcosim (Jacobi)'] / python:.2f}x")
 
 
 if __name__ == "__main__":

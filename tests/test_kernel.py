@@ -134,6 +134,20 @@ def test_an_unknown_engine_is_refused(fmu_dir: Path, monkeypatch: pytest.MonkeyP
         assert simulator.engine == "python"
 
 
+def test_without_a_system_compiler_zig_builds_the_kernel(fmu_dir: Path, tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setattr(kernel.shutil, "which", lambda name: None)
+    monkeypatch.setenv("ORCHESTRATE_CACHE", str(tmp_path))
+    kernel._library.cache_clear()
+    try:
+        assert "zig cc (the ziglang package)" in kernel.describe("compiled")
+        (python, _), (compiled, _) = both(probes(fmu_dir, "gauss-seidel", u=0.25, j=2))
+    finally:
+        kernel._library.cache_clear()  # the other tests' kernel again
+    assert_identical(python, compiled)
+
+
 _BUILD = """
 import sys
 from orchestrator.engine import kernel
