@@ -4,8 +4,9 @@ The hand loop does per step, per FMU in the Gauss-Seidel order: set the connecte
 doStep, get the connected outputs, and checks the statuses; nothing else (no recording, no
 NaN check). Two spellings of it: fmpy's high-level ``setReal/doStep/getReal`` (what a user
 writes first) and the raw ctypes functions with preallocated arrays (the floor). The engine
-runs twice: recording every output (its default) and recording only the connected outputs
-(what the hand loop reads). Target of issue 9: engine / floor <= 1.15.
+runs twice on its Python loop: recording every output (its default) and recording only the
+connected outputs (what the hand loop reads), and once on its compiled loop (issue 26),
+recording every output. Target of issue 9, for the Python loop: engine / floor <= 1.15.
 
     python benchmarks/engine_overhead.py [--quick] [--repeats N]
 """
@@ -18,6 +19,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from common import LOOPS, Instance, closed_loop, interleaved, options, print_table, ratio
+from orchestrator.engine import kernel
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.model import System
 
@@ -113,7 +115,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     for loop in LOOPS:
         system = closed_loop(loop, stop)
         connected = [c.source for c in system.connections]
-        full, lean = Simulator(system), Simulator(system, record=connected)
+        full, lean = Simulator(system, engine="python"), Simulator(system, record=connected, engine="python")
+        compiled = Simulator(system, engine="compiled" if kernel.choose("auto") == "compiled" else "python")
         fmpy_loop, raw_loop = HandLoop(system, raw=False), HandLoop(system, raw=True)
         try:
             final = full.run().final()
@@ -125,11 +128,12 @@ def main(argv: Sequence[str] | None = None) -> None:
             timings = interleaved({
                 "engine, record every output": full.run,
                 "engine, record the connected outputs": lean.run,
+                f"engine, {compiled.engine} loop, record every output": compiled.run,
                 "hand loop, fmpy setReal/doStep/getReal": fmpy_loop.run,
                 "hand loop, raw ctypes (floor)": raw_loop.run,
             }, args.repeats)
         finally:
-            for closable in (full, lean, fmpy_loop, raw_loop):
+            for closable in (full, lean, compiled, fmpy_loop, raw_loop):
                 closable.close()
         floor = timings["hand loop, raw ctypes (floor)"].best
         steps = system.settings.n_steps
@@ -139,10 +143,12 @@ def main(argv: Sequence[str] | None = None) -> None:
                     [(name, t.best, t.median, t.best / steps * 1e6, ratio(t.best, floor))
                      for name, t in timings.items()])
         summary.append((loop, ratio(timings["engine, record every output"].best, floor),
-                        ratio(timings["engine, record the connected outputs"].best, floor)))
-    print(f"\nratio engine / hand loop (raw ctypes), target <= {TARGET:g}x:")
-    for loop, everything, connected in summary:
-        print(f"  {loop}: {everything} recording every output, {connected} recording the connected outputs")
+                        ratio(timings["engine, record the connected outputs"].best, floor),
+                        ratio(timings[f"engine, {compiled.engine} loop, record every output"].best, floor)))
+    print(f"\nratio engine / hand loop (raw ctypes), target <= {TARGET:g}x for the Python loop:")
+    for loop, everything, connected, kernel_loop in summary:
+        print(f"  {loop}: {everything} recording every output, {connected} recording the connected outputs; "
+              f"{compiled.engine} loop {kernel_loop} recording every output")
 
 
 if __name__ == "__main__":

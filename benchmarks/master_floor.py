@@ -4,9 +4,12 @@ Per step cost = (time of a long run - time of a short run) / (difference in step
 instantiation, initialization and the first calls drop out, as in issue 26's table. Every
 variant runs the same FMUs (FMI 2.0, h = 1 ms):
 
-- trivial pair: the Gain and Integrator test FMUs (tests/fmus, pythonfmu; the native trivial
-  pair of the native-FMU issue is not built yet), x' = -k x;
-- cart-pendulum LQR: the built-in ``cart_pendulum_lqr`` (pythonfmu, the cheapest law).
+- trivial pair: the Gain and Integrator test FMUs (tests/fmus, pythonfmu; a native trivial
+  pair is not built yet), x' = -k x;
+- cart-pendulum LQR: the built-in ``cart_pendulum_lqr`` (pythonfmu, the cheapest law);
+- native cart-pendulum NSTSMC and LQR: the native twins of the designed cart-pendulum
+  (``orchestrate build --native`` puts them in fmus/dist/native/; left out, with a note, where
+  they are not built).
 
 Variants: ``plain C loop`` (benchmarks/plain_loop.c: set, doStep, get per FMU, nothing
 recorded), ``orchestrate, Python loop`` and ``orchestrate, compiled loop`` (the Simulator,
@@ -30,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from common import Instance, interleaved, options, print_table
-from fmus.build import build_script
+from fmus.build import DIST, build_script
 from orchestrator.engine import kernel
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.loader import load_system
@@ -156,6 +159,19 @@ def trivial_pair(folder: Path) -> System:
                   MasterSettings(stop_time=1.0, step_size=1e-3, output_interval=1e-2), "trivial_pair")
 
 
+def native_pairs() -> list[System]:
+    """The native cart-pendulum loops, if built (fmus/dist/native/), named ``native_<system>``."""
+    systems = []
+    for name in ("cart_pendulum_nstsmc", "cart_pendulum_lqr"):
+        path = DIST / "native" / f"{name}.toml"
+        if path.exists():
+            system = load_system(path)
+            systems.append(System(system.components, system.connections, system.settings, f"native_{name}"))
+        else:
+            print(f"(no {path}: run orchestrate build --native to time the native pairs too)")
+    return systems
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Time every variant on every pair at two run lengths; print us per step and ratios to the plain C loop."""
     args = options(__doc__.splitlines()[0], argv, repeats=3)
@@ -165,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
         library = _plain_library(folder)
-        for base in (trivial_pair(folder), load_system("cart_pendulum_lqr")):
+        for base in (trivial_pair(folder), load_system("cart_pendulum_lqr"), *native_pairs()):
             runs = {stop: base.with_settings(stop_time=stop) for stop in (short, long)}
             steps = {stop: system.settings.n_steps for stop, system in runs.items()}
             closables, variants = [], {}

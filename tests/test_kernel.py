@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.build import build_script, ensure_built
+from fmus.build import DIST, build_script, ensure_built
 from orchestrator import Component, Connection, MasterSettings, SimulationError, Simulator, System, builtin_systems
 from orchestrator.engine import kernel
 from orchestrator.errors import ConfigError
@@ -78,6 +78,21 @@ def test_every_builtin_system_gives_the_same_numbers(name: str, coupling: str) -
     system = load_system(name).with_settings(stop_time=STOP, coupling=coupling)
     (python, python_again), (compiled, compiled_again) = both(system)
     assert python.complete and len(python.time) > 1
+    assert_identical(python, compiled)
+    assert_identical(python_again, compiled_again)
+
+
+NATIVE = ("cart_pendulum_nstsmc", "cart_pendulum_lqr")  # the native twins' systems (orchestrate build --native)
+
+
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("name", NATIVE)
+def test_the_native_twins_give_the_same_numbers(name: str, coupling: str) -> None:
+    path = DIST / "native" / f"{name}.toml"
+    if not path.exists():
+        pytest.skip(f"no {path}: orchestrate build --native builds the native twins")
+    system = load_system(path).with_settings(stop_time=1.0, coupling=coupling)
+    (python, python_again), (compiled, compiled_again) = both(system)
     assert_identical(python, compiled)
     assert_identical(python_again, compiled_again)
 
