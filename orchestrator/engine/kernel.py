@@ -15,8 +15,8 @@ hash of both (:func:`cache_folder`), written under a temporary name and renamed,
 parallel workers building at once never load a half-written library. ctypes, not cffi,
 loads it: the kernel takes plain structs and cffi would add a build dependency for nothing.
 
-Why not libcosim or fmpy's container FMU as the inner loop: here libcosim took ~32 us/step,
-3x the Python loop, and the container couples by Jacobi only (docs/benchmarks.md).
+Why not libcosim or fmpy's container FMU as the inner loop: libcosim took 1.6x-6.5x the
+Python loop's time per step here, and the container couples by Jacobi only (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ ENGINES = ("auto", "python", "compiled")
 ENGINE_VARIABLE = "ORCHESTRATE_ENGINE"
 """The environment variable that sets the default choice (``--engine`` sets it for its workers)."""
 _SOURCE = Path(__file__).with_name("kernel.c")
-_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-ffp-contract=off", "-shared", "-fPIC")
+_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-ffp-contract=off", "-shared",
+          *(() if sys.platform == "win32" else ("-fPIC",)))  # clang refuses -fPIC for Windows targets
 _CHUNK_SECONDS = 0.05  # a chunk of steps between two returns to Python: Ctrl-C acts within it
 _FIRST_CHUNK = 64  # steps of the first chunk; chunks double while they take less than _CHUNK_SECONDS
 _MAX_CHUNK = 1 << 20

@@ -48,8 +48,9 @@ compiled loop (:mod:`.kernel`), a small C function that calls the FMUs' C functi
 and returns to Python only every few thousand steps (for Ctrl-C), at a failure and at the
 end. ``engine`` chooses: ``"python"``, ``"compiled"``, or ``"auto"`` (compiled when a C
 compiler builds the kernel here). Why not libcosim or fmpy's container FMU as the inner loop:
-libcosim took ~32 us/step where this loop took 4-12 and the compiled one takes about 1, and
-the container couples by Jacobi only (docs/benchmarks.md, "The master loop's floor").
+libcosim took 1.6x-6.5x the Python loop's time per step here (13.5-148 us against 7.7-42.5;
+the compiled loop 0.24-28), and the container couples by Jacobi only (docs/benchmarks.md,
+"The master loop's floor").
 
 Length: one class, because its step loops, the ctypes arrays they unpack and the lifetime of
 the FMU instances and their extracted files must change together; the layout (what goes
