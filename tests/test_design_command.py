@@ -71,8 +71,9 @@ def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones
     theirs = load_system("cart_pendulum_nstsmc").with_settings(stop_time=CART_STOP, output_interval=STEP)
     with Simulator(ours, record) as designed, Simulator(theirs, record) as hand_written:
         a = designed.run(starts)  # the designed NSTSMC has no [gains.rbf]: the nominal model
-        b = hand_written.run({**starts, "controller.rbf_on": False})
-        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, "controller.rbf_on": False})
+        paper = {"controller.rbf_on": False, "controller.ref_target": 1}  # the designed law's y*: not shaped
+        b = hand_written.run({**starts, **paper})
+        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, **paper})
     worst = relative_differences(a, b, record)
     floor = relative_differences(nudged, b, ["controller.F"])["controller.F"]
     print(f"{case}: designed vs hand-written, max difference / peak: "
@@ -174,7 +175,8 @@ def test_a_refused_description_exits_2_with_one_message_and_writes_nothing(capsy
 def test_a_file_where_the_folder_should_be_exits_2(capsys, tmp_path):
     (tmp_path / "taken").write_text("")
     status, out, err = design(capsys, EXAMPLES / "gantry_crane.toml", tmp_path / "taken")
-    assert status == 2 and "--out" in err and "expected a folder for the design, received a file" in err
+    assert status == 2 and f"--out {tmp_path / 'taken'} is a file; expected a folder (remove the file or give --out " \
+                           f"DIR)" in err, err
 
 
 def test_the_sweep_and_tune_files_check_against_the_designed_fmus(cart_design, tmp_path):
