@@ -4,7 +4,7 @@
     orchestrate design PLANT.toml [--out DIR]  the paper's design for a plant description: FMUs, systems,
                                           a sweep and a tune file in DIR, then a check run (docs/designer.md)
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
-    orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md)
+    orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md); --junit FILE.xml: its [checks] (docs/ci.md)
     orchestrate tune FILE [options]       tune parameters by differential evolution (docs/tuning.md)
     orchestrate report DIR [--signal S]   plots and report.html of a finished sweep
     orchestrate export DIR [--mat]        MATLAB .mat files of a sweep's runs and summary
@@ -15,7 +15,9 @@ Exit status: 0 on success; 1 when a run fails (SimulationError: the partial resu
 written to ``--out``), for a sweep when some runs failed (each is recorded with its
 reason), or when results could not be written (OutputError: what was written is kept); 2
 for an invalid system, sweep file, name, value, output location or usage (ConfigError),
-with nothing run and nothing written (``design``: a refused plant description, too); 130 for any
+with nothing run and nothing written (``design``: a refused plant description, too); 3 when a
+sweep's or tuning's ``[checks]`` failed and every run finished (the results are kept:
+docs/ci.md); 130 for any
 command interrupted by Ctrl-C (SIGINT), 143 for one ended by SIGTERM, each with one line and no
 temporary file left behind (a sweep or tuning keeps its finished runs: run it again to finish
 it). A tuning exits 0 when it found a feasible candidate, 1 when none was. A first argument
@@ -29,15 +31,17 @@ import argparse
 import contextlib
 import functools
 import logging
+import math
 import os
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+import tomllib
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib.metadata import version
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fmus import build
 
@@ -50,6 +54,11 @@ from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
 from .system.model import System
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .study.checks import Checks
 
 __all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
@@ -70,9 +79,11 @@ def _parser() -> argparse.ArgumentParser:
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     build_command.set_defaults(handler=_build)
 
-    design = commands.add_parser("design", help="derive the paper's design for a plant description file, build "
-                                                "its FMUs, and check that the default gains stabilise it")
-    design.add_argument("description", metavar="PLANT.toml", help="the plant description (docs/designer.md)")
+    design = commands.add_parser("design", help="derive the paper's design for a plant description file (or a "
+                                                "shipped example's name), build its FMUs, and check that its gains "
+                                                "stabilise it")
+    design.add_argument("description", metavar="PLANT.toml",
+                        help="the plant description (docs/designer.md), or a shipped example's name (gantry_crane)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
     design.set_defaults(handler=_design)
 
@@ -140,6 +151,8 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
                         help="delete the folder's earlier results and start over (default: resume)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes (default: the file's [executor] workers, else every core)")
+    parser.add_argument("--junit", metavar="FILE.xml",
+                        help="write a JUnit XML report: one test case per run and check (docs/ci.md)")
     _engine_option(parser)
 
 
@@ -180,7 +193,7 @@ def _check_design(made, window: float) -> int:
             result = simulator.run()
         except SimulationError as exc:
             print(f"check: {made.systems['nstsmc']} from {start} failed: {exc}\n"
-                  f"the default gains do not stabilise {made.name}; tune them: {tune}")
+                  f"{made.gains} do not stabilise {made.name}; tune them: {tune}")
             return 0
     tail = result.time >= result.time[-1] - window
     y_error = float(max(abs(result[made.tracking][tail])))
@@ -190,8 +203,8 @@ def _check_design(made, window: float) -> int:
     print(f"check: {made.systems['nstsmc']} for {result.time[-1]:g} s from {start}: over the last "
           f"{window:g} s max |y - y*| = {y_error:.3g} {y_unit} (band {band_y:.3g}), "
           f"max |{made.unactuated} - {made.z_target:g}| = {z_error:.3g} {z_unit} (band {band_z:.3g})")
-    print(f"the default gains stabilise {made.name}" if settled
-          else f"the default gains do not stabilise {made.name}; tune them: {tune}")
+    print(f"{made.gains} stabilise {made.name}" if settled
+          else f"{made.gains} do not stabilise {made.name}; tune them: {tune}")
     return 0
 
 
@@ -225,7 +238,7 @@ def _run(args: argparse.Namespace) -> int:
     given = {"stop_time": args.stop_time, "step_size": args.step_size, "output_interval": args.output_interval}
     if args.out is not None:
         check_file_target(args.out, "--out", "result.csv")  # before the run: a bad path must not cost it
-    system = load_system(args.system, {key: value for key, value in given.items() if value is not None})
+    system = _load_run_system(args.system, {key: value for key, value in given.items() if value is not None})
     if args.out is not None:
         check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
@@ -243,6 +256,28 @@ def _run(args: argparse.Namespace) -> int:
         result.to_csv(args.out)
     print(_summary(system.name, result, time.perf_counter() - start, simulator.engine))
     return 0
+
+
+def _load_run_system(source: str, settings: dict[str, float]):
+    """The system of ``orchestrate run``; a --step-size that the file's output_interval does not fit is blamed."""
+    try:
+        return load_system(source, settings)
+    except ConfigError:
+        if "step_size" not in settings or "output_interval" in settings:
+            raise
+        error = sys.exc_info()[1]
+    try:
+        own = load_system(source, {k: v for k, v in settings.items() if k != "step_size"})
+    except ConfigError:
+        raise error from None
+    h, dt = settings["step_size"], own.settings.output_interval
+    if dt is None or abs(dt / h - round(dt / h)) <= 1e-9 * (dt / h):
+        raise error
+    fits = h * math.ceil(dt / h)
+    raise ConfigError(f"--step-size {h:g}: the system's output_interval = {dt:g} s is not a whole number of steps "
+                      f"({dt / h:.6g}); pass --output-interval too (a multiple of the step, e.g. --output-interval "
+                      f"{fits:.6g}), or choose a step that divides {dt:g} s (e.g. --step-size "
+                      f"{dt / math.ceil(dt / h):.6g})") from None
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -268,6 +303,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
     plan = read_sweep(args.sweep, args.out).plan
+    reference = _before_checks(plan.spec.path, plan.spec.checks, args.junit,
+                               {f"run {run.id}": run.values for run in plan.runs})
     with _kept(plan.out, "finish the sweep"):
         outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
     print(f"{plan.spec.name}: {counted(outcome.total, 'run')}, {outcome.ok} ok, {outcome.failed} failed "
@@ -276,8 +313,40 @@ def _sweep(args: argparse.Namespace) -> int:
         failed = outcome.summary.loc[outcome.summary["status"] == "failed", "run"].tolist()
         shown = ", ".join(map(str, failed[:20])) + (", ..." if len(failed) > 20 else "")
         print(f"orchestrate: failed runs: {shown} (reasons in the 'error' column of summary.csv)", file=sys.stderr)
-        return 1
-    return 0
+    return _after_checks(plan.spec.checks, plan.spec.name, outcome.out, reference, args.junit, bool(outcome.failed))
+
+
+def _before_checks(path: Path, checks: Checks, junit: str | None,
+                   runs: Mapping[str, Mapping[str, object]]) -> pd.DataFrame | None:
+    """Check --junit's target and read the reference folder of ``[checks]``, before any run."""
+    from .results.checks import read_reference
+
+    if junit:
+        check_file_target(Path(junit), "--junit", "checks.xml")
+    try:
+        return read_reference(checks, runs)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFrame | None, junit: str | None,
+                  failed: bool) -> int:
+    """Evaluate ``[checks]`` on the finished folder, print the table, write --junit; the exit status."""
+    from .results.checks import check_folder, folder_rows, write_junit
+    from .study.checks import CHECK_FAILED, finished, format_table
+
+    results = check_folder(checks, folder, reference) if checks else []
+    if results:
+        print(format_table(results))
+    if junit:
+        print(f"JUnit report: {write_junit(Path(junit), name, finished(folder_rows(folder)) + results, folder)}")
+    if failed:
+        return FAILED
+    if not all(result.passed for result in results):
+        print(f"orchestrate: {sum(not r.passed for r in results)} check results failed (exit status {CHECK_FAILED}); "
+              f"the results are kept in {folder}", file=sys.stderr)
+        return CHECK_FAILED
+    return DONE
 
 
 def _tune(args: argparse.Namespace) -> int:
@@ -285,6 +354,9 @@ def _tune(args: argparse.Namespace) -> int:
     from .run.tune import run_tune
 
     plan = read_tune(args.file, args.out).plan
+    checks = plan.spec.sweep.checks
+    reference = _before_checks(plan.spec.sweep.path, checks, args.junit,
+                               {f"scenario tune-{j}": scenario.values for j, scenario in enumerate(plan.scenarios)})
     with _kept(plan.out, "resume the tuning"):
         outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
     best, default = outcome.best, outcome.default
@@ -299,8 +371,7 @@ def _tune(args: argparse.Namespace) -> int:
     print(f"results in {outcome.out}")
     if not best.score.feasible:
         print(f"orchestrate: no feasible candidate: {best.score.reason}", file=sys.stderr)
-        return 1
-    return 0
+    return _after_checks(checks, plan.spec.sweep.name, outcome.out, reference, args.junit, not best.score.feasible)
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
@@ -316,10 +387,26 @@ def _export_fmu(args: argparse.Namespace) -> int:
     from .system.container import export_fmu
 
     check_file_target(args.out, "OUT.fmu", "system.fmu")
+    _refuse_study_file(args.system)
     system = load_system(args.system)
     check_distinct([args.out], _inputs(args.system, system), "OUT.fmu")
     print(export_fmu(system, args.out))
     return 0
+
+
+def _refuse_study_file(source: str) -> None:
+    """export-fmu takes one system: a sweep or tune file gets the command that takes it."""
+    path = Path(source)
+    if path.suffix != ".toml" or not path.is_file():
+        return
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return  # load_system gives the precise message
+    if "components" not in data and any(key in data for key in ("sweep", "tune", "metrics", "system", "name")):
+        also = "" if "tune" in data else f", or export the sweep's runs with orchestrate export-ssp {source} OUT.ssp"
+        raise ConfigError(f"{source} is a {'tune' if 'tune' in data else 'sweep'} file; export-fmu takes one system "
+                          f"(a built-in name, a system file or an .ssp): give its system file{also}")
 
 
 class Terminated(KeyboardInterrupt):

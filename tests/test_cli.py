@@ -21,7 +21,8 @@ def test_sweep_usage_names_the_file_once(capsys: pytest.CaptureFixture) -> None:
     with pytest.raises(SystemExit):
         main(["sweeps/cart_pendulum_paper.toml", "--help"])
     usage = " ".join(capsys.readouterr().out.split("\n\n")[0].split())  # argparse wraps it at 80 columns
-    assert usage == "usage: orchestrate [-h] [--out DIR] [--fresh] [--workers N] [--engine LOOP] FILE.toml"
+    assert usage == ("usage: orchestrate [-h] [--out DIR] [--fresh] [--workers N] [--junit FILE.xml] "
+                     "[--engine LOOP] FILE.toml")
 
 
 @pytest.mark.parametrize(("n", "text"), [(0, "0 runs"), (1, "1 run"), (2, "2 runs"), (40, "40 runs")])
