@@ -180,10 +180,11 @@ def test_parallel_first_builds_share_one_cached_kernel(tmp_path: Path) -> None:
     assert len([p for p in (tmp_path / "kernel").iterdir()]) == 1  # no temporary left behind
 
 
-def test_ctrl_c_interrupts_a_compiled_run_within_a_second_and_the_next_run_completes() -> None:
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_ctrl_c_interrupts_a_run_within_a_second_and_the_next_run_completes(engine: str) -> None:
     # 30 s of the LQR loop take over a second here on either loop: the signal comes mid-run.
     system = load_system("cart_pendulum_lqr").with_settings(stop_time=30.0)
-    with Simulator(system, engine="compiled") as simulator:
+    with Simulator(system, engine=engine) as simulator:
         sent = []
 
         def interrupt() -> None:
@@ -193,7 +194,7 @@ def test_ctrl_c_interrupts_a_compiled_run_within_a_second_and_the_next_run_compl
 
         thread = threading.Thread(target=interrupt)
         thread.start()
-        with pytest.raises(KeyboardInterrupt):  # not the FMU's fatal error: the kernel held the signal
+        with pytest.raises(KeyboardInterrupt):  # not the FMU's fatal error: the loop held the signal
             simulator.run()
         latency = time.perf_counter() - sent[0]
         thread.join()

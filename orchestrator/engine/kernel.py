@@ -45,7 +45,7 @@ from ..system.model import MasterSettings
 from .binding import Binding
 from .layout import KIND_ORDER, Layout
 
-__all__ = ["ENGINES", "ENGINE_VARIABLE", "Stop", "CompiledLoop", "choose", "cache_folder", "describe"]
+__all__ = ["ENGINES", "ENGINE_VARIABLE", "Stop", "CompiledLoop", "choose", "cache_folder", "describe", "held_signals"]
 
 ENGINES = ("auto", "python", "compiled")
 """The loop choices: the compiled loop when it builds here (auto), or one of the two."""
@@ -239,28 +239,36 @@ def choose(engine: str | None) -> str:
     return "compiled"
 
 
-@contextlib.contextmanager
-def _interrupts_between_chunks() -> Iterator[list[int]]:
-    """Hold a SIGINT until the kernel returns, then deliver it to the handler there was before.
+_HELD = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM") if hasattr(signal, name))
 
-    In the kernel, the only Python that runs is an FMU's (pythonfmu): a KeyboardInterrupt
-    raised there would become the FMU's fatal error. So Python's handler only notes the
-    signal meanwhile, the loop stops after the chunk, and the previous handler (the default
-    raises KeyboardInterrupt) gets it then, within one chunk. An ignored or non-Python
-    handler, or a thread that is not the main one (which cannot set handlers), is left as is.
+
+@contextlib.contextmanager
+def held_signals() -> Iterator[list[int]]:
+    """Hold SIGINT and SIGTERM while a loop runs, then deliver them to the handlers there were before.
+
+    Raised inside a pythonfmu FMU's Python (most of a step's Python, all of it in the
+    kernel), a KeyboardInterrupt would become the FMU's fatal error and the run a failed one.
+    So Python's handlers only note the signals meanwhile (the list yielded), the loops stop at
+    their next check (a chunk of the kernel, a step of the Python loop), and the previous
+    handlers (the default SIGINT one raises KeyboardInterrupt) get them on leaving. An ignored or
+    non-Python handler, or a thread that is not the main one (which cannot set handlers), is
+    left as is.
     """
-    previous = signal.getsignal(signal.SIGINT)
-    if threading.current_thread() is not threading.main_thread() or not callable(previous):
-        yield []
-        return
     caught: list[int] = []
-    signal.signal(signal.SIGINT, lambda signum, _frame: caught.append(signum))
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    previous = {number: signal.getsignal(number) for number in _HELD}
+    held = [number for number, handler in previous.items() if callable(handler)]
+    for number in held:
+        signal.signal(number, lambda signum, _frame: caught.append(signum))
     try:
         yield caught
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if caught:
-        previous(signal.SIGINT, sys._getframe())
+    finally:  # also after a failure: the interrupt is what the caller asked for
+        for number in held:
+            signal.signal(number, previous[number])
+        for number in dict.fromkeys(caught):
+            previous[number](number, sys._getframe())
 
 
 def _array(ctype: type, values: Sequence[int]) -> ctypes.Array:
@@ -326,28 +334,27 @@ class CompiledLoop:
         self._keep.append(ops)
         return ops, names
 
-    def run(self, records: Mapping[str, np.ndarray], begin: int, end: int) -> Stop | None:
+    def run(self, records: Mapping[str, np.ndarray], begin: int, end: int, interrupted: list[int]) -> Stop | None:
         """Take the steps ``begin`` .. ``end - 1``, recording grid rows into ``records``; None, or where it stopped.
 
-        Returns to Python between chunks of about :data:`_CHUNK_SECONDS`, where a Ctrl-C
-        held meanwhile raises KeyboardInterrupt (the next run resets every instance).
+        Returns to Python between chunks of about :data:`_CHUNK_SECONDS`, and stops there
+        once ``interrupted`` (:func:`held_signals`) is not empty.
         """
         plan, stop, run = self._plan, self._stop, self._run
         for i, kind in enumerate(KIND_ORDER):
             plan.records[i] = records[kind].ctypes.data
         pointer_plan, pointer_stop = ctypes.byref(plan), ctypes.byref(stop)
         k = begin
-        with _interrupts_between_chunks() as interrupted:
-            while k < end and not interrupted:
-                chunk = min(self._chunk, end - k)
-                started = time.perf_counter()
-                reason = run(pointer_plan, k, k + chunk, pointer_stop)
-                if reason != _DONE:
-                    if reason == _NONFINITE:
-                        return Stop(stop.k, None, None, 0)
-                    instance, functions, step = self._names[stop.component]
-                    return Stop(stop.k, instance, step if stop.op < 0 else functions[stop.op], stop.status)
-                k += chunk
-                if time.perf_counter() - started < _CHUNK_SECONDS and self._chunk < _MAX_CHUNK:
-                    self._chunk *= 2
+        while k < end and not interrupted:
+            chunk = min(self._chunk, end - k)
+            started = time.perf_counter()
+            reason = run(pointer_plan, k, k + chunk, pointer_stop)
+            if reason != _DONE:
+                if reason == _NONFINITE:
+                    return Stop(stop.k, None, None, 0)
+                instance, functions, step = self._names[stop.component]
+                return Stop(stop.k, instance, step if stop.op < 0 else functions[stop.op], stop.status)
+            k += chunk
+            if time.perf_counter() - started < _CHUNK_SECONDS and self._chunk < _MAX_CHUNK:
+                self._chunk *= 2
         return None

@@ -350,12 +350,13 @@ class Simulator:
         targets = tuple((self._values[kind], idx, records[kind]) for kind, idx in self._record_plan if len(idx))
         try:
             self._initialize(starts, targets)
-            if self._compiled is not None:
-                self._loop_compiled(targets, records)
-            elif settings.coupling == "jacobi":
-                self._loop_jacobi(targets)
-            else:
-                self._loop_gauss_seidel(targets)
+            with kernel.held_signals() as interrupted:
+                if self._compiled is not None:
+                    self._loop_compiled(targets, records, interrupted)
+                elif settings.coupling == "jacobi":
+                    self._loop_jacobi(targets, interrupted)
+                else:
+                    self._loop_gauss_seidel(targets, interrupted)
             self._terminate(rows)
         except _Failure as failure:
             result = self._result(time, records, failure.rows, complete=False)
@@ -407,7 +408,7 @@ class Simulator:
         for values, idx, out in targets:
             np.take(values, idx, out=out[0])
 
-    def _loop_gauss_seidel(self, targets: tuple) -> None:
+    def _loop_gauss_seidel(self, targets: tuple, interrupted: list[int]) -> None:
         settings = self.system.settings
         t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
         step_function = self._step_function
@@ -417,6 +418,8 @@ class Simulator:
             first = (row - 1) * every
             last = first + every - 1
             for k in range(first, last + 1):
+                if interrupted:  # a held Ctrl-C: raised on leaving held_signals, outside the FMUs
+                    return
                 t = t0 + k * h
                 for instance, do_step, component, writes, reads in grid if k == last else inside:
                     if writes:
@@ -431,7 +434,7 @@ class Simulator:
             for values, idx, out in targets:
                 take(values, idx, out=out[row])
 
-    def _loop_jacobi(self, targets: tuple) -> None:
+    def _loop_jacobi(self, targets: tuple, interrupted: list[int]) -> None:
         settings = self.system.settings
         t0, h, every, of_call = settings.start_time, settings.step_size, settings.output_every, _Failure.of_call
         step_function = self._step_function
@@ -442,6 +445,8 @@ class Simulator:
             first = (row - 1) * every
             last = first + every - 1
             for k in range(first, last + 1):
+                if interrupted:
+                    return
                 t = t0 + k * h
                 for instance, component, writes in set_all:
                     set_inputs(instance, component, writes, t, row)
@@ -456,12 +461,12 @@ class Simulator:
             for values, idx, out in targets:
                 take(values, idx, out=out[row])
 
-    def _loop_compiled(self, targets: tuple, records: dict[str, np.ndarray]) -> None:
+    def _loop_compiled(self, targets: tuple, records: dict[str, np.ndarray], interrupted: list[int]) -> None:
         """Both couplings in the kernel; its stops become the same failures as the Python loops'."""
         settings = self.system.settings
         t0, h, every = settings.start_time, settings.step_size, settings.output_every
         k, end = 0, (settings.n_outputs - 1) * every
-        while (stop := self._compiled.run(records, k, end)) is not None:
+        while (stop := self._compiled.run(records, k, end, interrupted)) is not None:
             if stop.function is not None:
                 raise _Failure.of_call(stop.function, stop.status, stop.instance, t0 + stop.k * h, stop.k // every + 1)
             self._check_finite(stop.k + 1, targets)  # raises: the kernel stops at a non-finite value only
