@@ -32,6 +32,7 @@ import contextlib
 import functools
 import logging
 import math
+import os
 import signal
 import sys
 import threading
@@ -45,6 +46,7 @@ from typing import TYPE_CHECKING, Any
 from fmus import build
 
 from .engine.result import Result, SimulationError
+from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
@@ -106,6 +108,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record", action="append", metavar="NAME",
                      help="record INSTANCE.VAR, INSTANCE.* or * (repeatable; default: every output)")
     run.add_argument("--out", metavar="FILE.csv", help="write the recorded signals as CSV")
+    _engine_option(run)
     run.set_defaults(handler=_run)
 
     tune = commands.add_parser("tune", help="tune parameters by differential evolution (a file with [tune])")
@@ -145,6 +148,12 @@ def _sweep_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _engine_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--engine", choices=ENGINES, metavar="LOOP",
+                        help="the master loop: python, compiled (the C kernel), or auto (default: compiled where "
+                             "a C compiler builds it, else python)")
+
+
 def _session_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
     parser.add_argument("--fresh", action="store_true",
@@ -153,6 +162,7 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
                         help="worker processes (default: the file's [executor] workers, else every core)")
     parser.add_argument("--junit", metavar="FILE.xml",
                         help="write a JUnit XML report: one test case per run and check (docs/ci.md)")
+    _engine_option(parser)
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -252,9 +262,9 @@ def _format(value: float | int | bool) -> str:
     return str(value) if isinstance(value, int) else f"{value:.6g}"
 
 
-def _summary(name: str, result: Result, seconds: float) -> str:
+def _summary(name: str, result: Result, seconds: float, engine: str) -> str:
     values = " ".join(f"{signal}={_format(value)}" for signal, value in result.final().items())
-    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s; {values}"
+    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s ({engine} loop); {values}"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -277,7 +287,7 @@ def _run(args: argparse.Namespace) -> int:
             raise
     if args.out is not None:
         result.to_csv(args.out)
-    print(_summary(system.name, result, time.perf_counter() - start))
+    print(_summary(system.name, result, time.perf_counter() - start, simulator.engine))
     return 0
 
 
@@ -566,7 +576,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         namespace.handler = _sweep
     else:
         namespace = _parser().parse_args(args)
-    return _reported(namespace.handler)(namespace)
+    engine = os.environ.get(ENGINE_VARIABLE)
+    if getattr(namespace, "engine", None):  # the environment carries it to the worker processes
+        os.environ[ENGINE_VARIABLE] = namespace.engine
+    try:
+        return _reported(namespace.handler)(namespace)
+    finally:
+        if engine is None:
+            os.environ.pop(ENGINE_VARIABLE, None)
+        else:
+            os.environ[ENGINE_VARIABLE] = engine
 
 
 if __name__ == "__main__":
