@@ -32,6 +32,7 @@ import contextlib
 import functools
 import logging
 import math
+import os
 import signal
 import sys
 import threading
@@ -45,9 +46,10 @@ from typing import TYPE_CHECKING, Any
 from fmus import build
 
 from .engine.result import Result, SimulationError
+from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
-from .paths import check_distinct, check_file_target, check_folder_target
+from .paths import check_distinct, check_file_target, check_folder_target, output_path
 from .study.metrics import tracking_metrics
 from .system.builtin import builtin_systems
 from .system.check import models_of
@@ -106,6 +108,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record", action="append", metavar="NAME",
                      help="record INSTANCE.VAR, INSTANCE.* or * (repeatable; default: every output)")
     run.add_argument("--out", metavar="FILE.csv", help="write the recorded signals as CSV")
+    _engine_option(run)
     run.set_defaults(handler=_run)
 
     tune = commands.add_parser("tune", help="tune parameters by differential evolution (a file with [tune])")
@@ -145,6 +148,12 @@ def _sweep_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _engine_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--engine", choices=ENGINES, metavar="LOOP",
+                        help="the master loop: python, compiled (the C kernel), or auto (default: compiled where "
+                             "a C compiler builds it, else python)")
+
+
 def _session_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
     parser.add_argument("--fresh", action="store_true",
@@ -153,6 +162,7 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
                         help="worker processes (default: the file's [executor] workers, else every core)")
     parser.add_argument("--junit", metavar="FILE.xml",
                         help="write a JUnit XML report: one test case per run and check (docs/ci.md)")
+    _engine_option(parser)
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -252,9 +262,9 @@ def _format(value: float | int | bool) -> str:
     return str(value) if isinstance(value, int) else f"{value:.6g}"
 
 
-def _summary(name: str, result: Result, seconds: float) -> str:
+def _summary(name: str, result: Result, seconds: float, engine: str) -> str:
     values = " ".join(f"{signal}={_format(value)}" for signal, value in result.final().items())
-    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s; {values}"
+    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s ({engine} loop); {values}"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -277,7 +287,7 @@ def _run(args: argparse.Namespace) -> int:
             raise
     if args.out is not None:
         result.to_csv(args.out)
-    print(_summary(system.name, result, time.perf_counter() - start))
+    print(_summary(system.name, result, time.perf_counter() - start, simulator.engine))
     return 0
 
 
@@ -325,7 +335,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
-    plan = read_sweep(args.sweep, args.out).plan
+    plan = read_sweep(args.sweep, None if args.out is None else output_path(args.out, "--out")).plan
     reference = _before_checks(plan.spec.path, plan.spec.checks, args.junit,
                                {f"run {run.id}": run.values for run in plan.runs})
     with _kept(plan.out, "finish the sweep"):
@@ -344,8 +354,8 @@ def _before_checks(path: Path, checks: Checks, junit: str | None,
     """Check --junit's target and read the reference folder of ``[checks]``, before any run."""
     from .results.checks import read_reference
 
-    if junit:
-        check_file_target(Path(junit), "--junit", "checks.xml")
+    if junit is not None:
+        check_file_target(junit, "--junit", "checks.xml")
     try:
         return read_reference(checks, runs)
     except ConfigError as exc:
@@ -361,7 +371,7 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
     results = check_folder(checks, folder, reference) if checks else []
     if results:
         print(format_table(results))
-    if junit:
+    if junit is not None:
         print(f"JUnit report: {write_junit(Path(junit), name, finished(folder_rows(folder)) + results, folder)}")
     if failed:
         return FAILED
@@ -376,7 +386,7 @@ def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
     from .run.tune import run_tune
 
-    plan = read_tune(args.file, args.out).plan
+    plan = read_tune(args.file, None if args.out is None else output_path(args.out, "--out")).plan
     checks = plan.spec.sweep.checks
     reference = _before_checks(plan.spec.sweep.path, checks, args.junit,
                                {f"scenario tune-{j}": scenario.values for j, scenario in enumerate(plan.scenarios)})
@@ -436,13 +446,16 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt, so that every cleanup runs alike."""
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise Terminated
-
-
+_RECEIVED: list[int] = []
+"""The interrupts the running command received: one that library code swallowed still ends it as interrupted."""
 _LOST: list[KeyboardInterrupt] = []
 """An interrupt that landed in a finaliser (``__del__``), where Python prints it and goes on, until it is raised again."""
 _AGAIN = 0.05  # [s] after the finaliser, the lost interrupt is raised again (from SIGALRM) where the command runs
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    _RECEIVED.append(signum)
+    raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
 
 def _lost(unraisable: Any) -> None:
@@ -459,22 +472,33 @@ def _raise_lost(signum: int, frame: object) -> None:
 
 
 @contextlib.contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    """Within: SIGTERM raises :class:`Terminated`, and no interrupt is lost in a finaliser (the main thread only;
-    elsewhere signals cannot be set)."""
+def _interruptible() -> Iterator[None]:
+    """Within: Ctrl-C raises KeyboardInterrupt and SIGTERM :class:`Terminated`, and no interrupt is lost: one that
+    landed in a finaliser is raised again, one that library code swallowed is raised when the command ends.
+
+    The main thread only (elsewhere signals cannot be set); an ignored SIGINT (a shell's background job) stays
+    ignored.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _terminate), signal.signal(signal.SIGALRM, _raise_lost)
+    watched = [signal.SIGTERM] + ([signal.SIGINT] if signal.getsignal(signal.SIGINT) is signal.default_int_handler
+                                  else [])
+    previous = {signum: signal.signal(signum, _interrupt) for signum in watched}
+    previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _raise_lost)
     hook, sys.unraisablehook = sys.unraisablehook, _lost
+    _RECEIVED.clear()
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGTERM, previous[0])
-        signal.signal(signal.SIGALRM, previous[1])
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         sys.unraisablehook = hook
         _LOST.clear()
+        received, _RECEIVED[:] = list(_RECEIVED), []
+    if received:  # the command ended although it was interrupted: what it did is done, but it was asked to stop
+        raise Terminated if signal.SIGTERM in received else KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -502,7 +526,7 @@ def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argpars
     @functools.wraps(handler)
     def run(args: argparse.Namespace) -> int:
         try:
-            with _sigterm_raises():
+            with _interruptible():
                 return handler(args)
         except KeyboardInterrupt as exc:
             terminated = isinstance(exc, Terminated)
@@ -552,7 +576,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         namespace.handler = _sweep
     else:
         namespace = _parser().parse_args(args)
-    return _reported(namespace.handler)(namespace)
+    engine = os.environ.get(ENGINE_VARIABLE)
+    if getattr(namespace, "engine", None):  # the environment carries it to the worker processes
+        os.environ[ENGINE_VARIABLE] = namespace.engine
+    try:
+        return _reported(namespace.handler)(namespace)
+    finally:
+        if engine is None:
+            os.environ.pop(ENGINE_VARIABLE, None)
+        else:
+            os.environ[ENGINE_VARIABLE] = engine
 
 
 if __name__ == "__main__":
