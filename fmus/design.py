@@ -33,6 +33,7 @@ output, a parameter, a file) are the ones the others use.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 from types import ModuleType
@@ -110,6 +111,11 @@ class _Plant:
             (c.name, fmi_unit(c.unit), c.description),
             (c.rate, regular_form.per_second(fmi_unit(c.unit)), f"rate of {c.name}: {c.description}"))]
         self.source = Path(plant.source).name if plant.source else "a description"
+
+    @cached_property
+    def laws(self) -> ModuleType:
+        """The generated laws module (its declarations: what the Python FMUs and the native twins both read)."""
+        return _laws(law_module(self.der), self.snake)
 
 
 def _bands(p: _Plant) -> tuple[float, float]:
@@ -348,7 +354,7 @@ def native_texts(p: _Plant, folder: str) -> dict[str, str]:
     Their FMU paths are relative and the FMUs keep their names, so the texts are the pythonfmu
     folder's; only the commands in their comments name the native folder.
     """
-    tables = regular_form.tables(_laws(law_module(p.der), p.snake))
+    tables = regular_form.tables(p.laws)
     return {**{f"{p.snake}_{kind}.toml": _system(p, kind) for kind in ("nstsmc", "smc", "lqr")},
             "sweep.toml": _sweep(p, f"{folder}/native"), "tune.toml": _tune(p, f"{folder}/native", tables)}
 

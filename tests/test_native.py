@@ -230,17 +230,22 @@ def _initialise(f, variables, **values):
     f.exitInitializationMode()
 
 
-BAD = {  # FMU, parameter, value -> what the Python FMU logs (fmus/validation.py, controllers/errors.py)
-    ("CartPendulum", "M", -1.0): "parameter M: expected a value in (0, inf), received -1.0",
-    ("CartPendulum", "friction_cart", math.nan): "parameter friction_cart: expected a value in [0, inf), received nan",
+BAD = {  # FMU, parameter, value -> what the Python FMU logs (controllers.parameters.check_value, fmus/validation.py)
+    ("CartPendulum", "M", -1.0): "M must be > 0, received -1.0",
+    ("CartPendulum", "friction_cart", math.nan): "friction_cart must be >= 0, received nan",
     ("CartPendulum", "theta0", math.inf): "parameter theta0: expected a value in (-inf, inf), received inf",
+    ("CartPendulum", "max_substep", 0.0): "parameter max_substep: expected a value in (0, inf), received 0.0",
+    ("CartPendulumNSTSMC", "sample_period", -1e-3): "sample_period must be >= 0 and finite (0: every step), "
+                                                    "received -0.001",
     ("CartPendulumNSTSMC", "alpha1", -1.0): "alpha1 must be > 0, received -1.0",
     ("CartPendulumNSTSMC", "eta2", 1.5): "eta2 must be in (0, 1), received 1.5",
-    ("CartPendulumNSTSMC", "m_nom", -0.23): "parameter m: expected a value in (0, inf), received -0.23",
-    ("CartPendulumNSTSMC", "F_max", math.nan): "u_max must be >= 0 (0: no saturation), received nan",
+    ("CartPendulumNSTSMC", "m_nom", -0.23): "m_nom must be > 0, received -0.23",
+    ("CartPendulumNSTSMC", "F_max", math.nan): "F_max must be >= 0, received nan",
+    ("CartPendulumNSTSMC", "ref_shape", 3): "ref_shape must be in [0, 2], received 3",
+    ("CartPendulumNSTSMC", "rbf_g_low", 1.5): "rbf_g_low must be in (0, 1], received 1.5",
     ("CartPendulumSMC", "k", 0.0): "k must be > 0, received 0.0",
-    ("CartPendulumLQR", "r_F", -2.0): "LQR weights: expected 4 weights q >= 0 and r > 0, received "
-                                      "q = [10.0, 1.0, 100.0, 1.0], r = -2.0",
+    ("CartPendulumLQR", "q_v", -1.0): "q_v must be >= 0, received -1.0",
+    ("CartPendulumLQR", "r_F", -2.0): "r_F must be > 0, received -2.0",
 }
 
 

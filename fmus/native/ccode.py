@@ -20,8 +20,10 @@ from typing import Any, Sequence
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
+from controllers import regular_form
 from controllers.design.codegen import _trig_basis, plant_accelerations
 from controllers.design.derivation import P1, P2, PSI, R, Derivation
+from controllers.parameters import ANY as FINITE, NON_NEGATIVE, POSITIVE, Interval
 
 __all__ = ["model_source", "ROLES"]
 
@@ -40,8 +42,6 @@ ROLES = (
 )
 """enum ns_role of fmus/native/runtime/ns_runtime.h, in its order (tests/test_native.py reads both)."""
 
-_FIXED = ("alpha", "beta", "mu", "eta", "rho", "eps")
-_FIXED_CHECKS = ("> 0", "> 0", "> 1", "in (0, 1)", "in (0, 1)", "in (1, 2)")
 _KIND = {None: "NS_PLANT", "nstsmc": "NS_NSTSMC", "smc": "NS_SMC", "lqr": "NS_LQR"}
 _TYPES = {"Real": "NS_REAL", "Integer": "NS_INTEGER", "Boolean": "NS_BOOLEAN"}
 _CAUSALITY = {"parameter": "NS_PARAMETER", "input": "NS_INPUT", "output": "NS_OUTPUT"}
@@ -116,27 +116,43 @@ _CHAIN = {"_psi": "c->psi", "_y": "c->y", "_xi": "c->xi", "_dxi": "c->dxi", "_p1
           "_p2dd": "c->p2[2]", "_dups1": "c->dups1"}
 
 
-def _straight_line(outputs: list[tuple[str, sp.Expr]], names: _Names) -> tuple[list[str], set[str]]:
-    """cse over ``outputs`` (name, expression; a later one may use an earlier one's name): C lines, names used."""
+def _straight_line(outputs: list[tuple[str, sp.Expr]], names: _Names,
+                   wanted: set[str] | None = None) -> tuple[list[str], set[str]]:
+    """One cse over ``outputs`` (name, expression; a later one may use an earlier one's name), as
+    controllers/design/codegen.py's ``_function`` makes it for one Python function: C lines, C names used.
+
+    The same expressions through the same cse in the same order, so that C and Python compute
+    alike, operation for operation. ``wanted``: only the lines these outputs need (None: all).
+    """
     exprs = [_trig_basis(sp.sympify(e)) for _, e in outputs]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_x"), optimizations="basic")
     nodes = [(t.name, e) for t, e in temps] + [(n, e) for (n, _), e in zip(outputs, reduced)]
     defined = {n for n, _ in nodes}
     done: set[str] = set()
-    lines: list[str] = []
-    used: set[str] = set()
+    order: list[tuple[str, sp.Expr]] = []
     pending = list(nodes)
     while pending:  # topological order, keeping cse's where it is one
         for i, (name, e) in enumerate(pending):
-            needs = {s.name for s in e.free_symbols}
-            if all(n in done or n not in defined for n in needs):
-                used |= names.used(needs - defined)
-                lines.append(f"    const double {name} = {_c(e)};")
+            if all(s.name in done or s.name not in defined for s in e.free_symbols):
                 done.add(name)
-                pending.pop(i)
+                order.append(pending.pop(i))
                 break
         else:
             raise AssertionError(f"cyclic definitions among {[n for n, _ in pending]}")
+    keep = set(defined) if wanted is None else set()
+    stack = [] if wanted is None else list(wanted)
+    exprs_by_name = dict(order)
+    while stack:
+        n = stack.pop()
+        if n in exprs_by_name and n not in keep:
+            keep.add(n)
+            stack += [s.name for s in exprs_by_name[n].free_symbols]
+    lines: list[str] = []
+    used: set[str] = set()
+    for name, e in order:
+        if name in keep:
+            used |= names.used({s.name for s in e.free_symbols} - defined)
+            lines.append(f"    const double {name} = {_c(e)};")
     return lines, used
 
 
@@ -155,177 +171,92 @@ def _plant_functions(der: Derivation, names: _Names) -> list[str]:
             "static void rhs(const double *p, const double *x, double u, double *dx)", "{", *body, "}", ""]
 
 
-def _psi(der: Derivation, names: _Names) -> tuple[list[str], list[str], list[tuple[str, sp.Expr]]]:
-    """(functions before the stages, lines that compute _psi in stage 1, or the output that does)."""
-    if der.psi.closed is not None:
-        return [], [], [("_psi", der.psi.closed)]
+def _unused(body: list[str], used: set[str], names: _Names, args: str = "pxr") -> list[str]:
+    """``body`` with ``(void)arg;`` for each pointer argument it never reads (warning-free under -Wextra)."""
+    tables = {"p": names.params.values(), "x": names.states.values(), "r": names.refs.values()}
+    idle = [f"    (void){a};" for a in args if a not in used and not any(n in used for n, _ in tables[a])]
+    return idle + body
+
+
+def _psi(der: Derivation, names: _Names) -> list[str]:
+    """``psi(p, q_n)``: codegen.py's ``psi``, the closed form or the quadrature of its ``psi_rate``, each its own cse."""
     qn_name = names.states[der.plant.coordinates[-1].symbol][0]
-    temps, (rate,) = sp.cse([der.ratio], symbols=sp.numbered_symbols("_x"))  # as codegen.py's _psi_rate
-    lines = [f"    const double {t.name} = {_c(e)};" for t, e in temps] + [f"    return {_c(rate)};"]
-    used = names.used({x.name for e in [*(e for _, e in temps), rate] for x in e.free_symbols})
-    fn = ["/* psi_1'(q_n) = G_1 / G_n */", f"static double psi_rate(const double *p, double {qn_name})", "{",
-          *names.unpack(used - {qn_name}), *lines, "}", ""]
-    call = [f"    const double _psi = ns_gauss_legendre(psi_rate, p, {_number(der.plant.equilibrium[-1])}, {qn_name}, "
-            f"{der.psi.panels});  /* |error| <= {der.psi.error_bound:.3g} */"]
-    return fn, call, []
-
-
-def _ordered(outputs: list[tuple[str, sp.Expr]], names: _Names,
-             levels: dict[str, int]) -> list[tuple[str, sp.Expr, int]]:
-    """cse over every output at once, as controllers/design/codegen.py's _straight_line: (name, expr, level).
-
-    A line's level is the highest of the levels of what it uses (``levels``: the symbols each
-    stage's runtime call provides); the same cse as the Python law, so both compute alike.
-    """
-    exprs = [_trig_basis(sp.sympify(e)) for _, e in outputs]
-    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_x"), optimizations="basic")
-    nodes = [(t.name, e) for t, e in temps] + [(n, e) for (n, _), e in zip(outputs, reduced)]
-    defined = {n for n, _ in nodes}
-    level = dict(levels)
-    order: list[tuple[str, sp.Expr, int]] = []
-    pending = list(nodes)
-    while pending:
-        for i, (name, e) in enumerate(pending):
-            needs = {x.name for x in e.free_symbols}
-            if all(n in level or n not in defined for n in needs):
-                level[name] = max((level.get(n, 0) for n in needs), default=0)
-                order.append((name, e, level[name]))
-                pending.pop(i)
-                break
-        else:
-            raise AssertionError(f"cyclic definitions among {[n for n, _ in pending]}")
-    return order
+    if der.psi.closed is not None:
+        lines, used = _straight_line([("_psi", der.psi.closed)], names)
+        body = names.unpack(used - {qn_name}) + lines + ["    return _psi;"]
+        return ["/* psi_1(q_n), closed form, psi_1(q_n*) = 0 */", f"static double psi(const double *p, double {qn_name})",
+                "{", *_unused(body, used, names, "p"), "}", ""]
+    lines, used = _straight_line([("_rate", der.ratio)], names)
+    body = names.unpack(used - {qn_name}) + lines + ["    return _rate;"]
+    return ["/* psi_1'(q_n) = G_1 / G_n */", f"static double psi_rate(const double *p, double {qn_name})", "{",
+            *_unused(body, used | {qn_name}, names, "p"), "}", "",
+            f"/* psi_1(q_n): {der.psi.panels} panels of Gauss-Legendre from q_n*; |error| <= {der.psi.error_bound:.3g} */",
+            f"static double psi(const double *p, double {qn_name})", "{",
+            f"    return ns_gauss_legendre(psi_rate, p, {_number(der.plant.equilibrium[-1])}, {qn_name}, {der.psi.panels});",
+            "}", ""]
 
 
 def _sliding_functions(der: Derivation, names: _Names) -> list[str]:
+    """psi and the three stages, each one cse over its outputs as the Python laws module's (codegen.py law_module)."""
     s = der.sliding
-    helper, psi_call, psi_out = _psi(der, names)
-    outputs = psi_out + [("_y", s.y), ("_xi", s.xi), ("_dxi", s.dxi), ("_varpi", s.varpi), ("_ups1", s.ups1),
-                         ("_dups1", s.lam1), ("_e", s.e), ("_ups2", s.ups2), ("_a", s.A), ("_b", s.b), ("_d", s.d),
-                         ("_fbar_n", der.fbarn), ("_gbar_n", der.gbarn)]
-    levels = {x.name: 2 for x in P1} | {x.name: 3 for x in P2} | ({} if psi_out else {PSI.name: 1})
-    order = _ordered(outputs, names, levels)
-    outputs_named = {n for n, _ in outputs}
-    by_name = {n: (e, lv) for n, e, lv in order}
-    stored = {"_psi": 1, "_y": 1, "_xi": 1, "_dxi": 1, "_varpi": 2, "_ups1": 2}  # kept in ns_chain by stage
-    out = list(helper)
-    for k in (1, 2, 3):
-        lo = 0 if k == 1 else k
-        wanted = {n for n, _, lv in order if lo <= lv <= k and n in outputs_named}
-        if k == 1 and not psi_out:
-            wanted.discard("_psi")
-        # the earlier levels' temporaries a line needs are computed again (the stored values are read)
-        needed, stack = set(), list(wanted)
-        while stack:
-            n = stack.pop()
-            if n in needed or n not in by_name:
-                continue
-            if n not in wanted and n in stored and stored[n] < k:
-                continue
-            needed.add(n)
-            stack += [x.name for x in by_name[n][0].free_symbols]
-        lines, used = [], set()
-        for n, e, lv in order:
-            if n in needed:
-                used |= names.used({x.name for x in e.free_symbols})
-                lines.append(f"    const double {n} = {_c(e)};")
-        if k == 1 and psi_call:
-            used.add(names.states[der.plant.coordinates[-1].symbol][0])
-            used.add("p")
-        chain = tuple(n for n in _CHAIN if n not in needed and not (k == 1 and n == "_psi" and psi_call))
-        body = names.unpack(used, chain if k > 1 else ())
-        body += (psi_call if k == 1 else []) + lines
-        body += [f"    c->{n[1:]} = {n};" for n, _, lv in order if n in wanted and n.lstrip("_") in _FIELDS]
-        if k == 1 and psi_call:
-            body.append("    c->psi = _psi;")
-        for arg, table in (("p", names.params.values()), ("x", names.states.values()), ("r", names.refs.values())):
-            if not any(n in used for n, _ in table) and not (arg == "p" and "p" in used):
-                body.insert(0, f"    (void){arg};")
+    qn_name = names.states[der.plant.coordinates[-1].symbol][0]
+    stages = (
+        ((), [("_y", s.y), ("_xi", s.xi), ("_dxi", s.dxi)]),
+        (("_dxi", "_p1", "_p1d", "_p1dd"), [("_varpi", s.varpi), ("_ups1", s.ups1)]),
+        (("_dxi", "_p1", "_p1d", "_p1dd", "_p2", "_p2d", "_p2dd"),
+         [("_dups1", s.lam1), ("_e", s.e), ("_ups2", s.ups2), ("_a", s.A), ("_b", s.b), ("_d", s.d),
+          ("_fbar_n", der.fbarn), ("_gbar_n", der.gbarn)]),
+    )
+    out = _psi(der, names)
+    for k, (chain, outputs) in enumerate(stages, start=1):
+        lines, used = _straight_line(outputs, names)
+        if k == 1:  # SlidingLaw.step: psi = laws.psi(state[2], params), then stage1(state, r, params, psi)
+            used |= {qn_name, "p"}
+            lines = ["    const double _psi = psi(p, " + qn_name + ");", *lines, "    c->psi = _psi;"]
+        body = names.unpack(used, chain) + lines + [f"    c->{n[1:]} = {n};" for n, _ in outputs]
         out += [f"/* stage {k} of the chain (4)-(19) */",
-                f"static void stage{k}(const double *p, const double *x, const double *r, ns_chain *c)", "{", *body,
-                "}", ""]
-    out += _lqr_functions(der, names)
-    return out
-
-
-_FIELDS = {"psi", "y", "xi", "dxi", "varpi", "ups1", "dups1", "e", "ups2", "a", "b", "d", "fbar_n", "gbar_n"}
+                f"static void stage{k}(const double *p, const double *x, const double *r, ns_chain *c)", "{",
+                *_unused(body, used, names), "}", ""]
+    return out + _lqr_functions(der, names)
 
 
 def _lqr_functions(der: Derivation, names: _Names) -> list[str]:
+    """A, B and U* from one cse, as codegen.py's ``linearisation``; each C function keeps the lines it needs."""
     outs = [(f"_a{i}{j}", der.A[i, j]) for i in range(4) for j in range(4)] + [(f"_b{i}", der.B[i, 0]) for i in range(4)]
-    lines, used = _straight_line(outs, names)
+    outs.append(("_u_eq", der.u_eq))
+    ab = {n for n, _ in outs[:-1]}
+    lines, used = _straight_line(outs, names, ab)
     stores = [f"    a[{4 * i + j}] = _a{i}{j};" for i in range(4) for j in range(4)] + [f"    b[{i}] = _b{i};" for i in range(4)]
-    body = names.unpack(used) + lines + stores
-    if not any(n in used for n, _ in names.params.values()):
-        body.insert(0, "    (void)p;")
-    u_lines, u_used = _straight_line([("_u_eq", der.u_eq)], names)
-    u_body = names.unpack(u_used) + u_lines + ["    return _u_eq;"]
-    if not any(n in u_used for n, _ in names.params.values()):
-        u_body.insert(0, "    (void)p;")
+    u_lines, u_used = _straight_line(outs, names, {"_u_eq"})
     return ["/* A, B of (3) at the equilibrium (the LQR's linearisation) */",
-            "static void linearisation(const double *p, double *a, double *b)", "{", *body, "}", "",
-            "/* the input that holds the equilibrium */", "static double u_eq(const double *p)", "{", *u_body, "}", ""]
+            "static void linearisation(const double *p, double *a, double *b)", "{",
+            *_unused(names.unpack(used) + lines + stores, used, names, "p"), "}", "",
+            "/* the input that holds the equilibrium */", "static double u_eq(const double *p)", "{",
+            *_unused(names.unpack(u_used) + u_lines + ["    return _u_eq;"], u_used, names, "p"), "}", ""]
 
 
-def _bounds(low: float | None, low_open: bool, high: float | None, high_open: bool) -> str:
-    return (f"{int(low is not None)}, {int(low_open)}, {int(high is not None)}, {int(high_open)}, "
-            f"{_number(low if low is not None else 0.0)}, {_number(high if high is not None else 0.0)}")
-
-
-def _interval(vr: int, label: str, low=None, low_open=True, high=None, high_open=True) -> str:
-    return f"    {{{vr}, NS_INTERVAL, {_string(label)}, \"\", {_bounds(low, low_open, high, high_open)}, 0, -1}},"
-
-
-def _require(vr: int, label: str, expected: str, low=None, low_open=True, high=None, high_open=True,
-             finite: bool = False, when: int = -1) -> str:
-    return (f"    {{{vr}, NS_REQUIRE, {_string(label)}, {_string(expected)}, {_bounds(low, low_open, high, high_open)}, "
-            f"{int(finite)}, {when}}},")
-
-
-def _description_bounds(x: Any) -> tuple:
-    low = x.greater_than if x.greater_than is not None else x.minimum
-    high = x.less_than if x.less_than is not None else x.maximum
-    return (None if low is None else float(low), x.greater_than is not None or low is None,
-            None if high is None else float(high), x.less_than is not None or high is None)
+def _row(vr: int, style: str, label: str, valid: Interval, expected: str | None = None) -> str:
+    """One ns_check: the value at ``vr`` must lie in ``valid`` (always finite, as Interval.__contains__)."""
+    low, high = valid.low, valid.high
+    bounds = (f"{int(math.isfinite(low))}, {int(valid.low_open)}, {int(math.isfinite(high))}, {int(valid.high_open)}, "
+              f"{_number(low if math.isfinite(low) else 0.0)}, {_number(high if math.isfinite(high) else 0.0)}")
+    words = valid.expected() if expected is None else expected
+    return f"    {{{vr}, {style}, {_string(label)}, {_string(words)}, {bounds}}},"
 
 
 def _checks(p: Any, kind: str | None, vr: dict[str, int]) -> list[str]:
-    """The checks in the order the Python FMU makes them (fmus/slave.py, the generated params.py and law.py)."""
-    plant = p.plant
-    if kind is None:
-        rows = [_interval(vr[x.name], x.name, *_description_bounds(x)) for x in plant.parameters]
-        rows += [_interval(vr[f"{name}0"], f"{name}0") for name, _, _ in p.states]
-        return rows + [_interval(vr["max_substep"], "max_substep", 0.0, True)]
-    rows = [_require(vr["sample_period"], "sample_period", ">= 0 and finite (0: every step)", 0.0, False, finite=True)]
-    rows += [_interval(vr[f"{x.name}_nom"], x.name, *_description_bounds(x)) for x in plant.parameters]
-    rows += [_require(vr["ref_shape"], "shape", "one of [0, 1, 2]", 0.0, False, 2.0, False),
-             _require(vr["ref_period"], "period", "> 0", 0.0, True)]
-    u_max = _require(vr[f"{p.u.name}_max"], "u_max", ">= 0 (0: no saturation)", 0.0, False)
-    if kind == "nstsmc":
-        on = vr["rbf_on"]
-        z, zd = p.z.name, p.z.rate
-        rows += [_require(vr[f"rbf_span_{z}"], "rbf span 0", "> 0", 0.0, True, when=on),
-                 _require(vr[f"rbf_span_{zd}"], "rbf span 1", "> 0", 0.0, True, when=on),
-                 _require(vr["rbf_nodes"], "rbf_nodes", ">= 1", 1.0, False, when=on),
-                 _require(vr["rbf_width"], "rbf_width", "> 0", 0.0, True, when=on),
-                 _require(vr["rbf_gamma_f"], "rbf_gamma_f", ">= 0", 0.0, False, when=on),
-                 _require(vr["rbf_gamma_g"], "rbf_gamma_g", ">= 0", 0.0, False, when=on),
-                 _require(vr["rbf_sigma"], "rbf_sigma", ">= 0", 0.0, False, when=on),
-                 _require(vr["rbf_w_max"], "rbf_w_max", "> 0", 0.0, True, when=on),
-                 _require(vr["rbf_g_low"], "rbf_g_low", "in (0, 1]", 0.0, True, 1.0, False, when=on),
-                 _require(vr["rbf_g_high"], "rbf_g_high", ">= 1", 1.0, False, when=on)]
-        limits = {"> 0": (0.0, True, None, True), "> 1": (1.0, True, None, True),
-                  "in (0, 1)": (0.0, True, 1.0, True), "in (1, 2)": (1.0, True, 2.0, True)}
-        for suffix in ("1", "2"):
-            rows += [_require(vr[f"{g}{suffix}"], f"{g}{suffix}", words, *limits[words])
-                     for g, words in zip(_FIXED, _FIXED_CHECKS)]
-        rows += [_require(vr[f"{g}_bar"], f"{g}_bar", words, *limits[words])
-                 for g, words in zip(_FIXED[:4], _FIXED_CHECKS[:4])]
-        return rows + [u_max]
-    if kind == "smc":
-        rows += [_require(vr[n], n, "> 0", 0.0, True) for n in ("lambda1", "lambda2", "k", "boundary")]
-        return rows + [_require(vr["q"], "q", ">= 0", 0.0, False), u_max]
-    return rows  # the LQR's weights: one message for all of them (ns_core.c)
+    """The checks in the order the Python FMU makes them, from the one declaration (the laws' ``PARAMETERS`` and
+    :func:`controllers.regular_form.tables`): fmus/slave.py PlantAdapter, fmus/controller_adapter.py and
+    controllers.parameters.resolve, which words a refusal as :func:`controllers.parameters.check_value`."""
+    laws = p.laws
+    if kind is None:  # PlantAdapter.initialize: the parameters' dataclass, the initial state, max_substep
+        rows = [_row(vr[name], "NS_REQUIRE", name, par.valid) for name, par in laws.PARAMETERS.items()]
+        rows += [_row(vr[f"{name}0"], "NS_INTERVAL", f"{name}0", FINITE) for name, _, _ in p.states]
+        return rows + [_row(vr["max_substep"], "NS_INTERVAL", "max_substep", POSITIVE)]
+    # ControllerAdapter.initialize's own check, then resolve's over the kind's table (Booleans unchecked)
+    rows = [_row(vr["sample_period"], "NS_REQUIRE", "sample_period", NON_NEGATIVE, ">= 0 and finite (0: every step)")]
+    return rows + [_row(vr[name], "NS_REQUIRE", name, par.valid)
+                   for name, par in regular_form.tables(laws)[kind].items() if not isinstance(par.default, bool)]
 
 
 def _roles(p: Any, kind: str | None, vr: dict[str, int]) -> dict[str, int]:
@@ -391,7 +322,7 @@ def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, 
         '#include "ns_runtime.h"', "", "#include <math.h>", "",
         *functions,
         f"static const ns_variable model_variables[{len(rows)}] = {{", *rows, "};", "",
-        f"static const ns_check model_checks[{max(1, len(checks))}] = {{", *(checks or ["    {0, 0, \"\", \"\", 0, 0, 0, 0, 0.0, 0.0, 0, -1},"]), "};", "",
+        f"static const ns_check model_checks[{max(1, len(checks))}] = {{", *(checks or ["    {0, 0, \"\", \"\", 0, 0, 0, 0, 0.0, 0.0},"]), "};", "",
         f"static const int model_state[{len(state_names)}] = {{{', '.join(str(vr[n]) for n in state_names)}}};",
         f"static const int model_initial[{len(state_names)}] = {{{', '.join(str(vr[f'{n}0']) if kind is None else '-1' for n in state_names)}}};",
         f"static const int model_param[{max(1, len(params))}] = {{{', '.join(map(str, params)) or '-1'}}};",

@@ -101,8 +101,7 @@ static void interval_text(const ns_check *c, char *out, size_t size)
 
 static int passes(const ns_check *c, double value)
 {
-    if (value != value) return 0;
-    if ((c->style == NS_INTERVAL || c->finite) && !isfinite(value)) return 0;
+    if (!isfinite(value)) return 0;  /* NaN and inf, as Interval.__contains__ */
     if (c->has_low && (c->low_open ? !(value > c->low) : !(value >= c->low))) return 0;
     if (c->has_high && (c->high_open ? !(value < c->high) : !(value <= c->high))) return 0;
     return 1;
@@ -114,7 +113,6 @@ static int run_checks(ns_instance *in)
     for (k = 0; k < in->m->n_checks; k++) {
         const ns_check *c = &in->m->checks[k];
         char value[48], range[80];
-        if (c->when >= 0 && in->s.v[c->when] == 0.0) continue;
         if (passes(c, in->s.v[c->vr])) continue;
         value_text(in, c->vr, value, sizeof value);
         if (c->style == NS_INTERVAL) {
@@ -526,19 +524,7 @@ static int controller_start(ns_instance *in)
     }
     if (m->kind == NS_LQR) {
         double q[NS_MAX_STATES], a[NS_MAX_STATES * NS_MAX_STATES], b[NS_MAX_STATES], r = V(in, NS_R_U);
-        int ok = 1;
-        for (i = 0; i < 4; i++) {
-            q[i] = in->s.v[m->role[NS_Q_W0 + i]];
-            ok = ok && q[i] >= 0.0;
-        }
-        if (!ok || !(r > 0.0)) {
-            char text[4][40], rt[40];
-            for (i = 0; i < 4; i++) ns_repr(q[i], text[i], sizeof text[i]);
-            ns_repr(r, rt, sizeof rt);
-            ns_logf(in, NS_ERROR, "%s: LQR weights: expected 4 weights q >= 0 and r > 0, received q = [%s, %s, %s, %s], "
-                    "r = %s", in->name, text[0], text[1], text[2], text[3], rt);
-            return NS_ERROR;
-        }
+        for (i = 0; i < 4; i++) q[i] = in->s.v[m->role[NS_Q_W0 + i]];  /* checked: run_checks */
         m->linearisation(in->s.p, a, b);
         if (!lqr_gain(a, b, q, r, m->n_states, in->s.gain)) {
             ns_logf(in, NS_ERROR, "%s: LQR: expected %d stable Hamiltonian eigenvalues (is (A, B) stabilisable and "

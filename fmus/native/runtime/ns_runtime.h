@@ -24,8 +24,9 @@ enum ns_kind { NS_PLANT, NS_NSTSMC, NS_SMC, NS_LQR };
 enum ns_status { NS_OK = 0, NS_WARNING = 1, NS_DISCARD = 2, NS_ERROR = 3, NS_FATAL = 4 };
 
 /* How a parameter check words its refusal, as the Python FMU does:
- * NS_INTERVAL  "parameter <label>: expected a value in <interval>, received <value>" (fmus/validation.py);
- * NS_REQUIRE   "<label> must be <expected>, received <value>" (controllers/errors.py require). */
+ * NS_INTERVAL  "parameter <label>: expected a value in <interval>, received <value>" (fmus/validation.py check);
+ * NS_REQUIRE   "<label> must be <expected>, received <value>" (controllers/parameters.py check_value).
+ * Both refuse NaN and inf; the rows come from the one declaration (fmus/native/ccode.py _checks). */
 enum ns_style { NS_INTERVAL, NS_REQUIRE };
 
 typedef struct {
@@ -42,8 +43,6 @@ typedef struct {
     const char *expected;
     int has_low, low_open, has_high, high_open;
     double low, high;
-    int finite;        /* NS_REQUIRE: refuse inf too (NS_INTERVAL always does) */
-    int when;          /* check only if the Boolean at this value reference is true; -1: always */
 } ns_check;
 
 typedef struct {
