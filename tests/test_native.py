@@ -31,7 +31,10 @@ from fmus.native.ccode import ROLES
 
 EXAMPLES = Path(designer.__file__).resolve().parents[1] / "controllers" / "design" / "examples"
 RUNTIME = Path(designer.__file__).resolve().parent / "native" / "runtime"
-AGREEMENT = 1e-9  # of each signal's peak over the run (issue 23)
+# of each signal's peak over the run (issue 23). Measured after the C stages took the Python laws' per-stage
+# cse and the build -fno-builtin-pow (fmus/native/build.py): every NSTSMC and SMC twin 0 (bit for bit, 10 s and
+# 40 s, gcc on linux64); the LQRs 1.7e-13 (cart) and 4.2e-15 (crane), their gains from two algorithms.
+AGREEMENT = 1e-9
 STOP = 10.0  # [s]
 
 
@@ -281,22 +284,34 @@ def test_bad_values_are_refused_as_the_python_fmu_refuses_them(designs, case, tm
     good.freeInstance()
 
 
-@pytest.mark.parametrize("value", [math.nan, math.inf, 1.3])
-def test_inputs_outside_the_domain_discard_the_step(designs, value, tmp_path):
-    twin = designs["cart_pendulum"].folder / "native" / "CartPendulumNSTSMC.fmu"
+def _refused_step(fmu: Path, instance: str, where: Path, **inputs: float) -> list[str]:
+    """The errors an initialised controller FMU logs for one step from ``inputs``; the step must be discarded."""
     log = _Log()
-    f, variables = _open(twin, "ctl", log, tmp_path)
+    f, variables = _open(fmu, instance, log, where)
     _initialise(f, variables)
-    _set(f, variables, theta=value)
+    _set(f, variables, **inputs)
     with pytest.raises(FMICallException, match=r"status 2 \(discard\)"):
         f.doStep(0.5, 1e-3)
-    domain = "[-1.2, 1.2]"
-    text = {1.3: "1.3", math.inf: "inf"}.get(value, "nan")
-    assert [m for _, s, m in log.messages if s == 3] == [
-        f"ctl: theta = {text} at t = 0.5 s is outside the controller's domain {domain}"]
-    _set(f, variables, theta=0.1)
+    _set(f, variables, **{name: 0.1 for name in inputs})
     f.doStep(0.5, 1e-3)  # the instance stays usable (raises unless fmi2OK)
     f.freeInstance()
+    return [m for _, s, m in log.messages if s == 3]
+
+
+DOMAIN = {  # input, value -> the range the message names: theta's declared [-1.2, 1.2]; omega has none (finite)
+    ("theta", math.nan): "[-1.2, 1.2]", ("theta", math.inf): "[-1.2, 1.2]", ("theta", 1.3): "[-1.2, 1.2]",
+    ("omega", -math.inf): "(-inf, inf)",
+}
+
+
+@pytest.mark.parametrize("case", DOMAIN, ids=[f"{n}={v}" for n, v in DOMAIN])
+def test_inputs_outside_the_domain_discard_the_step_as_the_python_fmu_does(designs, case, tmp_path):
+    """Both FMUs of the designed NSTSMC (fmus/designed_adapter.py: laws.DOMAIN) refuse the step with one message."""
+    name, value = case
+    d = designs["cart_pendulum"]
+    native = _refused_step(d.folder / "native" / "CartPendulumNSTSMC.fmu", "ctl", tmp_path / "c", **{name: value})
+    python = _refused_step(d.folder / "CartPendulumNSTSMC.fmu", "ctl", tmp_path / "py", **{name: value})
+    assert native == python == [f"ctl: {name} = {value!r} at t = 0.5 s is outside the controller's domain {DOMAIN[case]}"]
 
 
 def test_fmu_state_round_trips_bit_for_bit(designs, tmp_path):

@@ -42,7 +42,9 @@ PLATFORMS = {  # FMI 2 platform folder -> (zig target, library suffix)
     "win64": ("x86_64-windows-gnu", ".dll"),
     "darwin64": ("x86_64-macos", ".dylib"),
 }
-_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden")
+# -fno-builtin-pow: the compilers fold pow(x, 2) into x*x, while the Python FMU's x**2 calls libm pow, which
+# is not always correctly rounded; folded, the TORA NSTSMC twin drifted 4.4e-12 of the input's peak from t = 6.92 s.
+_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden", "-fno-builtin-pow")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
