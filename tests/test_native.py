@@ -434,3 +434,32 @@ def test_messages_print_floats_as_python_repr(tmp_path):
                if math.isfinite(v)]
     printed = subprocess.run([str(exe), *map(repr, values)], capture_output=True, text=True, check=True).stdout.split()
     assert printed == [repr(v) for v in values]
+
+
+@pytest.mark.parametrize("fmu_name", ["CartPendulum", "CartPendulumNSTSMC", "CartPendulumSMC", "CartPendulumLQR"])
+def test_every_declared_bound_is_the_twins_check(designs, fmu_name, tmp_path):
+    """One declaration: just outside each min/max of the model description, both FMUs refuse with one message."""
+    d = designs["cart_pendulum"]
+    twin, python = d.folder / "native" / f"{fmu_name}.fmu", d.folder / f"{fmu_name}.fmu"
+    md = read_model_description(str(python))
+    cases = []
+    for v in md.modelVariables:
+        if v.causality != "parameter" or v.type == "Boolean":
+            continue
+        for bound, outward in ((v.min, -math.inf), (v.max, math.inf)):
+            if bound is not None:
+                value = float(bound)
+                cases.append((v.name, int(value) + (1 if outward > 0 else -1) if v.type == "Integer"
+                              else math.nextafter(value, outward)))
+    assert len(cases) >= 4
+    for k, (name, value) in enumerate(cases):
+        messages = []
+        for fmu in (twin, python):
+            log = _Log()
+            f, variables = _open(fmu, "p", log, tmp_path / f"{k}-{fmu.parent.name}")
+            with pytest.raises(FMICallException, match=r"status 3 \(error\)"):
+                _initialise(f, variables, **{name: value})
+            f.freeInstance()
+            messages.append([m for _, s, m in log.messages if s == 3])
+        assert messages[0] == messages[1] and len(messages[0]) == 1, (name, value, messages)
+        assert name in messages[0][0] and repr(value) in messages[0][0]
