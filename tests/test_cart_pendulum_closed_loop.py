@@ -102,11 +102,11 @@ def test_converges_from_far_initial_states(nstsmc, x0, theta0):
 def test_bounded_settling_holds_to_200_m_and_fails_by_500_m(nstsmc):
     # docs/paper-reproduction.md (c): the fixed-time claim over the range tested. From 200 m the
     # default NSTSMC settles within the 10 s it levels off at (9.70 s measured, 138 kN); from
-    # 500 m the rod passes pi/2 and the plant's state leaves the floats within milliseconds.
+    # 500 m the rod passes pi/2 within milliseconds, where the controller's domain check stops the run.
     far = nstsmc.run({"plant.x0": 200.0, "plant.theta0": 0.0})
     assert settling_time(far) <= FIXED_TIME_BOUND
     assert peak_force(far) > 1e4  # bounded time, not force (138 kN at every step; this run samples F every 10 ms)
-    with pytest.raises(SimulationError, match=r"non-finite state at t = 0\.00\d s"):
+    with pytest.raises(SimulationError, match=r"controller: theta = \S+ at t = 0\.00\d s is outside the controller's domain"):
         nstsmc.run({"plant.x0": 500.0, "plant.theta0": 0.0})
 
 

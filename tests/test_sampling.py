@@ -17,6 +17,7 @@ from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.quadcopter import FlightReference
 from orchestrator.engine.simulator import Simulator
 from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
 from orchestrator.study.metrics import effort_metrics, tracking_metrics
 from orchestrator.system.loader import load_system
 from settling import settling_time
@@ -58,9 +59,9 @@ def test_a_sample_period_that_is_not_a_whole_number_of_steps_is_refused(cart):
     with pytest.raises(SimulationError, match=r"sample_period = 0\.0025 s is not a whole number of communication "
                                               r"steps h = 0\.001 s; expected a multiple of h"):
         cart("lqr", 0.0025)
-    with pytest.raises(SimulationError, match=r"sample_period must be >= 0 and finite \(0: every step\), "
-                                              r"received -0\.01"):
-        cart("lqr", -0.01)
+    with pytest.raises(ConfigError, match=r"controller\.sample_period \(Real\): expected a value in \[0\.0, inf\) "
+                                          r"\(its declared min and max\), received -0\.01"):
+        cart("lqr", -0.01)  # refused before the run, from the FMU's declared range
 
 
 # A diverging loop is stopped by the controller's domain check when theta leaves (-pi/2, pi/2).
