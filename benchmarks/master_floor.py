@@ -4,8 +4,10 @@ Per step cost = (time of a long run - time of a short run) / (difference in step
 instantiation, initialization and the first calls drop out, as in issue 26's table. Every
 variant runs the same FMUs (FMI 2.0, h = 1 ms):
 
-- trivial pair: the Gain and Integrator test FMUs (tests/fmus, pythonfmu; a native trivial
-  pair is not built yet), x' = -k x;
+- native trivial pair: a pass-through and an integrator built with the native runtime
+  (tests/fmus/native/: NativeGain y = -k u, NativeIntegrator x' = u; no model cost, so the
+  engine's floor shows), x' = -k x;
+- trivial pair: the same pair as pythonfmu test FMUs (tests/fmus/Gain.py, Integrator.py);
 - cart-pendulum LQR: the built-in ``cart_pendulum_lqr`` (pythonfmu, the cheapest law);
 - native cart-pendulum NSTSMC and LQR: the native twins of the designed cart-pendulum
   (``orchestrate build --native`` puts them in fmus/dist/native/; left out, with a note, where
@@ -34,6 +36,7 @@ import numpy as np
 
 from common import Instance, interleaved, options, print_table
 from fmus.build import DIST, build_script
+from fmus.native.build import build_model
 from orchestrator.engine import kernel
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.loader import load_system
@@ -149,14 +152,17 @@ def _libcosim(system: System, folder: Path, steps: Sequence[int], repeats: int) 
     return {int(n): float(s) for n, s in (line.split() for line in child.stdout.split("\n") if line)}
 
 
-def trivial_pair(folder: Path) -> System:
-    """Gain -> Integrator (pythonfmu test FMUs): x' = -k x."""
-    for name in ("Gain", "Integrator"):
-        build_script(_TESTS / f"{name}.py", folder)
-    return System((Component("gain", folder / "Gain.fmu", {"k": 2.0}),
-                   Component("integ", folder / "Integrator.fmu", {"x0": 1.0})),
+def trivial_pair(folder: Path, native: bool = False) -> System:
+    """Gain -> Integrator, x' = -k x: the pythonfmu test FMUs, or (``native``) their native-runtime twins."""
+    if native:
+        names = [build_model(_TESTS / "native" / f"Native{name}", folder).stem for name in ("Gain", "Integrator")]
+    else:
+        names = [build_script(_TESTS / f"{name}.py", folder).stem for name in ("Gain", "Integrator")]
+    return System((Component("gain", folder / f"{names[0]}.fmu", {"k": 2.0}),
+                   Component("integ", folder / f"{names[1]}.fmu", {"x0": 1.0})),
                   (Connection("integ.x", "gain.u"), Connection("gain.y", "integ.u")),
-                  MasterSettings(stop_time=1.0, step_size=1e-3, output_interval=1e-2), "trivial_pair")
+                  MasterSettings(stop_time=1.0, step_size=1e-3, output_interval=1e-2),
+                  "native_trivial_pair" if native else "trivial_pair")
 
 
 def native_pairs() -> list[System]:
@@ -181,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
         library = _plain_library(folder)
-        for base in (trivial_pair(folder), load_system("cart_pendulum_lqr"), *native_pairs()):
+        for base in (trivial_pair(folder, native=True), trivial_pair(folder), load_system("cart_pendulum_lqr"), *native_pairs()):
             runs = {stop: base.with_settings(stop_time=stop) for stop in (short, long)}
             steps = {stop: system.settings.n_steps for stop, system in runs.items()}
             closables, variants = [], {}

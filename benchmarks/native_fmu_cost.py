@@ -5,9 +5,11 @@ native twins included, no check run). The closed loop (NSTSMC + plant, Gauss-Sei
 regulation from (0.5 m, 0.3 rad)) runs two ways for each pair of FMUs:
 - in a C loop: tests/hosts/cosim_host.c, built with cc, timing its own loop (COSIM_HOST_TIMING);
   the pythonfmu pair gets the environment docs/fmu-hosts.md asks for (PYTHONHOME, numpy);
-- through the engine (orchestrate run's Simulator), wall time per step of ``run()``.
+- through the engine (orchestrate run's Simulator), wall time per step of ``run()``: the native
+  pair on the Python loop and on the compiled loop (``--engine``), the pythonfmu pair on ``auto``.
+  The orchestrate ratio is taken with the compiled loop, what ``auto`` picks for native FMUs.
 Best of ``--repeats`` rounds, interleaved; one run prints every figure and ratio. The engine's
-own share of a native step is (engine - C loop) / engine: what the FMUs do not account for.
+own share of a native step is (engine - C loop) / engine, for each loop: what the FMUs do not account for.
 
     python benchmarks/native_fmu_cost.py [--repeats N]
 """
@@ -66,10 +68,10 @@ def _c_loop(exe: Path, folder: Path, tmp: Path, steps: int, env: dict) -> float:
     return float(done.stdout.strip())
 
 
-def _engine(system: Path, steps: int) -> float:
-    """Seconds per closed-loop step of the engine's run()."""
+def _engine(system: Path, steps: int, engine: str = "auto") -> float:
+    """Seconds per closed-loop step of the engine's run() on ``engine`` (python, compiled, auto)."""
     loaded = load_system(str(system), {"stop_time": steps * STEP})
-    with Simulator(loaded, ["plant.x", "plant.theta", "controller.F"]) as simulator:
+    with Simulator(loaded, ["plant.x", "plant.theta", "controller.F"], engine=engine) as simulator:
         simulator.run()  # warm: instantiated, first call paid
         start = time.perf_counter()
         simulator.run()
@@ -88,21 +90,25 @@ def main(argv: list[str] | None = None) -> None:
         made = design(EXAMPLE, tmp / "cart")
         exe = _host(tmp)
         python_folder, native_folder = made.folder, made.folder / "native"
-        rounds: dict[str, list[float]] = {k: [] for k in ("c native", "c python", "engine native", "engine python")}
+        loops = {"engine native, Python loop": "python", "engine native, compiled loop": "compiled"}
+        rounds: dict[str, list[float]] = {k: [] for k in ("c native", "c python", *loops, "engine python")}
         for _ in range(args.repeats):
             rounds["c native"].append(_c_loop(exe, native_folder, tmp, 50_000, {}))
             rounds["c python"].append(_c_loop(exe, python_folder, tmp, 2_000, python_env))
-            rounds["engine native"].append(_engine(native_folder / "cart_pendulum_nstsmc.toml", 20_000))
+            for key, engine in loops.items():
+                rounds[key].append(_engine(native_folder / "cart_pendulum_nstsmc.toml", 20_000, engine))
             rounds["engine python"].append(_engine(python_folder / "cart_pendulum_nstsmc.toml", 2_000))
     best = {k: min(v) for k, v in rounds.items()}
     print(f"closed-loop step, cart-pendulum NSTSMC + plant (best of {args.repeats}, wall time):")
     for key, value in best.items():
-        print(f"  {key:14s} {value * 1e6:9.2f} us/step")
+        print(f"  {key:29s} {value * 1e6:9.2f} us/step")
     print(f"C loop:        native is {best['c python'] / best['c native']:.0f}x faster than pythonfmu")
-    print(f"orchestrate:   native is {best['engine python'] / best['engine native']:.1f}x faster than pythonfmu")
-    share = (best["engine native"] - best["c native"]) / best["engine native"]
-    print(f"engine's own loop: {share:.0%} of a native step through orchestrate "
-          f"({(best['engine native'] - best['c native']) * 1e6:.2f} us of {best['engine native'] * 1e6:.2f} us)")
+    compiled = best["engine native, compiled loop"]
+    print(f"orchestrate:   native (compiled loop) is {best['engine python'] / compiled:.1f}x faster than pythonfmu")
+    for key in loops:
+        own = best[key] - best["c native"]
+        print(f"engine's own loop, {key.removeprefix('engine native, ')}: {own / best[key]:.0%} of a native step "
+              f"through orchestrate ({own * 1e6:.2f} us of {best[key] * 1e6:.2f} us)")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from fmus.build import DIST, build_script, ensure_built
+from fmus.native.build import build_model
 from orchestrator import Component, Connection, MasterSettings, SimulationError, Simulator, System, builtin_systems
 from orchestrator.engine import kernel
 from orchestrator.errors import ConfigError
@@ -85,16 +86,47 @@ def test_every_builtin_system_gives_the_same_numbers(name: str, coupling: str) -
 NATIVE = ("cart_pendulum_nstsmc", "cart_pendulum_lqr")  # the native twins' systems (orchestrate build --native)
 
 
+@pytest.fixture(scope="module")
+def native_dist() -> Path:
+    """fmus/dist/native/, built as ``orchestrate build --native`` does (about 15 s once, then kept by its key)."""
+    from fmus.design import native_dist as build  # the designer (sympy): only for these tests
+
+    build()
+    return DIST / "native"
+
+
 @pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("name", NATIVE)
-def test_the_native_twins_give_the_same_numbers(name: str, coupling: str) -> None:
-    path = DIST / "native" / f"{name}.toml"
-    if not path.exists():
-        pytest.skip(f"no {path}: orchestrate build --native builds the native twins")
-    system = load_system(path).with_settings(stop_time=1.0, coupling=coupling)
+def test_the_native_twins_give_the_same_numbers(native_dist: Path, name: str, coupling: str) -> None:
+    system = load_system(native_dist / f"{name}.toml").with_settings(stop_time=1.0, coupling=coupling)
     (python, python_again), (compiled, compiled_again) = both(system)
+    assert python.complete
     assert_identical(python, compiled)
     assert_identical(python_again, compiled_again)
+
+
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+def test_the_native_trivial_pair_gives_the_same_numbers(tmp_path: Path, coupling: str) -> None:
+    """The pass-through and the integrator on the native runtime (tests/fmus/native/), x' = -k x."""
+    fmus = [build_model(SOURCES / "native" / name, tmp_path) for name in ("NativeGain", "NativeIntegrator")]
+    k, h = 2.0, 1e-3
+    system = System((Component("gain", fmus[0], {"k": k}), Component("integ", fmus[1], {"x0": 1.0})),
+                    (Connection("integ.x", "gain.u"), Connection("gain.y", "integ.u")),
+                    MasterSettings(stop_time=1.0, step_size=h, output_interval=1e-2, coupling=coupling), "pair")
+    (python, python_again), (compiled, compiled_again) = both(system)
+    assert python.complete
+    assert_identical(python, compiled)
+    assert_identical(python_again, compiled_again)
+    # explicit Euler through the gain's sampled output y_n: Gauss-Seidel (gain first) y_n = -k x_n;
+    # Jacobi y_n = -k x_{n-1}, y_0 = 0 (its start)
+    x, y = [1.0], 0.0
+    for _ in range(round(1.0 / h)):
+        if coupling == "gauss-seidel":
+            y = -k * x[-1]
+        x.append(x[-1] + h * y)
+        if coupling == "jacobi":
+            y = -k * x[-2]
+    assert python.final()["integ.x"] == pytest.approx(x[-1], rel=1e-12)
 
 
 @pytest.mark.parametrize("versions", [("3.0", "3.0"), ("3.0", "2.0"), ("2.0", "3.0")], ids=["3+3", "3+2", "2+3"])

@@ -29,7 +29,7 @@ import fmpy
 
 from fmus.native.ccode import model_source
 
-__all__ = ["RUNTIME", "PLATFORMS", "host_platform", "build_twin", "compile_binary", "NativeBuildError"]
+__all__ = ["RUNTIME", "PLATFORMS", "host_platform", "build_twin", "build_model", "compile_binary", "NativeBuildError"]
 
 RUNTIME = Path(__file__).parent / "runtime"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -127,12 +127,43 @@ def build_twin(p: Any, kind: str | None, pythonfmu: Path, dest: Path, platforms:
     identifier = md.coSimulation.modelIdentifier
     with zipfile.ZipFile(pythonfmu) as z:
         xml = z.read("modelDescription.xml")
-    files = {name: (RUNTIME / name).read_bytes() for name in _RUNTIME_FILES}
-    files |= {name: (HEADERS / name).read_bytes() for name in _FMI2_HEADERS}
+    files = _runtime_files()
     draft = model_source(p, kind, md.modelVariables, "", identifier)
     digest = hashlib.sha256(draft.encode() + b"".join(files[n] for n in sorted(files)) + xml).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"nstsmc-cosim:native:{identifier}:{digest}")) + "}"
     files["model.c"] = model_source(p, kind, md.modelVariables, guid, identifier).encode()
+    return _package(identifier, files, _model_description(xml, guid), dest / pythonfmu.name, platforms)
+
+
+def build_model(folder: Path, dest: Path, platforms: Sequence[str] = ()) -> Path:
+    """Build a native FMU from a hand-written ``model.c`` (its own ``const ns_model``) and its model description.
+
+    For models that no design derives, such as the benchmarks' and tests' trivial pair
+    (tests/fmus/native/): ``folder`` holds ``model.c`` and ``modelDescription.xml`` (the
+    variables; the GUID, which ``model.c`` must repeat). The FMU is packed as a twin is: the
+    same runtime sources, capabilities and compile. Its file is ``<modelIdentifier>.fmu`` in ``dest``.
+
+    Raises:
+        NativeBuildError: a compiler failed, or ``model.c`` does not carry the description's GUID.
+    """
+    xml = (folder / "modelDescription.xml").read_bytes()
+    root = ElementTree.fromstring(xml)
+    guid, identifier = root.get("guid", ""), root.find("CoSimulation").get("modelIdentifier")
+    files = _runtime_files()
+    files["model.c"] = (folder / "model.c").read_bytes()
+    if f'"{guid}"'.encode() not in files["model.c"]:
+        raise NativeBuildError(f"{folder / 'model.c'}: expected the GUID {guid} of its modelDescription.xml")
+    return _package(identifier, files, _model_description(xml, guid), dest / f"{identifier}.fmu", platforms)
+
+
+def _runtime_files() -> dict[str, bytes]:
+    """What every native FMU carries besides its model.c: the runtime and the FMI 2 headers, by name."""
+    files = {name: (RUNTIME / name).read_bytes() for name in _RUNTIME_FILES}
+    return files | {name: (HEADERS / name).read_bytes() for name in _FMI2_HEADERS}
+
+
+def _package(identifier: str, files: dict[str, bytes], xml: bytes, target: Path, platforms: Sequence[str]) -> Path:
+    """Compile ``files`` (the sources, by name) for the host and ``platforms`` and zip the FMU at ``target``."""
     wanted = [host_platform(), *(x for x in platforms if x != host_platform())]
     binaries: dict[str, bytes] = {}
     with tempfile.TemporaryDirectory(prefix="nstsmc-native-") as tmp:
@@ -144,11 +175,10 @@ def build_twin(p: Any, kind: str | None, pythonfmu: Path, dest: Path, platforms:
             suffix = PLATFORMS[name][1]
             out = compile_binary(src, Path(tmp) / f"{identifier}-{name}{suffix}", name)
             binaries[f"binaries/{name}/{identifier}{suffix}"] = out.read_bytes()
-    dest.mkdir(parents=True, exist_ok=True)
-    target = dest / pythonfmu.name
+    target.parent.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
-        entries = {"modelDescription.xml": _model_description(xml, guid), **binaries,
+        entries = {"modelDescription.xml": xml, **binaries,
                    **{f"sources/{name}": data for name, data in sorted(files.items())}}
         for name, data in entries.items():
             info = zipfile.ZipInfo(name, _ZIP_TIME)

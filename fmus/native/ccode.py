@@ -406,6 +406,7 @@ def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, 
         f"    {'stage1, stage2, stage3' if sliding or lqr else 'NULL, NULL, NULL'},",
         f"    {'linearisation, u_eq' if sliding or lqr else 'NULL, NULL'},",
         f"    model_equilibrium, {len(domain)}, model_domain,",
+        "    NULL,",
         "};",
         "",
     ]

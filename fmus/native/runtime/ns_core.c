@@ -142,13 +142,13 @@ static int plant_step(ns_instance *in, double t, double dt)
     const ns_model *m = in->m;
     int n = m->n_states, steps, i, j;
     double y[NS_MAX_STATES], k1[NS_MAX_STATES], k2[NS_MAX_STATES], k3[NS_MAX_STATES], k4[NS_MAX_STATES];
-    double w[NS_MAX_STATES], h, half, sixth, u = in->s.v[m->u], max_substep = V(in, NS_MAX_SUBSTEP);
+    double w[NS_MAX_STATES], h, half, sixth, u = in->s.v[m->u];
     if (!(dt >= 0.0)) {
         ns_logf(in, NS_ERROR, "%s: step size %g s: expected >= 0", in->name, dt);
         return NS_ERROR;
     }
-    steps = substeps(dt, max_substep);
-    h = dt / steps;
+    steps = n ? substeps(dt, V(in, NS_MAX_SUBSTEP)) : 0;  /* a stateless plant has no max_substep */
+    h = dt / (steps ? steps : 1);
     half = 0.5 * h;
     sixth = h / 6.0;
     memcpy(y, in->s.x, sizeof(double) * (size_t)n);
@@ -180,6 +180,7 @@ static int plant_step(ns_instance *in, double t, double dt)
         }
     }
     memcpy(in->s.x, y, sizeof(double) * (size_t)n);
+    if (m->feedthrough != NULL) in->s.v[m->role[NS_OUT_Y]] = m->feedthrough(in->s.p, u);
     return NS_OK;
 }
 

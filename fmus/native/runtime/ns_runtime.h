@@ -104,6 +104,9 @@ typedef struct ns_model {
     const double *equilibrium; /* of the state */
     int n_domain;
     const ns_domain *domain;
+    /* plant: an output computed from the input held over the step, y = feedthrough(p, u), written to
+     * the NS_OUT_Y role at each step (NULL: the outputs are the states) */
+    double (*feedthrough)(const double *p, double u);
 } ns_model;
 
 /* Everything an instance changes after instantiation: FMU state = one copy of this struct. */
