@@ -26,7 +26,7 @@ from fmpy.fmi2 import FMU2Slave
 
 import orchestrator as orc
 from fmus import design as designer
-from fmus.native.build import host_platform
+from fmus.native.build import NativeBuildError, build_model, host_platform
 from fmus.native.ccode import ROLES
 
 EXAMPLES = Path(designer.__file__).resolve().parents[1] / "controllers" / "design" / "examples"
@@ -414,3 +414,41 @@ def test_messages_print_floats_as_python_repr(tmp_path):
                if math.isfinite(v)]
     printed = subprocess.run([str(exe), *map(repr, values)], capture_output=True, text=True, check=True).stdout.split()
     assert printed == [repr(v) for v in values]
+
+
+PAIR = Path(__file__).parent / "fmus" / "native"  # the hand-written trivial pair: NativeGain, NativeIntegrator
+
+
+def test_a_hand_written_model_is_packed_as_the_twins_are(designs, tmp_path):
+    """build_model: the twins' runtime sources and capabilities; a step of each model gives its numbers."""
+    twin = zipfile.ZipFile(designs["cart_pendulum"].native[0])
+    gain, integrator = (build_model(PAIR / name, tmp_path) for name in ("NativeGain", "NativeIntegrator"))
+    with zipfile.ZipFile(gain) as z:
+        for name in ("ns_runtime.h", "ns_core.c", "ns_fmi2.c", "fmi2Functions.h"):
+            assert z.read(f"sources/{name}") == twin.read(f"sources/{name}"), name
+    assert read_model_description(str(gain)).coSimulation.canGetAndSetFMUstate
+    results = {}
+    for fmu, start, u in ((gain, {0: 2.0}, 0.25), (integrator, {0: 1.5}, -2.0)):
+        md = read_model_description(str(fmu))
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / fmu.stem)),
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=fmu.stem)
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.setReal(list(start), list(start.values()))
+        slave.exitInitializationMode()
+        slave.setReal([1], [u])
+        slave.doStep(0.0, 0.1)
+        results[fmu.stem] = slave.getReal([2])[0]
+        slave.terminate()
+        slave.freeInstance()
+    assert results == {"NativeGain": -2.0 * 0.25, "NativeIntegrator": 1.5 + 0.1 * -2.0}
+
+
+def test_a_hand_written_model_must_carry_its_guid(tmp_path):
+    folder = tmp_path / "NativeGain"
+    shutil.copytree(PAIR / "NativeGain", folder)
+    xml = folder / "modelDescription.xml"
+    xml.write_text(xml.read_text().replace("0d6c3f0b1a01", "0d6c3f0b1a99"))
+    with pytest.raises(NativeBuildError, match=r"model\.c: expected the GUID \{8c1e3c55-.*1a99\}"):
+        build_model(folder, tmp_path / "out")

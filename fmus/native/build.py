@@ -60,6 +60,8 @@ def host_platform() -> str:
 
 def _compiler(target: str | None) -> list[str]:
     """The host's ``cc`` for the host build where it exists, else zig (always for a cross build)."""
+    # orchestrator/engine/kernel.py finds its compiler on its own: fmus sits below the orchestrator
+    # (docs/design.md), and the only package below both, controllers, is control math.
     if target is None:
         cc = shutil.which("cc")
         if cc is not None:

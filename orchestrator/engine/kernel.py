@@ -110,6 +110,8 @@ class Stop(NamedTuple):
 
 def _compilers() -> list[tuple[list[str], str]]:
     """The C compilers to try, in order, each as a command and a name for messages."""
+    # not shared with fmus/native/build.py's: the orchestrator may not import fmus (tests/test_layers.py),
+    # and the only package below both, controllers, is control math.
     found = []
     if os.environ.get("CC"):
         found.append((os.environ["CC"].split(), os.environ["CC"]))
