@@ -1,8 +1,8 @@
 """``orchestrate design PLANT.toml``: description file -> FMUs that close the loop (issue 17).
 
 - The cart-pendulum through the command gives FMUs whose closed loop is the hand-written
-  CartPendulum + CartPendulumNSTSMC's (RBF off: test_design_cosim.py says why), in regulation
-  and tracking a sine, to the round-off the loop itself amplifies.
+  CartPendulum + CartPendulumNSTSMC's, both at their defaults (RBF on), in regulation and
+  tracking a sine, to the round-off the loop itself amplifies.
 - The crane, the TORA and the inertia-wheel pendulum each close the loop through their
   generated FMUs from their files' initial states, and track a moving y*.
 - A refused description exits 2 with one message and writes nothing.
@@ -21,6 +21,7 @@ from fmus.build import build_script
 from orchestrator import cli
 from orchestrator.api import read_sweep, read_tune
 from orchestrator.engine.result import SimulationError
+from orchestrator.errors import ConfigError
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.loader import load_system
 from test_design_refusals import CASES, DERIVE_CASES
@@ -30,12 +31,12 @@ STEP = 1e-3  # [s], the generated systems' step
 CART_STOP = 6.0  # [s]
 STATE = ("plant.x", "plant.v", "plant.theta", "plant.omega")
 # The designed and the hand-written cart loops, compared signal by signal (max difference over
-# the run relative to the signal's peak). Not 1e-12 as the law alone (test_design_cosim.py): the
-# fixed-time terms |s|^eta (eta < 1) amplify round-off in closed loop; the hand-written loop
-# against itself with x0 moved by 1e-15 m differs by about 7e-6 of the peak force (asserted
-# below as ROUNDOFF_FLOOR), so the designed loop is asked to agree within ten times that.
-AGREE = 1e-4
-ROUNDOFF_FLOOR = 1e-6
+# the run relative to the signal's peak), asked to agree within ten times what the hand-written
+# loop gives against itself with x0 moved by 1e-15 m (the closed loop's own amplification of
+# round-off, measured in the same run), and never looser than AGREE. With the RBF estimator on
+# (both defaults) the loop amplifies little: measured 5.5e-15 for F in regulation, the nudged
+# loop 3.2e-15. (RBF off, the fixed-time terms |s|^eta, eta < 1, amplified it to about 7e-6.)
+AGREE = 1e-12
 SYMPY_IMPORT = re.compile(rb"^\s*(import|from) sympy\b", re.M)
 SINE = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0}
 
@@ -70,8 +71,8 @@ def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones
                                                                                      output_interval=STEP)
     theirs = load_system("cart_pendulum_nstsmc").with_settings(stop_time=CART_STOP, output_interval=STEP)
     with Simulator(ours, record) as designed, Simulator(theirs, record) as hand_written:
-        a = designed.run(starts)  # the designed NSTSMC has no [gains.rbf]: the nominal model
-        paper = {"controller.rbf_on": False, "controller.ref_target": 1}  # the designed law's y*: not shaped
+        a = designed.run(starts)  # both at their defaults: the RBF estimator on
+        paper = {"controller.ref_target": 1}  # the designed law's y*: the paper's output, not shaped
         b = hand_written.run({**starts, **paper})
         nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, **paper})
     worst = relative_differences(a, b, record)
@@ -79,8 +80,7 @@ def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones
     print(f"{case}: designed vs hand-written, max difference / peak: "
           + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()) + f"; hand-written nudged by 1e-15 m: F {floor:.2e}")
     assert len(a.time) == round(CART_STOP / STEP) + 1
-    assert max(worst.values()) <= AGREE
-    assert floor >= ROUNDOFF_FLOOR  # the round-off amplification AGREE allows for is there
+    assert max(worst.values()) <= max(AGREE, 10 * floor)
     if "controller.ref_shape" not in starts:
         assert np.max(np.abs([a["plant.x"][-1], a["plant.theta"][-1]])) < 5e-2  # converging
     else:
@@ -209,12 +209,66 @@ def test_an_overlay_may_not_replace_a_project_file(tmp_path):
         build_script(script, tmp_path / "dist", overlay=tmp_path / "overlay")
 
 
-@pytest.mark.parametrize("start, message", [
-    ({"plant.l": -1.0}, r"plant: parameter l: expected a value in \(0, inf\), received -1\.0"),
-    ({"controller.alpha1": -1.0}, r"controller: alpha1 must be > 0, received -1\.0"),
-    ({"controller.l_nom": 0.0}, r"controller: parameter l: expected a value in \(0, inf\), received 0\.0"),
-])
-def test_the_designed_fmus_refuse_a_bad_parameter_when_initialization_ends(cart_design, start, message):
-    system = load_system(str(cart_design / "cart_pendulum_nstsmc.toml")).with_settings(stop_time=0.01)
-    with Simulator(system, ["plant.x"]) as simulator, pytest.raises(SimulationError, match=message):
+DESIGNED_REFUSALS = [  # (system, start value, the declared range as the orchestrator shows it)
+    ("nstsmc", {"plant.l": -1.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"plant.m": -1.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"plant.friction_cart": -0.1}, r"\[0\.0, inf\)"),
+    ("nstsmc", {"controller.alpha1": -1.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"controller.eta2": 1.0}, r"\(0\.0, 1\.0\)"),
+    ("nstsmc", {"controller.l_nom": 0.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"controller.F_max": -1.0}, r"\[0\.0, inf\)"),
+    ("nstsmc", {"controller.ref_shape": 3}, r"\[0, 2\]"),
+    ("nstsmc", {"controller.ref_period": 0.0}, r"\(0\.0, inf\)"),
+    ("nstsmc", {"controller.rbf_nodes": 0}, r"\[1, inf\)"),
+    ("nstsmc", {"controller.rbf_g_low": 1.5}, r"\(0\.0, 1\.0\]"),
+    ("smc", {"controller.boundary": 0.0}, r"\(0\.0, inf\)"),
+    ("lqr", {"controller.r_F": 0.0}, r"\(0\.0, inf\)"),
+    ("lqr", {"controller.q_theta": -1.0}, r"\[0\.0, inf\)"),
+]
+
+
+@pytest.mark.parametrize("kind, start, shown", DESIGNED_REFUSALS)
+def test_the_orchestrator_refuses_a_designed_fmus_bad_parameter_before_the_first_step(cart_design, kind, start, shown):
+    # The range declared once (the description's parameters, controllers.regular_form's tables)
+    # is the model description's min/max, which the orchestrator checks before it instantiates.
+    (name, value), = start.items()
+    system = load_system(str(cart_design / f"cart_pendulum_{kind}.toml")).with_settings(stop_time=0.01)
+    with Simulator(system, ["plant.x"]) as simulator, pytest.raises(
+            ConfigError, match=rf"start value of {re.escape(name)} \((Real|Integer)\): expected a value in {shown} "
+                               rf"\(its declared min and max\), received {re.escape(repr(value))}"):
         simulator.run(start)
+
+
+@pytest.mark.parametrize("fmu, name, value, message", [
+    ("CartPendulum", "l", -1.0, r"l must be > 0, received -1\.0"),
+    ("CartPendulumNSTSMC", "alpha1", -1.0, r"alpha1 must be > 0, received -1\.0"),
+    ("CartPendulumNSTSMC", "l_nom", 0.0, r"l_nom must be > 0, received 0\.0"),
+    ("CartPendulumNSTSMC", "F_max", -1.0, r"F_max must be >= 0, received -1\.0"),
+    ("CartPendulumLQR", "r_F", 0.0, r"r_F must be > 0, received 0\.0"),
+])
+def test_the_designed_fmus_refuse_a_bad_parameter_themselves(cart_design, fmu, name, value, message):
+    # A host that ignores min/max: the FMU's own check when initialization ends names the
+    # parameter as the user sets it (F_max, not u_max; r_F, not "LQR weights").
+    from fmpy import calloc, extract, free, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    path = cart_design / f"{fmu}.fmu"
+    md = read_model_description(path)
+    messages = []
+    logger = fmi2CallbackLoggerTYPE(lambda env, instance, status, category, text: messages.append(text.decode()))
+    callbacks = fmi2CallbackFunctions(logger=logger, allocateMemory=fmi2CallbackAllocateMemoryTYPE(calloc),
+                                      freeMemory=fmi2CallbackFreeMemoryTYPE(free))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="it")
+    slave.instantiate(callbacks=callbacks)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave.setReal([vr[name]], [value])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    with pytest.raises(FMICallException) as failed:
+        slave.exitInitializationMode()
+    assert failed.value.status == 3  # fmi2Error
+    assert len(messages) == 1 and re.fullmatch(f"it: {message}", messages[0]), messages
+    slave.freeInstance()

@@ -38,8 +38,9 @@ import math
 
 from ..domain import Domain, Interval
 from ..errors import require
-from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
-                          rbf_parameters, rbf_settings, resolve, table_of)
+from ..parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, fixed_time_gains,
+                          fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
+                          resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
 from ..shaping import shape_reference
@@ -48,19 +49,19 @@ from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsm
 __all__ = ["KINDS", "parameters", "domain", "cart_pendulum_law"]
 
 _COMMON = {
-    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model"),
-    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model"),
-    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model"),
-    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model"),
+    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", POSITIVE),
+    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model", POSITIVE),
+    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model", POSITIVE),
+    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model", POSITIVE),
     "x_ref": Parameter(0.0, "m", "constant part of the reference: of the cart position x* (ref_target 0), "
                                  "of the output y* of (43) (ref_target 1)"),
     "ref_target": Parameter(0, "1", "what the reference is for: 0 the cart position x (y* shaped so that x "
-                                    "follows x*), 1 the paper's output y (43)"),
-    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)"),
+                                    "follows x*), 1 the paper's output y (43)", BINARY),
+    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)", REFERENCE_SHAPES),
     "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
-    "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0"),
+    "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0", POSITIVE),
     "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
-    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none"),
+    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none", NON_NEGATIVE),
 }
 
 _RBF = rbf_parameters(
@@ -80,25 +81,25 @@ _TABLES: dict[str, dict[str, Parameter]] = {
     },
     "smc": {
         **_COMMON,
-        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0"),
-        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0"),
-        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0"),
-        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0"),
-        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0"),
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", POSITIVE),
+        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0", POSITIVE),
+        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0", POSITIVE),
+        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0", NON_NEGATIVE),
+        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0", POSITIVE),
     },
     "twisting": {
         **_COMMON,
-        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0"),
-        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2"),
-        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0"),
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", POSITIVE),
+        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2", POSITIVE),
+        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0", POSITIVE),
     },
     "lqr": {
         **_COMMON,
-        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*"),
-        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'"),
-        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta"),
-        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega"),
-        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0"),
+        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*", NON_NEGATIVE),
+        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'", NON_NEGATIVE),
+        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta", NON_NEGATIVE),
+        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega", NON_NEGATIVE),
+        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0", POSITIVE),
     },
 }
 

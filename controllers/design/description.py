@@ -60,6 +60,7 @@ from ..errors import GainError
 from ..fixed_time import FixedTimeGains, ReachingGains
 from ..rbf import RBFSettings
 from ..reference import Reference, Shape
+from ..regular_form import DESIGN_STEP_SMOOTHNESS  # the designed laws' C4 step, tracked unshaped
 from .errors import ClassError, DescriptionError, DimensionError, closest
 from .expressions import FUNCTIONS, Quantity, parse_expression
 from .limits import check_description, check_name
@@ -376,7 +377,6 @@ def _rbf(raw: Any, table: dict) -> RBFSettings:
         raise DescriptionError(f"gains.rbf: {e}") from None
 
 
-DESIGN_STEP_SMOOTHNESS = 4  # the designs were checked and tuned on the C4 step; their laws track y* unshaped
 
 
 def _reference(raw: Any) -> Reference:
