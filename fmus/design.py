@@ -36,6 +36,7 @@ from controllers.design import DesignError, derive, law_module, load, module_nam
 from controllers.design.derivation import Derivation
 from controllers.design.description import PlantDescription
 from controllers.design.errors import DescriptionError
+from controllers.design.progress import Progress
 from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
@@ -571,13 +572,14 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     return texts
 
 
-def design(description: str | Path, out: str | Path | None = None) -> Design:
+def design(description: str | Path, out: str | Path | None = None, progress: Progress | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
     Args:
         description: the plant description file (TOML).
         out: the design folder; None means ``./<snake name>/``. Existing files of a design are
             replaced; a file where the folder should be is refused.
+        progress: where each step reports itself and its time (default: nothing printed).
 
     Raises:
         DesignError: the description is refused, or ``out`` is not a folder; nothing is written.
@@ -587,13 +589,16 @@ def design(description: str | Path, out: str | Path | None = None) -> Design:
     if folder.exists() and not folder.is_dir():
         raise DesignError(f"--out {folder}: expected a folder for the design, received a file; give another "
                                f"location")
-    p = _Plant(plant, derive(plant))
-    texts = _texts(p, folder.as_posix())
+    progress = progress if progress is not None else Progress(enabled=False)
+    p = _Plant(plant, derive(plant, progress))
+    with progress.step("generated modules, systems, sweep, tune file and report"):
+        texts = _texts(p, folder.as_posix())
     for rel, text in texts.items():
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
         replace_text(folder / rel, text)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
-    fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
+    fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src")
+                 for s in progress.loop(scripts, "FMUs"))
     return Design(
         name=p.name, folder=folder, fmus=fmus,
         systems={kind: folder / f"{p.snake}_{kind}.toml" for kind in ("nstsmc", "smc", "lqr")},

@@ -61,6 +61,7 @@ def _parser() -> argparse.ArgumentParser:
                                                 "its FMUs, and check that the default gains stabilise it")
     design.add_argument("description", metavar="PLANT.toml", help="the plant description (docs/designer.md)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
+    design.add_argument("--quiet", action="store_true", help="no progress lines (each step and its time) on stderr")
     design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
@@ -134,9 +135,10 @@ def _build(args: argparse.Namespace) -> int:
 
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
+    from controllers.design.progress import Progress
 
     try:
-        made = designer.design(args.description, args.out)
+        made = designer.design(args.description, args.out, Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     print(f"designed {made.name}: {made.report}")

@@ -280,7 +280,7 @@ def test_psi_without_closed_form_is_a_quadrature_within_its_bound(tmp_path):
     model = laws.CartPendulumModel()
     for theta in (-1.2, -0.7, -1e-3, 0.0, 0.4, 1.2):
         exact, quad_error = quad(lambda s: -0.36 / math.sqrt(1 + math.cos(s) ** 2 / 4), 0.0, theta, epsabs=1e-15)
-        assert abs(laws._psi(theta, model) - exact) <= der.psi.error_bound + quad_error + 1e-15
+        assert abs(laws._psi_quadrature(theta, model) - exact) <= der.psi.error_bound + quad_error + 1e-15
 
 
 def rbf_run(laws, gen_plant, plant, rbf, params):

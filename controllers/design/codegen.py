@@ -212,7 +212,7 @@ def _psi_lines(der: Derivation) -> tuple[list[str], list[str], list[tuple[str, s
         f"    return {_print(ratio)}",
         "",
         "",
-        f"def _psi({qn}: float, model: \"{der.plant.name}Model\") -> float:",
+        f"def _psi_quadrature({qn}: float, model: \"{der.plant.name}Model\") -> float:",
         f'    """psi_1(q_n) = integral of psi_1\' from q_n* = {qn_eq!r}: {der.psi.panels} panels of {_QUADRATURE_NODES}-point',
         f"    Gauss-Legendre; |error| <= {der.psi.error_bound:.3g} for |q_n - q_n*| <= {der.psi.span:g} at the default",
         '    parameters (the classical remainder with max |d^10 psi_1\'/dq_n^10| on the operating range)."""',
@@ -223,7 +223,7 @@ def _psi_lines(der: Derivation) -> tuple[list[str], list[str], list[tuple[str, s
         "        total += sum(w * _psi_rate(mid + 0.5 * h * x, model) for x, w in zip(_GL_NODES, _GL_WEIGHTS))",
         "    return 0.5 * h * total",
     ]
-    return helper, [f"_psi = _psi({qn}, model)  # psi_1(q_n) by quadrature, psi_1(q_n*) = 0"], []
+    return helper, [f"_psi = _psi_quadrature({qn}, model)  # psi_1(q_n) by quadrature, psi_1(q_n*) = 0"], []
 
 
 def law_module(der: Derivation) -> str:

@@ -48,15 +48,20 @@ in the paper's order; :func:`derive` runs them top to bottom.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
 
 from .description import Lagrangian, PlantDescription
-from .errors import ClassError
+from .errors import ClassError, DerivationCheckError, DescriptionError
+from .intervals import sign_over
+from .lumping import lump
+from .progress import Progress
 
-__all__ = ["N_REQUIRED", "Psi", "Sliding", "Derivation", "derive"]
+__all__ = ["N_REQUIRED", "SIMPLIFY_LIMIT", "Psi", "Sliding", "Derivation", "derive"]
 
 N_REQUIRED = 2
 
@@ -70,6 +75,13 @@ ZDD = sp.Symbol("_zdd", real=True)  # z'' = q_n'': the chain is affine in it
 _SOLVE_LIMIT = 200  # sympy count_ops above which the singular set is not solved for (solve gets slow)
 _QUADRATURE_NODES = 5  # Gauss-Legendre points per panel: error term of order 2n = 10
 _QUADRATURE_TOLERANCE = 1e-12  # bound on |psi error| / max(1, max |psi|) over the operating range
+# sympy count_ops above which an expression is kept as it is (exact, not simplified): cancel's
+# polynomial gcds grow much faster than the expression, and took more than 10 minutes on the
+# two-link arms' Fbar_1; every expression of the four earlier examples that pays to simplify is
+# far below it (the cart-pendulum's largest simplified one has about 110 operations).
+SIMPLIFY_LIMIT = 250
+_CHECK_POINTS = 64  # sample points of the numerical checks of psi_1 and of the regular form
+_CHECK_TOLERANCE = 1e-9  # their relative tolerance
 
 
 @dataclass(frozen=True)
@@ -144,6 +156,9 @@ class Derivation:
     u_eq: sp.Expr
     A: sp.Matrix
     B: sp.Matrix
+    unsimplified: tuple[str, ...] = ()  # the objects kept unsimplified (over SIMPLIFY_LIMIT), for the report
+    lumped: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()  # lumped parameters and their definitions, if any
+    compact: "Derivation | None" = None  # the same objects in the lumped parameters, for the report
 
     @property
     def state(self) -> tuple[sp.Symbol, ...]:
@@ -151,7 +166,13 @@ class Derivation:
 
 
 def _simplify(e: sp.Expr) -> sp.Expr:
-    """cancel, then trigsimp only when it shortens: fast on the rational-in-trig expressions of mechanics."""
+    """cancel, then trigsimp only when it shortens: fast on the rational-in-trig expressions of mechanics.
+
+    Above :data:`SIMPLIFY_LIMIT` operations ``e`` is returned as it is: exact, and cse shares its
+    repeated parts in the generated code.
+    """
+    if sp.count_ops(e) > SIMPLIFY_LIMIT:
+        return e
     c = sp.cancel(sp.together(e))
     if c.has(sp.sin, sp.cos, sp.tan) and sp.count_ops(c) < 400:
         t = sp.trigsimp(c)
@@ -194,7 +215,7 @@ def _grid(plant: PlantDescription, k: int, points: int = 201) -> np.ndarray:
     return np.linspace(low, high, points)
 
 
-def _check_gn(plant: PlantDescription, q, G) -> None:
+def _check_gn(plant: PlantDescription, q, G, exact: dict) -> None:
     gn = G[-1]
     qn = plant.coordinates[-1]
     if sp.simplify(gn) == 0:
@@ -207,15 +228,30 @@ def _check_gn(plant: PlantDescription, q, G) -> None:
         raise ClassError(f"Assumption 1 fails: G_n = {gn} is {at_eq} at the equilibrium "
                          f"({', '.join(f'{c.name} = {v:g}' for c, v in zip(plant.coordinates, plant.equilibrium))})")
     on = [k for k, s in enumerate(q) if s in gn.free_symbols]
+    region = ", ".join(f"{plant.coordinates[k].name} in [{_grid(plant, k)[0]:g}, {_grid(plant, k)[-1]:g}]" for k in on)
+    # A sign change on a 201-point grid is a counterexample found fast; no sign change there proves
+    # nothing (a zero between two points), so the sign is then proved by interval arithmetic.
     f = sp.lambdify([q[k] for k in on], gn.subs(defaults), "numpy")
     grids = np.meshgrid(*(_grid(plant, k) for k in on), indexing="ij") if on else []
-    values = np.broadcast_to(np.asarray(f(*grids), dtype=float), grids[0].shape if on else ())
+    with np.errstate(all="ignore"):  # a division by zero on the grid is a zero of G_n's denominator: refused below
+        values = np.broadcast_to(np.asarray(f(*grids), dtype=float), grids[0].shape if on else ())
     bad = ~np.isfinite(values) | (np.sign(values) != np.sign(at_eq))
     if np.any(bad):
         where = ", ".join(f"{q[k]} = {g[bad].flat[0]:.4g}" for k, g in zip(on, grids))
-        region = ", ".join(f"{plant.coordinates[k].name} in [{_grid(plant, k)[0]:g}, {_grid(plant, k)[-1]:g}]" for k in on)
         raise ClassError(f"Assumption 1 fails on the operating region ({region}): G_n = {gn} vanishes or changes "
                          f"sign, e.g. at {where}; narrow the coordinates' range to where G_n keeps its sign")
+    box = {q[k]: (float(_grid(plant, k)[0]), float(_grid(plant, k)[-1])) for k in on}
+    proof = sign_over(gn.xreplace(exact), box, {s: v for s, v in defaults.items() if s not in exact})
+    if proof.sign == 0:
+        where = ", ".join(f"{s} = {v:.6g}" for s, v in proof.witness.items())
+        raise ClassError(f"Assumption 1 fails on the operating region ({region}): G_n = {gn} vanishes or changes "
+                         f"sign, e.g. at {where}; narrow the coordinates' range to where G_n keeps its sign")
+    if proof.sign is None:
+        where = ", ".join(f"{s} in [{lo:.6g}, {hi:.6g}]" for s, (lo, hi) in proof.witness.items())
+        raise DescriptionError(f"Assumption 1 cannot be decided on the operating region ({region}): the sign of "
+                               f"G_n = {gn} is not proved near {where} (interval arithmetic at the default parameters); "
+                               "narrow the coordinates' range to exclude that region, or where G_n can be 0 there, "
+                               "the plant is outside the class")
 
 
 def _check_ratio(plant: PlantDescription, q, qd, G) -> sp.Expr:
@@ -241,15 +277,13 @@ def _real_antiderivative(e: sp.Expr) -> sp.Expr:
     return e.replace(sp.log, lambda a: sp.log(sp.Abs(a)))
 
 
-def _resolve_abs(e: sp.Expr, x: sp.Symbol, grid: np.ndarray, defaults: dict) -> sp.Expr:
-    """|a| -> a or -a where a keeps its sign over the operating range (at the default parameters)."""
+def _resolve_abs(e: sp.Expr, x: sp.Symbol, span: tuple[float, float], defaults: dict, exact: dict) -> sp.Expr:
+    """|a| -> a or -a where a's sign over the operating range is proved (:mod:`.intervals`, at the
+    default parameters, lumped ones by their definitions); |a| is kept where it is not: exact
+    either way, only longer."""
     def resolve(a: sp.Expr) -> sp.Expr:
-        values = np.asarray(sp.lambdify([x], a.subs(defaults), "numpy")(grid), dtype=float) * np.ones_like(grid)
-        if np.all(values > 0):
-            return a
-        if np.all(values < 0):
-            return -a
-        return sp.Abs(a)
+        sign = sign_over(a.xreplace(exact), {x: span}, {s: v for s, v in defaults.items() if s not in exact}).sign
+        return a if sign == 1 else -a if sign == -1 else sp.Abs(a)
 
     return e.replace(sp.Abs, resolve)
 
@@ -276,28 +310,75 @@ def _atanh_pairs(e: sp.Expr) -> sp.Expr:
     return sp.Add(*rest, *out)
 
 
-def _psi(plant: PlantDescription, q, ratio: sp.Expr) -> Psi:
+def _gauss_psi(ratio_num, qn_eq: float, points: np.ndarray, panels: int = 64) -> np.ndarray:
+    """psi_1 at ``points`` by composite Gauss-Legendre quadrature of psi_1' from q_n* (the checks' reference)."""
+    nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_NODES)
+    out = []
+    for p in points:
+        edges = np.linspace(qn_eq, p, panels + 1)
+        half = (edges[1:] - edges[:-1]) / 2
+        mids = (edges[1:] + edges[:-1]) / 2
+        xs = mids[:, None] + half[:, None] * nodes[None, :]
+        out.append(float(np.sum(half[:, None] * weights[None, :] * np.asarray(ratio_num(xs), dtype=float))))
+    return np.array(out)
+
+
+def _psi_fits(cand: sp.Expr, qn: sp.Symbol, ratio: sp.Expr, qn_eq: float, points: np.ndarray,
+              defaults: dict) -> str | None:
+    """Why the closed form ``cand`` is not psi_1 on ``points`` (None: it is, to _CHECK_TOLERANCE).
+
+    Two tests in real arithmetic: its derivative (symbolic) is G_1/G_n at every point, and its
+    value is the quadrature of G_1/G_n from q_n* (which a jump between points, at a branch cut
+    of atan or log, would fail).
+    """
+    ratio_num = sp.lambdify([qn], ratio.subs(defaults), "numpy")
+    try:
+        value = np.asarray(sp.lambdify([qn], cand.subs(defaults), "numpy")(points), dtype=float) * np.ones_like(points)
+        slope = np.asarray(sp.lambdify([qn], sp.diff(cand, qn).subs(defaults), "numpy")(points), dtype=float)
+        target = np.asarray(ratio_num(points), dtype=float) * np.ones_like(points)
+        integral = _gauss_psi(ratio_num, qn_eq, points)
+    except (FloatingPointError, TypeError, ValueError, ZeroDivisionError, RuntimeWarning, np.exceptions.ComplexWarning) as exc:
+        return f"it does not evaluate in real arithmetic on the range ({type(exc).__name__}: {exc})"
+    scale = max(1.0, float(np.max(np.abs(target))), float(np.max(np.abs(integral))))
+    slope_error = float(np.max(np.abs(slope * np.ones_like(points) - target))) / scale
+    value_error = float(np.max(np.abs(value - integral))) / scale
+    if not (slope_error <= _CHECK_TOLERANCE and value_error <= _CHECK_TOLERANCE):
+        return (f"d psi_1/d{qn} differs from G_1/G_n by {slope_error:.3g} and psi_1 from the quadrature of "
+                f"G_1/G_n by {value_error:.3g} (relative, at {len(points)} points of the range; tolerance "
+                f"{_CHECK_TOLERANCE:g})")
+    return None
+
+
+def _psi(plant: PlantDescription, q, ratio: sp.Expr, exact: dict) -> Psi:
     qn, qn_eq = q[-1], plant.equilibrium[-1]
     defaults = plant.parameter_defaults()
     grid = _grid(plant, len(q) - 1)
-    r_num = sp.lambdify([qn], ratio.subs(defaults), "numpy")
-    try:
-        candidate = sp.integrate(ratio, qn)
-    except (NotImplementedError, ValueError):
-        candidate = None
+    span = (float(grid[0]), float(grid[-1]))
+    # A denominator in q_n with parameters in it (the two-link arms' theta2 + theta3 cos q2) has an
+    # antiderivative whose form depends on relations between the parameters (sympy returns a
+    # Piecewise in theta2 = theta3 whose branch for theta2 > theta3 is complex: atan written as
+    # logs of complex numbers), and took sympy 10 s and more: the quadrature, exact to its bound
+    # for every parameter value, is used instead.
+    _, den = sp.fraction(sp.together(ratio))
+    candidate = None
+    if not (qn in den.free_symbols and den.free_symbols & set(defaults)):
+        try:
+            candidate = sp.integrate(ratio, qn)
+        except (NotImplementedError, ValueError):
+            candidate = None
     if candidate is not None and not candidate.has(sp.Integral):
-        cand = _resolve_abs(_real_antiderivative(candidate), qn, grid, defaults)
+        cand = _resolve_abs(_real_antiderivative(candidate), qn, span, defaults, exact)
         cand = cand - cand.subs(qn, qn_eq)
-        f = sp.lambdify([qn], cand.subs(defaults), "numpy")
-        h = 1e-6
-        with np.errstate(all="ignore"):
-            values = np.asarray(f(grid), dtype=complex)
-            slope = (np.asarray(f(grid + h), dtype=complex) - np.asarray(f(grid - h), dtype=complex)) / (2 * h)
-        target = np.asarray(r_num(grid), dtype=float) * np.ones_like(grid)
-        if (np.all(np.isfinite(values)) and np.max(np.abs(values.imag)) == 0.0
-                and np.allclose(slope.real, target, rtol=1e-6, atol=1e-9)):
-            return Psi(_atanh_pairs(sp.simplify(cand) if sp.count_ops(cand) < 60 else cand))
+        cand = _atanh_pairs(sp.simplify(cand) if sp.count_ops(cand) < 60 else cand)
+        if _psi_fits(cand, qn, ratio, qn_eq, _samples(span, _CHECK_POINTS), defaults) is None:
+            return Psi(cand)
     return _quadrature(plant, q, ratio)
+
+
+def _samples(span: tuple[float, float], count: int, seed: int = 0) -> np.ndarray:
+    """``count`` points of ``span``: both ends and seeded uniform ones between (deterministic)."""
+    inner = np.random.default_rng(seed).uniform(span[0], span[1], count - 2)
+    return np.concatenate([[span[0]], np.sort(inner), [span[1]]])
 
 
 def _quadrature(plant: PlantDescription, q, ratio: sp.Expr) -> Psi:
@@ -336,7 +417,7 @@ def _rate_monomials(e: sp.Expr, qd) -> list[tuple[sp.Expr, sp.Expr]] | None:
     return [(c, sp.Mul(*(r**p for r, p in zip(qd, powers)))) for powers, c in poly.terms()]
 
 
-def _virtual_input(plant: PlantDescription, q, qd, ratio, fbar1):
+def _virtual_input(plant: PlantDescription, q, qd, ratio, fbar1, progress: Progress):
     rest = {s: 0 for s in qd}
     f0 = _simplify(fbar1.subs(rest))
     eq = {s: v for s, v in zip(q, plant.equilibrium)}
@@ -350,15 +431,27 @@ def _virtual_input(plant: PlantDescription, q, qd, ratio, fbar1):
     terms = _rate_monomials(_simplify(fbar1), qd)
     if terms is None:
         return f0, s0, v, scale, _simplify(fbar1 - scale * v)
+    defaults = plant.parameter_defaults()
     gain, w = sp.Integer(0), sp.Integer(0)
-    for coeff, mono in terms:
+    for coeff, mono in progress.loop(terms, "virtual input (48): Fbar_1 = Phi v + W, monomial by monomial"):
+        if mono == 1:  # the rest term is F0 = |s0| v, exactly
+            gain += scale
+            continue
         part = _simplify(coeff / v)
-        at_eq = part.subs(eq)
-        if at_eq.has(sp.zoo, sp.oo, -sp.oo, sp.nan) or part.has(sp.zoo, sp.nan):
+        # coeff/v goes into Phi when it is continuous at the equilibrium: its denominator is not 0
+        # there (substituted all at once: one coordinate after the other can cancel a 0/0 along a
+        # line, as the pendubot's w1^2 term does, while the limit depends on the direction). Kept
+        # unsimplified, coeff/v is 0/0 there even where it is continuous: the term goes to W then,
+        # which is exact too (the split only decides which part the law sees).
+        den = sp.fraction(sp.together(part))[1] if sp.count_ops(part) <= SIMPLIFY_LIMIT else sp.Integer(0)
+        den_eq = den.xreplace(eq)
+        if den_eq.free_symbols - set(defaults) or sign_over(den_eq, {}, defaults).sign not in (1, -1) or part.has(sp.zoo, sp.nan):
             w += coeff * mono
         else:
             gain += part * mono
-    return f0, s0, v, _simplify(gain), _simplify(w)
+    # Phi stays the sum of its simplified parts: over a common denominator it can hold a factor
+    # that vanishes at the equilibrium (the pendubot's: 0/0 there in floating point).
+    return f0, s0, v, gain, _simplify(w)
 
 
 def _singular_set(plant: PlantDescription, qd, b_exact: sp.Expr) -> list[sp.Expr]:
@@ -385,13 +478,86 @@ def _linear(e: sp.Expr, u: sp.Symbol) -> tuple[sp.Expr, sp.Expr]:
     return e.subs(u, 0), k
 
 
-def derive(plant: PlantDescription) -> Derivation:
+@contextmanager
+def _strict():
+    """numpy's floating-point warnings (and complex-to-real casts) are errors inside the derivation."""
+    with np.errstate(all="raise"), warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        warnings.simplefilter("error", np.exceptions.ComplexWarning)
+        yield
+
+
+def _sample_states(plant: PlantDescription, count: int, seed: int = 1) -> dict[str, np.ndarray]:
+    """Seeded sample states over the operating region: coordinates in their ranges, rates and the input in [-1, 1]."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for k, c in enumerate(plant.coordinates):
+        grid = _grid(plant, k)
+        out[c.name] = rng.uniform(grid[0], grid[-1], count)
+        out[c.rate] = rng.uniform(-1.0, 1.0, count)
+    out[plant.input.name] = rng.uniform(-1.0, 1.0, count)
+    return out
+
+
+def _check_numerically(plant: PlantDescription, q, qd, u, M, rhs, F, G, ratio, psi: Psi, fbar1, phi_gain, v, w) -> None:
+    """The derivation's objects against each other at sample states, in real arithmetic, to _CHECK_TOLERANCE.
+
+    (3) against a numerical solve of M q'' = rhs, G_1/G_n against its definition, y'' of the
+    transformation (computed from q'' with psi_1' and psi_1'') against Fbar_1, and Fbar_1 against
+    Phi v + W. Each failure is a defect of the designer (the simplification kept an expression
+    that is not equal, a branch of psi_1 was taken wrongly): DerivationCheckError.
+    """
+    defaults = plant.parameter_defaults()
+    values = _sample_states(plant, _CHECK_POINTS)
+    args = [*q, *qd, u]
+    point = [values[c.name] for c in plant.coordinates] + [values[c.rate] for c in plant.coordinates] + [values[plant.input.name]]
+
+    def num(e: sp.Expr) -> np.ndarray:
+        return np.asarray(sp.lambdify(args, e.subs(defaults), "numpy")(*point), dtype=float) * np.ones(_CHECK_POINTS)
+
+    def compare(what: str, got: np.ndarray, want: np.ndarray) -> None:
+        scale = max(float(np.max(np.abs(want))), 1e-300)
+        error = float(np.max(np.abs(got - want))) / scale
+        if not error <= _CHECK_TOLERANCE:
+            raise DerivationCheckError(f"internal error: the derivation's numerical check failed: {what} differ by "
+                                       f"{error:.3g} of their peak at {_CHECK_POINTS} sample states of the operating "
+                                       f"region (tolerance {_CHECK_TOLERANCE:g}); nothing was written")
+
+    n = len(q)
+    qdd = np.array([num(F[i] + G[i] * u) for i in range(n)])
+    if M is not None:
+        Mn = np.array([[num(M[i, j]) for j in range(n)] for i in range(n)]).transpose(2, 0, 1)
+        b = np.array([num(r) for r in rhs]).T
+        compare("(3) and a numerical solve of M(q) q'' = Q + b U", qdd, np.linalg.solve(Mn, b[..., None])[..., 0].T)
+    gn = num(G[-1])
+    compare("G_1/G_n and its simplified form", num(ratio), num(G[0]) / gn)
+    slope, curve = num(ratio), num(sp.diff(ratio, q[-1]))
+    ydd = qdd[0] - slope * qdd[-1] - curve * values[plant.coordinates[-1].rate] ** 2
+    compare("y'' = q_1'' - psi_1' q_n'' - psi_1'' q_n'^2 and Fbar_1 of the regular form (4)-(5)", num(fbar1), ydd)
+    compare("Fbar_1 and Phi v + W", num(phi_gain * v + w), num(fbar1))
+
+
+def derive(plant: PlantDescription, progress: Progress | None = None) -> Derivation:
     """Derive every object of the design for ``plant``.
+
+    Args:
+        plant: the loaded description.
+        progress: where each step reports what it does and its time (default: nothing printed).
 
     Raises:
         ClassError: naming the failed condition (n != 2, Assumption 1, no psi_1(q_n), no equilibrium,
             a configuration that does not steer y).
+        DescriptionError: a sign the derivation needs cannot be decided on the declared ranges.
+        DerivationCheckError: a numerical check of the derivation failed (an internal error).
     """
+    with _strict():
+        return _derive(plant, progress if progress is not None else Progress(enabled=False))
+
+
+def _derive(given: PlantDescription, progress: Progress) -> Derivation:
+    with progress.step("lumped parameters of the inertia matrix and the potential"):
+        plant, lumped = lump(given)
+    exact = dict(lumped)
     n = len(plant.coordinates)
     if n != N_REQUIRED:
         raise ClassError(
@@ -403,13 +569,15 @@ def derive(plant: PlantDescription) -> Derivation:
     q = tuple(c.symbol for c in plant.coordinates)
     qd = tuple(c.rate_symbol for c in plant.coordinates)
     u = sp.Symbol(plant.input.name, real=True)
-    if isinstance(plant.dynamics, Lagrangian):
-        M, rhs, F, G = _lagrange(plant, plant.dynamics, q, qd, u)
-    else:
-        M, rhs = None, None
-        F, G = tuple(_simplify(f) for f in plant.dynamics.F), tuple(_simplify(g) for g in plant.dynamics.G)
-    _check_gn(plant, q, G)
-    ratio = _check_ratio(plant, q, qd, G)
+    with progress.step("(3): F and G from the Lagrangian" if isinstance(plant.dynamics, Lagrangian) else "(3): F and G"):
+        if isinstance(plant.dynamics, Lagrangian):
+            M, rhs, F, G = _lagrange(plant, plant.dynamics, q, qd, u)
+        else:
+            M, rhs = None, None
+            F, G = tuple(_simplify(f) for f in plant.dynamics.F), tuple(_simplify(g) for g in plant.dynamics.G)
+    with progress.step("class checks: Assumption 1 (sign of G_n proved on the range), G_1/G_n of q_n alone"):
+        _check_gn(plant, q, G, exact)
+        ratio = _check_ratio(plant, q, qd, G)
 
     defaults = plant.parameter_defaults()
     eq = {s: v for s, v in zip(q, plant.equilibrium)} | {s: 0 for s in qd}
@@ -419,7 +587,8 @@ def derive(plant: PlantDescription) -> Derivation:
         raise ClassError(f"equilibrium: ({', '.join(f'{c.name} = {v:g}' for c, v in zip(plant.coordinates, plant.equilibrium))}) "
                          f"at rest is no equilibrium for any constant {plant.input.name}: with {plant.input.name} = "
                          f"{float(u_eq.subs(defaults)):g} holding q_n, q_1'' = {residual:g}")
-    psi = _psi(plant, q, ratio)
+    with progress.step("psi_1: antiderivative of G_1/G_n, checked on the range"):
+        psi = _psi(plant, q, ratio, exact)
 
     # (4)-(5): the flow derivative and the regular form.
     rates = {q[i]: qd[i] for i in range(n)} | {qd[i]: F[i] + G[i] * u for i in range(n)}
@@ -432,12 +601,15 @@ def derive(plant: PlantDescription) -> Derivation:
         return sum((sp.diff(e, s) * r for s, r in rates.items() if s in e.free_symbols), sp.Integer(0))
 
     y = q[0] - PSI
-    yd = dt(y)
-    fbar1 = _simplify(dt(yd))
+    with progress.step("regular form (4)-(5): Fbar_1 = y''"):
+        yd = dt(y)
+        fbar1 = _simplify(dt(yd))
     if u in fbar1.free_symbols:
         raise AssertionError(f"the input did not cancel from y'': {fbar1}")
     fbarn, gbarn = F[-1], G[-1]
-    f0, s0, v, phi_gain, w = _virtual_input(plant, q, qd, ratio, fbar1)
+    f0, s0, v, phi_gain, w = _virtual_input(plant, q, qd, ratio, fbar1, progress)
+    with progress.step("numerical checks: (3), G_1/G_n, Fbar_1, Phi v + W at sample states"):
+        _check_numerically(plant, q, qd, u, M, rhs, F, G, ratio, psi, fbar1, phi_gain, v, w)
 
     # (6)-(17): the chain of sliding variables; phi_1, phi_2 stay symbols (controllers.fixed_time).
     # The chain is differentiated along the regular form (5) itself: q_1'' = Fbar_1 + psi_1'' q_n'^2
@@ -445,31 +617,51 @@ def derive(plant: PlantDescription) -> Derivation:
     # a, c free of F_i, G_i and U (which enter only in the last line of the law).
     # Named intermediate values (DXI, DUPS1) are symbols with their true rates, so later
     # expressions refer to them instead of repeating them (the generated code computes each once).
-    rates[qd[0]] = fbar1 + sp.diff(ratio, q[-1]) * qd[-1] ** 2 + ratio * ZDD
-    rates[qd[-1]] = ZDD
-    xi = y - R[0]
-    dxi = dt(xi)
-    rates |= {DXI: fbar1 - R[2], P1[0]: P1[1] * DXI, P1[1]: P1[2] * DXI}
-    varpi = DXI + P1[0]
-    phi_rest = _simplify(phi_gain.subs(eq))
-    ups1 = v - R[2] / phi_rest + varpi  # (49'): see step 6 of the module doc
-    lam1, c1 = _linear(dt(ups1), ZDD)
-    if _simplify(c1) != 0:
-        raise AssertionError(f"Upsilon_1' holds z'' with the coefficient {c1}; Upsilon_1 = {ups1}")
-    e = _simplify((phi_gain / phi_rest - 1) * R[2] + w)
-    rates |= {DUPS1: dt(lam1), P2[0]: P2[1] * DUPS1}
-    ups2 = DUPS1 + P2[0]
-    A, b_exact = _linear(dt(ups2), ZDD)
-    b = _simplify(sp.diff(v, q[0]) * ratio + sp.diff(v, q[-1]))
-    d = b_exact - b
-    sliding = Sliding(y, xi, dxi, varpi, ups1, lam1, e, ups2, A, b, d, {DXI: dxi, DUPS1: lam1})
-    singular = _singular_set(plant, qd, sliding.expand(b + d))
+    with progress.step("sliding chain (6)-(17): xi, varpi, Upsilon_1, Lambda_1, Upsilon_2, a, b, d"):
+        rates[qd[0]] = fbar1 + sp.diff(ratio, q[-1]) * qd[-1] ** 2 + ratio * ZDD
+        rates[qd[-1]] = ZDD
+        xi = y - R[0]
+        dxi = dt(xi)
+        rates |= {DXI: fbar1 - R[2], P1[0]: P1[1] * DXI, P1[1]: P1[2] * DXI}
+        varpi = DXI + P1[0]
+        phi_rest = _simplify(phi_gain.subs(eq))
+        ups1 = v - R[2] / phi_rest + varpi  # (49'): see step 6 of the module doc
+        lam1, c1 = _linear(dt(ups1), ZDD)
+        if _simplify(c1) != 0:
+            raise AssertionError(f"Upsilon_1' holds z'' with the coefficient {c1}; Upsilon_1 = {ups1}")
+        e = _simplify((phi_gain / phi_rest - 1) * R[2] + w)
+        rates |= {DUPS1: dt(lam1), P2[0]: P2[1] * DUPS1}
+        ups2 = DUPS1 + P2[0]
+        A, b_exact = _linear(dt(ups2), ZDD)
+        b = _simplify(sp.diff(v, q[0]) * ratio + sp.diff(v, q[-1]))
+        d = b_exact - b
+        sliding = Sliding(y, xi, dxi, varpi, ups1, lam1, e, ups2, A, b, d, {DXI: dxi, DUPS1: lam1})
+    with progress.step("singular set of the exact form: b + d = 0"):
+        singular = _singular_set(plant, qd, sliding.expand(b + d))
 
     # Linearisation at the equilibrium (LQR), state (q_1, q_1', q_2, q_2').
-    f_state = [e for i in range(n) for e in (qd[i], F[i] + G[i] * u)]
-    X = [s for i in range(n) for s in (q[i], qd[i])]
-    at = eq | {u: u_eq}
-    Amat = sp.Matrix([[_simplify(sp.diff(fi, xj).subs(at)) for xj in X] for fi in f_state])
-    Bmat = sp.Matrix([[_simplify(sp.diff(fi, u).subs(at))] for fi in f_state])
-    return Derivation(plant, q, qd, u, M, rhs, F, G, ratio, psi, fbar1, fbarn, gbarn, f0, s0, v, phi_gain, phi_rest, w,
-                      sliding, singular, u_eq, Amat, Bmat)
+    with progress.step("linearisation at the equilibrium (LQR)"):
+        f_state = [e for i in range(n) for e in (qd[i], F[i] + G[i] * u)]
+        X = [s for i in range(n) for s in (q[i], qd[i])]
+        at = eq | {u: u_eq}
+        Amat = sp.Matrix([[_simplify(sp.diff(fi, xj).subs(at)) for xj in X] for fi in f_state])
+        Bmat = sp.Matrix([[_simplify(sp.diff(fi, u).subs(at))] for fi in f_state])
+    der = Derivation(given, q, qd, u, M, rhs, F, G, ratio, psi, fbar1, fbarn, gbarn, f0, s0, v, phi_gain, phi_rest, w,
+                     sliding, singular, u_eq, Amat, Bmat, lumped=lumped)
+    return _unlumped(der, exact) if lumped else der
+
+
+def _unlumped(der: Derivation, exact: dict) -> Derivation:
+    """``der`` with the lumped parameters replaced by their definitions; ``der`` itself as its ``compact``."""
+    def back(e):
+        return e.xreplace(exact) if isinstance(e, (sp.Basic, sp.MatrixBase)) else e
+
+    s = der.sliding
+    sliding = Sliding(*(back(getattr(s, f)) for f in ("y", "xi", "dxi", "varpi", "ups1", "lam1", "e", "ups2", "A", "b", "d")),
+                      {k: back(x) for k, x in s.named.items()})
+    psi = replace(der.psi, closed=back(der.psi.closed) if der.psi.closed is not None else None)
+    return replace(der, mass_matrix=back(der.mass_matrix), rhs=tuple(map(back, der.rhs)), F=tuple(map(back, der.F)),
+                   G=tuple(map(back, der.G)), ratio=back(der.ratio), psi=psi,
+                   **{f: back(getattr(der, f)) for f in ("fbar1", "fbarn", "gbarn", "f0", "s0", "v", "phi_gain", "phi_rest",
+                                                         "w", "u_eq", "A", "B")},
+                   sliding=sliding, singular_set=[back(x) for x in der.singular_set], compact=der)

@@ -7,7 +7,8 @@ from collections.abc import Iterable
 
 from ..errors import ControllerError
 
-__all__ = ["DesignError", "DescriptionError", "ExpressionError", "DimensionError", "ClassError", "closest"]
+__all__ = ["DesignError", "DescriptionError", "ExpressionError", "DimensionError", "ClassError", "DerivationCheckError",
+           "closest"]
 
 
 class DesignError(ControllerError, ValueError):
@@ -34,3 +35,8 @@ def closest(received: str, valid: Iterable[str]) -> str:
     """' (did you mean 'a' or 'b'?)' for the names of ``valid`` closest to ``received``, else ''."""
     near = difflib.get_close_matches(received, sorted(valid), n=3, cutoff=0.5)
     return f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""
+
+
+class DerivationCheckError(RuntimeError):
+    """Internal error: a numerical check of the derivation failed (a defect of the designer, not of
+    the description); nothing has been written."""
