@@ -10,7 +10,7 @@ as Markdown with LaTeX. sympy is needed here only; the generated modules never i
 from .codegen import import_generated, law_module, module_names, plant_module, write_modules
 from .derivation import Derivation, derive
 from .description import PlantDescription, load, loads
-from .errors import ClassError, DescriptionError, DesignError, DimensionError, ExpressionError
+from .errors import ClassError, DerivationCheckError, DescriptionError, DesignError, DimensionError, ExpressionError
 from .report import report
 
 
@@ -26,7 +26,7 @@ def build(path: str, out_dir: str) -> tuple:
 
 
 __all__ = [
-    "ClassError", "DescriptionError", "DesignError", "DimensionError", "ExpressionError",
+    "ClassError", "DerivationCheckError", "DescriptionError", "DesignError", "DimensionError", "ExpressionError",
     "PlantDescription", "load", "loads", "Derivation", "derive",
     "plant_module", "law_module", "write_modules", "module_names", "import_generated", "report", "build",
 ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .derivation import DUPS1, DXI, P1, P2, PSI, R, Derivation
+from .derivation import DUPS1, DXI, P1, P2, PSI, R, SIMPLIFY_LIMIT, Derivation
 from .description import Lagrangian
 
 __all__ = ["report", "regulation", "LONG"]
@@ -30,6 +30,8 @@ def _tex(e: sp.Expr, der: Derivation) -> str:
     for x in der.plant.parameters:
         if "_" in x.name:
             names[x.symbol] = r"\mathit{%s}" % x.name.replace("_", r"\_")
+    for k, (symbol, _) in enumerate(der.lumped, start=1):
+        names[symbol] = r"\vartheta_{%d}" % k
     return sp.latex(e, symbol_names=names)
 
 
@@ -43,7 +45,8 @@ def _eq(lhs: str, e: sp.Expr, der: Derivation, where: str = "the generated law",
     short = ops <= LONG
     if short and not in_regulation:
         return f"$${lhs} = {_tex(e, der)}$$"
-    text = f"$${lhs} = {_tex(e, der)}$$" if short else f"$${lhs} = \\text{{({ops} operations; see {where})}}$$"
+    kept = "; kept unsimplified: exact, over the simplification budget" if ops > SIMPLIFY_LIMIT else ""
+    text = f"$${lhs} = {_tex(e, der)}$$" if short else f"$${lhs} = \\text{{({ops} operations{kept}; see {where})}}$$"
     special = regulation(der, e)
     if sp.count_ops(special) <= LONG and not (short and sp.simplify(special - e) == 0):
         text += f"\n\nIn regulation ($y^\\star$ constant, parameters with default 0 set to 0): $${lhs} = {_tex(special, der)}$$"
@@ -53,11 +56,24 @@ def _eq(lhs: str, e: sp.Expr, der: Derivation, where: str = "the generated law",
 def regulation(der: Derivation, e: sp.Expr) -> sp.Expr:
     """``e`` for a constant y* and the parameters whose default is 0 (friction, typically) at 0."""
     zero = {r: 0 for r in R} | {x.symbol: 0 for x in der.plant.parameters if x.default == 0.0}
-    return sp.simplify(sp.cancel(der.sliding.expand(e).subs(zero)))
+    special = der.sliding.expand(e).subs(zero)
+    if sp.count_ops(special) > SIMPLIFY_LIMIT:  # the derivation's budget: kept exact, not simplified
+        return special
+    return sp.simplify(sp.cancel(special))
+
+
+def _lumped_lines(der: Derivation) -> list[str]:
+    if not der.lumped:
+        return []
+    mapping = ", ".join(f"$\\vartheta_{{{k}}} = {_tex(d, der)}$" for k, (_, d) in enumerate(der.lumped, start=1))
+    return ["The derivation works in lumped parameters (each parameter coefficient of $M(q)$ and $V(q)$ one "
+            f"symbol, Spong's form): {mapping}. Every expression of this report is in them; the generated code "
+            "substitutes their definitions.", ""]
 
 
 def report(der: Derivation) -> str:
-    """The derivation of ``der`` as a Markdown document."""
+    """The derivation of ``der`` as a Markdown document (in its lumped parameters, if it has them)."""
+    der = der.compact if der.compact is not None else der
     p = der.plant
     c1, cn = p.coordinates[0], p.coordinates[-1]
     q1, qn = sp.latex(c1.symbol), sp.latex(cn.symbol)
@@ -83,6 +99,7 @@ def report(der: Derivation) -> str:
                 r" + \frac{\partial V}{\partial q_i} = -c_i \dot q_i + b_i U$ give $M(q)\ddot q = Q(q,\dot q) + b\,U$"
                 r" with $M = \partial^2 T / \partial \dot q^2$, so $G = M^{-1} b$ and $F = M^{-1} Q$:", "",
                 f"$$M(q) = {_tex(der.mass_matrix, der)}$$", "",
+                *_lumped_lines(der),
                 "friction " + ", ".join(f"$c_{{{sp.latex(c.symbol)}}} = {_tex(f, der)}$" for c, f in zip(p.coordinates, d.friction))
                 + "; input map " + ", ".join(f"$b_{{{sp.latex(c.symbol)}}} = {_tex(b, der)}$" for c, b in zip(p.coordinates, d.input_map)),
                 ""]
