@@ -1,8 +1,9 @@
 """Command line ``orchestrate``.
 
     orchestrate build [NAME ...]          bring the named project FMUs (FMI 2.0 and 3.0), or all, up to date
-    orchestrate design PLANT.toml [--out DIR]  the paper's design for a plant description: FMUs, systems,
-                                          a sweep and a tune file in DIR, then a check run (docs/designer.md)
+    orchestrate design PLANT.toml [--out DIR] [--quiet]  the paper's design for a plant description: FMUs,
+                                          systems, a sweep and a tune file in DIR, then a check run (docs/designer.md);
+                                          each step and its time on stderr unless --quiet
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
     orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md)
     orchestrate tune FILE [options]       tune parameters by differential evolution (docs/tuning.md)

@@ -112,7 +112,7 @@ def report(der: Derivation) -> str:
     out += ["", "## 3. Class checks", "",
             "- n = 2: one input, one coordinate not directly actuated in the regular form.",
             f"- Assumption 1: $G_n = G_{{{qn}}} \\neq 0$ at the equilibrium ({eq_text}) and keeps its sign on the "
-            "operating range of the coordinates it depends on (checked on a 201-point grid at the default parameters).",
+            "operating range of the coordinates it depends on (proved by interval arithmetic over the declared ranges at the default parameters, controllers/design/intervals.py).",
             f"- $\\psi_1$ exists: $G_1/G_n = {_tex(der.ratio, der)}$ depends on $q_n = {qn}$ alone.",
             f"- The equilibrium is one: held by the constant input $U^{{\\star}} = {_tex(der.u_eq, der)}$.", "",
             "## 4. The transformation (4)", "",
