@@ -30,7 +30,8 @@ from test_design_refusals import EXAMPLE
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples"
 AGREE = 1e-12  # generated plant vs the textbook's equations, relative to the acceleration's size
-FMU_AGREE = 1e-6  # plant FMU (its fixed-step integrator) vs solve_ivp at rtol 1e-11, relative to the peak
+FMU_AGREE = 1e-9  # plant FMU vs solve_ivp at rtol 1e-11, per 1 ms step, relative to the peak (measured 4.9e-12)
+STEP = 1e-3  # [s], the generated systems' step: every step recorded, so the held input is known
 HEAVIER = 1.2  # links 20 % heavier than the controller's nominal model
 SETTLED = 1e-2  # [rad] |q1| and |q2| over the run's last second
 
@@ -98,7 +99,7 @@ def test_the_plant_fmu_follows_the_textbook_equations(arm):
     name, plant, out = arm
     textbook = ARMS[name][0]
     values = {x.name: x.default for x in plant.parameters}
-    system = load_system(str(out / f"{name}_nstsmc.toml")).with_settings(stop_time=1.0)
+    system = load_system(str(out / f"{name}_nstsmc.toml")).with_settings(stop_time=1.0, output_interval=STEP)
     record = ["plant.q1", "plant.w1", "plant.q2", "plant.w2", "controller.tau"]
     with Simulator(system, record) as sim:
         run = sim.run()
