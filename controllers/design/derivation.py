@@ -5,10 +5,11 @@ Steps, each in the paper's terms (the report in :mod:`.report` prints every one)
 1. Form (3), q_i'' = F_i(q, q') + G_i(q) U. From a Lagrangian L = T - V, Lagrange's equations
    with viscous friction give M(q) q'' = Q(q, q') + B(q) U, so G = M^-1 B and F = M^-1 Q.
 2. Class checks: n = 2 (one unactuated coordinate; see :data:`N_REQUIRED`), G_n not zero on the
-   operating region (Assumption 1), G_1/G_n a function of q_n alone (else psi_1(q_n) does not
-   exist), and the equilibrium is one.
+   operating region (Assumption 1, its sign proved by interval arithmetic, :mod:`.intervals`),
+   G_1/G_n a function of q_n alone (else psi_1(q_n) does not exist), and the equilibrium is one.
 3. psi_1 with psi_1' = G_1/G_n, psi_1(q_n*) = 0: closed form when sympy integrates it (logs taken
-   of absolute values, so it is real), else composite Gauss-Legendre quadrature with a bound.
+   of absolute values whose sign is proved on the range, so it is real; checked against G_1/G_n
+   and its quadrature), else composite Gauss-Legendre quadrature with a bound.
 4. Regular form (4)-(5): y = q_1 - psi_1(q_n), z = q_n, y'' = Fbar_1 (U cancels),
    z'' = Fbar_n + Gbar_n U with Fbar_n = F_n, Gbar_n = G_n, and
    Fbar_1 = F_1 - psi_1' F_n - psi_1'' (q_n')^2.
@@ -41,8 +42,14 @@ Steps, each in the paper's terms (the report in :mod:`.report` prints every one)
 7. Baselines: the linearisation at the equilibrium for an LQR, and a linear SMC with a
    boundary layer on the same chain (phi_1, phi_2 linear, a saturated reaching law).
 
-About 470 lines, one module: the steps above are one pipeline over one set of sympy symbols,
-in the paper's order; :func:`derive` runs them top to bottom.
+Bounded work (issue 24): expressions over :data:`SIMPLIFY_LIMIT` operations are kept exact and
+unsimplified; more than six parameters in T and V are lumped first (:mod:`.lumping`) and the
+results mapped back; numpy warnings are errors inside :func:`derive`; the objects are checked
+against each other numerically before they are returned (:func:`_check_numerically`).
+
+About 670 lines, one module: the steps above are one pipeline over one set of sympy symbols,
+in the paper's order; :func:`derive` runs them top to bottom, each as a step of its
+:class:`~.progress.Progress`.
 """
 
 from __future__ import annotations
