@@ -98,7 +98,7 @@ def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(capsys, tmp_path
     # in 4 s from t = 1 s, from a 0.2 rad sway.
     monkeypatch.chdir(tmp_path)
     status, out, err = design(capsys, EXAMPLES / "gantry_crane.toml")
-    assert status == 0 and err == ""
+    assert status == 0 and all(line.startswith("design: ") for line in err.splitlines())  # progress only
     assert "the description's gains stabilise GantryCrane" in out
     folder = tmp_path / "gantry_crane"
     assert sorted(p.name for p in folder.glob("*.fmu")) == ["GantryCrane.fmu", "GantryCraneLQR.fmu",
@@ -116,7 +116,7 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
     # Its file's tuned gains bring x from 3 mm into the check's 1 % (30 um) within its 40 s run
     # (stop_time: the spring's slow mode does not settle that far in 15 s).
     status, out, err = design(capsys, EXAMPLES / "tora.toml", tmp_path / "tora")
-    assert status == 0 and err == ""
+    assert status == 0 and all(line.startswith("design: ") for line in err.splitlines())  # progress only
     assert "for 40 s from x = 0.003" in out and "the description's gains stabilise Tora" in out
     record = ["plant.x", "plant.theta", "controller.xi1", "controller.y"]
     step = {"controller.ref_shape": 2, "controller.ref_amplitude": 0.002, "controller.ref_period": 4.0,
