@@ -28,7 +28,7 @@ def test_a_shipped_example_is_found_by_name_from_any_folder_even_beside_its_desi
 
 def test_a_name_that_is_neither_file_nor_example_lists_the_examples(capsys: pytest.CaptureFixture) -> None:
     with pytest.raises(DescriptionError, match=r"'gantry_cran': No such file or directory; expected a description "
-                                               r"file or a shipped example's name \(cart_pendulum, gantry_crane"):
+                                               r"file or a shipped example's name \(acrobot, cart_pendulum, gantry_crane"):
         load("gantry_cran")
     assert main(["design", "gantry_cran", "--out", "nowhere"]) == 2
     assert ", ".join(examples()) in capsys.readouterr().err
