@@ -170,8 +170,9 @@ def test_a_refused_description_exits_2_with_one_message_and_writes_nothing(capsy
     (tmp_path / "plant.toml").write_text(text)
     status, out, err = design(capsys, tmp_path / "plant.toml", tmp_path / "out")
     assert status == 2 and out == ""
-    assert err.count("\n") == 1 and err.startswith("orchestrate: error: ")
-    assert re.search(message, err)
+    message_lines = [line for line in err.splitlines() if not line.startswith("design: ")]  # not the progress
+    assert len(message_lines) == 1 and message_lines[0].startswith("orchestrate: error: ")
+    assert re.search(message, message_lines[0])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plant.toml"]
 
 

@@ -40,13 +40,15 @@ class Progress:
         if self.enabled:
             print(f"{PREFIX}{what} ...", end="", file=self.stream, flush=True)
         start = time.perf_counter()
+        done = False
         try:
             yield
+            done = True
         finally:
             seconds = time.perf_counter() - start
             self.steps.append((what, seconds))
-            if self.enabled:
-                print(f" {seconds:.2f} s", file=self.stream, flush=True)
+            if self.enabled:  # a refusal's message follows on a line of its own
+                print(f" {seconds:.2f} s" if done else f" stopped after {seconds:.2f} s", file=self.stream, flush=True)
 
     def loop(self, items: Iterable[T], what: str, total: int | None = None) -> Iterator[T]:
         """``items`` as one step ``what`` with a tqdm bar while it runs (the bar is cleared after)."""
