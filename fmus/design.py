@@ -41,8 +41,10 @@ from controllers.design.progress import Progress
 from controllers.parameters import Parameter, fixed_time_parameters, reaching_parameters
 from controllers.rbf import RBFSettings
 from fmus.build import build_script, replace_text
+from fmus.native.build import NativeBuildError, build_twin
 
-__all__ = ["DesignError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design"]
+__all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design", "build_native", "native_texts",
+           "SHIPPED_NATIVE", "native_dist"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
@@ -71,6 +73,7 @@ class Design:
     units: tuple[str, str]  # of y and of z
     bands: tuple[float, float]  # settling bands of |y - y*| and |z - z*| (_bands), in those units
     gains: str = "the default gains"  # whose gains the check runs: "the description's gains" with a [gains] table
+    native: tuple[Path, ...] = ()  # the native twins in DIR/native/ (plant, NSTSMC, SMC, LQR), () with native=False
 
 
 def _snake(name: str) -> str:
@@ -602,13 +605,76 @@ def _keep_input(description: Path, written: list[Path]) -> None:
                               f"(give another --out, or move the description)")
 
 
-def design(description: str | Path, out: str | Path | None = None, progress: Progress | None = None) -> Design:
+def native_texts(p: _Plant, folder: str) -> dict[str, str]:
+    """The files of ``DIR/native/`` beside the native FMUs: the same systems, sweep and tune file.
+
+    Their FMU paths are relative and the FMUs keep their names, so the texts are the pythonfmu
+    folder's; only the commands in their comments name the native folder.
+    """
+    tables = _tables(p)
+    return {**{f"{p.snake}_{kind}.toml": _system(p, kind) for kind in ("nstsmc", "smc", "lqr")},
+            "sweep.toml": _sweep(p, f"{folder}/native"), "tune.toml": _tune(p, f"{folder}/native", tables)}
+
+
+def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platforms: tuple[str, ...] = ()) -> tuple[Path, ...]:
+    """The native twins of the four FMUs in ``folder/native/`` with their systems, sweep and tune file."""
+    native = folder / "native"
+    native.mkdir(parents=True, exist_ok=True)
+    for rel, text in native_texts(p, folder.as_posix()).items():
+        replace_text(native / rel, text)
+    return tuple(build_twin(p, kind, fmu, native, platforms) for kind, fmu in zip(KINDS.values(), pythonfmus))
+
+
+SHIPPED_NATIVE = ("cart_pendulum",)
+"""The design examples whose native twins ``orchestrate build --native`` puts in fmus/dist/native/ (the
+quadcopter is no plant of the designer's class and stays pythonfmu)."""
+
+
+def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> list[tuple[Path, str]]:
+    """Build the shipped plants' native twins and their system files into ``dest`` (fmus/dist/native/).
+
+    Through the same path as ``orchestrate design``: each example description is designed into a
+    temporary folder and its ``native/`` folder copied. Keyed by a hash of what they are made
+    from (the descriptions, the designer, the C back-end and runtime), so an unchanged build is
+    not redone. Returns (path, why) per file, why "" when it was up to date.
+    """
+    import hashlib
+    import shutil
+    import tempfile
+
+    from fmus.build import DIST, ROOT
+
+    dest = dest or DIST / "native"
+    examples = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples"
+    inputs = sorted([*(examples / f"{name}.toml" for name in SHIPPED_NATIVE), *(ROOT / "controllers" / "design").glob("*.py"),
+                     Path(__file__), *(ROOT / "fmus" / "native").rglob("*.[chp]*")])
+    key = hashlib.sha256(repr(platforms).encode() + b"".join(p.read_bytes() for p in inputs if p.is_file())).hexdigest()
+    stamp = dest / ".key"
+    if stamp.exists() and stamp.read_text() == key:
+        return [(path, "") for path in sorted(dest.iterdir()) if path.name != ".key"]
+    dest.mkdir(parents=True, exist_ok=True)
+    built = []
+    for name in SHIPPED_NATIVE:
+        with tempfile.TemporaryDirectory(prefix="nstsmc-native-design-") as tmp:
+            design(examples / f"{name}.toml", Path(tmp), platforms=platforms)
+            for path in sorted((Path(tmp) / "native").iterdir()):
+                shutil.copyfile(path, dest / path.name)
+                built.append((dest / path.name, f"native twin from {name}.toml"))
+    replace_text(stamp, key)
+    return built
+
+
+def design(description: str | Path, out: str | Path | None = None, *, native: bool = True,
+           platforms: tuple[str, ...] = (), progress: Progress | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
     Args:
         description: the plant description file (TOML).
         out: the design folder; None means ``./<snake name>/``. Existing files of a design are
             replaced; a file where the folder should be is refused.
+        native: also write the native twins (C FMUs) in ``DIR/native/`` (fmus/native).
+        platforms: FMI 2 platforms to cross-compile the twins for besides this machine's
+            (``linux64``, ``win64``, ``darwin64``; zig).
         progress: where each step reports itself and its time (default: nothing printed).
 
     Raises:
@@ -628,13 +694,17 @@ def design(description: str | Path, out: str | Path | None = None, progress: Pro
         texts = _texts(p, folder.as_posix())
     check_generated(texts, plant.name)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
-    _keep_input(Path(plant.source), [*(folder / rel for rel in texts), *(folder / f"{s.stem}.fmu" for s in scripts)])
+    written = [*(folder / rel for rel in texts), *(folder / f"{s.stem}.fmu" for s in scripts)]
+    if native:
+        written += [folder / "native" / rel for rel in [*native_texts(p, folder.as_posix()), *(f"{s.stem}.fmu" for s in scripts)]]
+    _keep_input(Path(plant.source), written)
     for rel, text in texts.items():
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
         replace_text(folder / rel, text)
     _ignore_in_project(folder)
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src")
                  for s in progress.loop(scripts, "FMUs"))
+    twins = build_native(p, folder, fmus, platforms) if native else ()
     return Design(
         name=p.name, folder=folder, fmus=fmus,
         systems={kind: folder / f"{p.snake}_{kind}.toml" for kind in ("nstsmc", "smc", "lqr")},
@@ -642,5 +712,5 @@ def design(description: str | Path, out: str | Path | None = None, progress: Pro
         initial=dict(zip(plant.state_names, plant.initial)),
         tracking="controller.xi1", unactuated=f"plant.{p.z.name}", z_target=plant.equilibrium[1],
         units=(p.y_unit, p.z_unit), bands=_bands(p),
-        gains="the description's gains" if plant.gains_given else "the default gains",
+        gains="the description's gains" if plant.gains_given else "the default gains", native=twins,
     )

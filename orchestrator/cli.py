@@ -33,6 +33,7 @@ import contextlib
 import functools
 import logging
 import math
+import os
 import signal
 import sys
 import threading
@@ -46,9 +47,10 @@ from typing import TYPE_CHECKING, Any
 from fmus import build
 
 from .engine.result import Result, SimulationError
+from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
-from .paths import check_distinct, check_file_target, check_folder_target
+from .paths import check_distinct, check_file_target, check_folder_target, output_path
 from .study.metrics import tracking_metrics
 from .system.builtin import builtin_systems
 from .system.check import models_of
@@ -77,6 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     build_command = commands.add_parser("build", help="build project FMUs that are missing or out of date, FMI 2.0 "
                                                       "into fmus/dist/, FMI 3.0 into fmus/dist/fmi3/")
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
+    build_command.add_argument("--native", action="store_true",
+                               help="also build the native twins (C FMUs) of the cart-pendulum's design and their "
+                                    "system files into fmus/dist/native/ (docs/fmu-hosts.md)")
     build_command.set_defaults(handler=_build)
 
     design = commands.add_parser("design", help="derive the paper's design for a plant description file (or a "
@@ -86,6 +91,11 @@ def _parser() -> argparse.ArgumentParser:
                         help="the plant description (docs/designer.md), or a shipped example's name (gantry_crane)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
     design.add_argument("--quiet", action="store_true", help="no progress lines (each step and its time) on stderr")
+    design.add_argument("--no-native", action="store_true",
+                        help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
+    design.add_argument("--platforms", metavar="LIST", default="",
+                        help="cross-compile the native twins for these FMI 2 platforms too: all, or a list of "
+                             "linux64,win64,darwin64 (zig, the ziglang package)")
     design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
@@ -100,6 +110,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record", action="append", metavar="NAME",
                      help="record INSTANCE.VAR, INSTANCE.* or * (repeatable; default: every output)")
     run.add_argument("--out", metavar="FILE.csv", help="write the recorded signals as CSV")
+    _engine_option(run)
     run.set_defaults(handler=_run)
 
     tune = commands.add_parser("tune", help="tune parameters by differential evolution (a file with [tune])")
@@ -139,6 +150,12 @@ def _sweep_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _engine_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--engine", choices=ENGINES, metavar="LOOP",
+                        help="the master loop: python, compiled (the C kernel), or auto (default: compiled where "
+                             "a C compiler builds it, else python)")
+
+
 def _session_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ here)")
     parser.add_argument("--fresh", action="store_true",
@@ -147,6 +164,7 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
                         help="worker processes (default: the file's [executor] workers, else every core)")
     parser.add_argument("--junit", metavar="FILE.xml",
                         help="write a JUnit XML report: one test case per run and check (docs/ci.md)")
+    _engine_option(parser)
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -156,6 +174,11 @@ def _build(args: argparse.Namespace) -> int:
             raise unknown_name("project FMU", name, names)
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
+    if args.native:
+        from fmus import design as designer  # the designer (sympy) and the C back-end: for --native only
+
+        for path, why in designer.native_dist():
+            print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 
@@ -163,16 +186,33 @@ def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
     from controllers.design.progress import Progress
 
+    platforms = _platforms(args.platforms)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
-        made = designer.design(args.description, out, Progress(enabled=not args.quiet))
+        made = designer.design(args.description, out, native=not args.no_native, platforms=platforms,
+                                 progress=Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
+    except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
+        print(f"orchestrate design: the native twins were not built: {exc}\n(--no-native skips them)", file=sys.stderr)
+        return 1
     print(f"designed {made.name}: {made.report}")
-    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune):
+    for path in (*made.fmus, *made.systems.values(), made.sweep, made.tune, *made.native):
         print(f"wrote {path}")
     return _check_design(made, designer.SETTLED_FOR)
+
+
+def _platforms(text: str) -> tuple[str, ...]:
+    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of FMI 2 platforms."""
+    known = ("linux64", "win64", "darwin64")
+    if text.strip() == "all":
+        return known
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    for name in names:
+        if name not in known:
+            raise unknown_name("platform", name, known)
+    return names
 
 
 def _check_design(made, window: float) -> int:
@@ -226,9 +266,9 @@ def _format(value: float | int | bool) -> str:
     return str(value) if isinstance(value, int) else f"{value:.6g}"
 
 
-def _summary(name: str, result: Result, seconds: float) -> str:
+def _summary(name: str, result: Result, seconds: float, engine: str) -> str:
     values = " ".join(f"{signal}={_format(value)}" for signal, value in result.final().items())
-    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s; {values}"
+    return f"{name}: t = {result.time[-1]:g} s, {len(result.time)} rows in {seconds:.3g} s ({engine} loop); {values}"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -251,7 +291,7 @@ def _run(args: argparse.Namespace) -> int:
             raise
     if args.out is not None:
         result.to_csv(args.out)
-    print(_summary(system.name, result, time.perf_counter() - start))
+    print(_summary(system.name, result, time.perf_counter() - start, simulator.engine))
     return 0
 
 
@@ -299,7 +339,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
-    plan = read_sweep(args.sweep, args.out).plan
+    plan = read_sweep(args.sweep, None if args.out is None else output_path(args.out, "--out")).plan
     reference = _before_checks(plan.spec.path, plan.spec.checks, args.junit,
                                {f"run {run.id}": run.values for run in plan.runs})
     with _kept(plan.out, "finish the sweep"):
@@ -318,8 +358,8 @@ def _before_checks(path: Path, checks: Checks, junit: str | None,
     """Check --junit's target and read the reference folder of ``[checks]``, before any run."""
     from .results.checks import read_reference
 
-    if junit:
-        check_file_target(Path(junit), "--junit", "checks.xml")
+    if junit is not None:
+        check_file_target(junit, "--junit", "checks.xml")
     try:
         return read_reference(checks, runs)
     except ConfigError as exc:
@@ -335,7 +375,7 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
     results = check_folder(checks, folder, reference) if checks else []
     if results:
         print(format_table(results))
-    if junit:
+    if junit is not None:
         print(f"JUnit report: {write_junit(Path(junit), name, finished(folder_rows(folder)) + results, folder)}")
     if failed:
         return FAILED
@@ -350,7 +390,7 @@ def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
     from .run.tune import run_tune
 
-    plan = read_tune(args.file, args.out).plan
+    plan = read_tune(args.file, None if args.out is None else output_path(args.out, "--out")).plan
     checks = plan.spec.sweep.checks
     reference = _before_checks(plan.spec.sweep.path, checks, args.junit,
                                {f"scenario tune-{j}": scenario.values for j, scenario in enumerate(plan.scenarios)})
@@ -410,13 +450,16 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt, so that every cleanup runs alike."""
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise Terminated
-
-
+_RECEIVED: list[int] = []
+"""The interrupts the running command received: one that library code swallowed still ends it as interrupted."""
 _LOST: list[KeyboardInterrupt] = []
 """An interrupt that landed in a finaliser (``__del__``), where Python prints it and goes on, until it is raised again."""
 _AGAIN = 0.05  # [s] after the finaliser, the lost interrupt is raised again (from SIGALRM) where the command runs
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    _RECEIVED.append(signum)
+    raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
 
 def _lost(unraisable: Any) -> None:
@@ -433,22 +476,33 @@ def _raise_lost(signum: int, frame: object) -> None:
 
 
 @contextlib.contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    """Within: SIGTERM raises :class:`Terminated`, and no interrupt is lost in a finaliser (the main thread only;
-    elsewhere signals cannot be set)."""
+def _interruptible() -> Iterator[None]:
+    """Within: Ctrl-C raises KeyboardInterrupt and SIGTERM :class:`Terminated`, and no interrupt is lost: one that
+    landed in a finaliser is raised again, one that library code swallowed is raised when the command ends.
+
+    The main thread only (elsewhere signals cannot be set); an ignored SIGINT (a shell's background job) stays
+    ignored.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _terminate), signal.signal(signal.SIGALRM, _raise_lost)
+    watched = [signal.SIGTERM] + ([signal.SIGINT] if signal.getsignal(signal.SIGINT) is signal.default_int_handler
+                                  else [])
+    previous = {signum: signal.signal(signum, _interrupt) for signum in watched}
+    previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _raise_lost)
     hook, sys.unraisablehook = sys.unraisablehook, _lost
+    _RECEIVED.clear()
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGTERM, previous[0])
-        signal.signal(signal.SIGALRM, previous[1])
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         sys.unraisablehook = hook
         _LOST.clear()
+        received, _RECEIVED[:] = list(_RECEIVED), []
+    if received:  # the command ended although it was interrupted: what it did is done, but it was asked to stop
+        raise Terminated if signal.SIGTERM in received else KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -476,7 +530,7 @@ def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argpars
     @functools.wraps(handler)
     def run(args: argparse.Namespace) -> int:
         try:
-            with _sigterm_raises():
+            with _interruptible():
                 return handler(args)
         except KeyboardInterrupt as exc:
             terminated = isinstance(exc, Terminated)
@@ -526,7 +580,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         namespace.handler = _sweep
     else:
         namespace = _parser().parse_args(args)
-    return _reported(namespace.handler)(namespace)
+    engine = os.environ.get(ENGINE_VARIABLE)
+    if getattr(namespace, "engine", None):  # the environment carries it to the worker processes
+        os.environ[ENGINE_VARIABLE] = namespace.engine
+    try:
+        return _reported(namespace.handler)(namespace)
+    finally:
+        if engine is None:
+            os.environ.pop(ENGINE_VARIABLE, None)
+        else:
+            os.environ[ENGINE_VARIABLE] = engine
 
 
 if __name__ == "__main__":
