@@ -1,8 +1,9 @@
 """Command line ``orchestrate``.
 
     orchestrate build [NAME ...]          bring the named project FMUs (FMI 2.0 and 3.0), or all, up to date
-    orchestrate design PLANT.toml [--out DIR]  the paper's design for a plant description: FMUs, systems,
-                                          a sweep and a tune file in DIR, then a check run (docs/designer.md)
+    orchestrate design PLANT.toml [--out DIR] [--quiet]  the paper's design for a plant description: FMUs,
+                                          systems, a sweep and a tune file in DIR, then a check run (docs/designer.md);
+                                          each step and its time on stderr unless --quiet
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
     orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md); --junit FILE.xml: its [checks] (docs/ci.md)
     orchestrate tune FILE [options]       tune parameters by differential evolution (docs/tuning.md)
@@ -89,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     design.add_argument("description", metavar="PLANT.toml",
                         help="the plant description (docs/designer.md), or a shipped example's name (gantry_crane)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
+    design.add_argument("--quiet", action="store_true", help="no progress lines (each step and its time) on stderr")
     design.add_argument("--no-native", action="store_true",
                         help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
     design.add_argument("--platforms", metavar="LIST", default="",
@@ -182,12 +184,14 @@ def _build(args: argparse.Namespace) -> int:
 
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
+    from controllers.design.progress import Progress
 
     platforms = _platforms(args.platforms)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
-        made = designer.design(args.description, out, native=not args.no_native, platforms=platforms)
+        made = designer.design(args.description, out, native=not args.no_native, platforms=platforms,
+                                 progress=Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from ..errors import ControllerError, closest
 
-__all__ = ["DesignError", "DescriptionError", "ExpressionError", "DimensionError", "ClassError", "closest"]
+__all__ = ["DesignError", "DescriptionError", "ExpressionError", "DimensionError", "ClassError", "DerivationCheckError",
+           "closest"]
 
 
 class DesignError(ControllerError, ValueError):
@@ -25,3 +26,8 @@ class DimensionError(DescriptionError):
 
 class ClassError(DesignError):
     """The plant is outside the paper's class (3) or fails a condition of the design."""
+
+
+class DerivationCheckError(RuntimeError):
+    """Internal error: a numerical check of the derivation failed (a defect of the designer, not of
+    the description); nothing has been written."""
