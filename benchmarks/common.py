@@ -35,7 +35,7 @@ from fmus.inprocess import ClosedLoopRun, simulate_closed_loop
 from fmus.cart_pendulum import physics as cart_pendulum
 from fmus.quadcopter import physics as quadcopter
 from fmus.integrate import Dynamics
-from orchestrator.study.sweep import SweepPlan, parse_sweep, prepare
+from orchestrator.plan.sweep import SweepPlan, parse_sweep, prepare
 from orchestrator.system.loader import load_system
 from orchestrator.system.model import StartValue, System
 

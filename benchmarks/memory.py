@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from common import options, print_table, ratio, sweep_plan
-from orchestrator.run.sweep import run_sweep
+from orchestrator.execution.sweep import run_sweep
 
 __all__ = ["measure", "main"]
 

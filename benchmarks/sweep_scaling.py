@@ -1,7 +1,7 @@
 """Sweep scaling: 1 vs 2 local workers, a Dask LocalCluster vs the local pool, and the time to first result.
 
 One sweep of cart-pendulum NSTSMC runs (the initial angle swept), run by
-:func:`orchestrator.run.sweep.run_sweep` through its public API, each variant into a fresh
+:func:`orchestrator.execution.sweep.run_sweep` through its public API, each variant into a fresh
 results folder, the variants interleaved over the rounds. Wall-clock time (several
 processes run at once): the session's run time as ``run_sweep`` reports it (worker start-up
 included), and the time from the call to the first finished run (start-up: worker
@@ -34,8 +34,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from common import options, print_table, ratio, rounds, sweep_axis, sweep_plan, sweep_values
-import orchestrator.run.executors  # noqa: F401  run_sweep imports it (and Dask) on first use: not on a variant's time
-from orchestrator.run.sweep import run_sweep
+import orchestrator.execution.executors  # noqa: F401  run_sweep imports it (and Dask) on first use: not on a variant's time
+from orchestrator.execution.sweep import run_sweep
 
 __all__ = ["main"]
 

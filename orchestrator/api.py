@@ -23,8 +23,8 @@ Ctrl-C (the notebook's *Interrupt*) raises ``KeyboardInterrupt`` and keeps every
 Names follow pandas (``read_*`` reads a file into an object; tables are DataFrames with the
 files' columns) and fmpy (``fmpy.simulate_fmu``'s keywords ``start_values``, ``start_time``,
 ``stop_time``, ``step_size``, ``output_interval``). :func:`read_sweep` and :func:`read_tune`
-return runnable objects; :func:`orchestrator.study.sweep.load_sweep` and
-:func:`orchestrator.study.tune.load_tune` stay the lower-level loaders of the typed file contents.
+return runnable objects; :func:`orchestrator.plan.sweep.load_sweep` and
+:func:`orchestrator.plan.tune.load_tune` stay the lower-level loaders of the typed file contents.
 """
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ from .errors import ConfigError, counted
 from .paths import output_path
 from .results.folder import read_run, read_summary
 from .results.schema import CANDIDATES, RUNS, TUNE_RESULT, read_manifest, run_stem
-from .study.sweep import SweepPlan, load_sweep, prepare
-from .study.tune import TunePlan, load_tune, prepare_tune
+from .plan.sweep import SweepPlan, load_sweep, prepare
+from .plan.tune import TunePlan, load_tune, prepare_tune
 from .system.check import models_of
 from .system.loader import load_system
 from .system.model import StartValue, System
@@ -275,7 +275,7 @@ class Sweep:
     Made by :func:`read_sweep`.
 
     Attributes:
-        plan: the checked plan (:class:`orchestrator.study.sweep.SweepPlan`).
+        plan: the checked plan (:class:`orchestrator.plan.sweep.SweepPlan`).
     """
 
     def __init__(self, plan: SweepPlan) -> None:
@@ -322,7 +322,7 @@ class Sweep:
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept.
         """
-        from .run.sweep import run_sweep  # late: the executors import Dask
+        from .execution.sweep import run_sweep  # late: the executors import Dask
 
         workers, fresh, progress = _workers(workers), _flag(fresh, "fresh"), _flag(progress, "progress")
         with _progress(progress) as stream:
@@ -336,7 +336,7 @@ class Tuning:
     Made by :func:`read_tune`.
 
     Attributes:
-        plan: the checked plan (:class:`orchestrator.study.tune.TunePlan`).
+        plan: the checked plan (:class:`orchestrator.plan.tune.TunePlan`).
     """
 
     def __init__(self, plan: TunePlan) -> None:
@@ -379,7 +379,7 @@ class Tuning:
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept, and a re-run resumes.
         """
-        from .run.tune import run_tune
+        from .execution.tune import run_tune
 
         workers, fresh, progress = _workers(workers), _flag(fresh, "fresh"), _flag(progress, "progress")
         with _progress(progress) as stream:

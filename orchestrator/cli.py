@@ -51,7 +51,7 @@ from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
-from .study.metrics import tracking_metrics
+from .plan.metrics import tracking_metrics
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
@@ -60,7 +60,7 @@ from .system.model import System
 if TYPE_CHECKING:
     import pandas as pd
 
-    from .study.checks import Checks
+    from .plan.checks import Checks
 
 __all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
@@ -334,7 +334,7 @@ def _export(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     from .api import read_sweep
-    from .run.sweep import run_sweep
+    from .execution.sweep import run_sweep
 
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
@@ -370,7 +370,7 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
                   failed: bool) -> int:
     """Evaluate ``[checks]`` on the finished folder, print the table, write --junit; the exit status."""
     from .results.checks import check_folder, folder_rows, write_junit
-    from .study.checks import CHECK_FAILED, finished, format_table
+    from .plan.checks import CHECK_FAILED, finished, format_table
 
     results = check_folder(checks, folder, reference) if checks else []
     if results:
@@ -388,7 +388,7 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
 
 def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
-    from .run.tune import run_tune
+    from .execution.tune import run_tune
 
     plan = read_tune(args.file, None if args.out is None else output_path(args.out, "--out")).plan
     checks = plan.spec.sweep.checks
@@ -412,7 +412,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
-    from .study.sources import export_source
+    from .plan.sources import export_source
 
     check_file_target(args.out, "OUT.ssp", "system.ssp")
     check_distinct([args.out], [args.source] if Path(args.source).is_file() else [], "OUT.ssp")

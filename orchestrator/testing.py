@@ -1,7 +1,7 @@
 """Assertions on a finished results folder, for pytest users: the ``[checks]`` of a sweep file, in Python.
 
 Each is a thin layer over the metrics the summary and the report use
-(:mod:`orchestrator.study.metrics`), judged per run like a ``[checks]`` bound, and raises
+(:mod:`orchestrator.plan.metrics`), judged per run like a ``[checks]`` bound, and raises
 ``AssertionError`` listing every run that fails it, each with the measured value, the bound
 and the run's swept values::
 
@@ -29,8 +29,8 @@ import pandas as pd
 
 from .api import Results
 from .results.checks import folder_rows
-from .study.checks import Bound, CheckResult, Checks, Reference, evaluate, match_reference, plain as _plain
-from .study.metrics import TRACKING, effort_metrics, tracking_metrics
+from .plan.checks import Bound, CheckResult, Checks, Reference, evaluate, match_reference, plain as _plain
+from .plan.metrics import TRACKING, effort_metrics, tracking_metrics
 
 __all__ = ["assert_settles", "assert_tracks", "assert_bounded", "assert_close_to"]
 
@@ -134,7 +134,7 @@ def assert_tracks(results: Folder, signal: str, max: float, *, metric: str = "ia
         results: a results folder (or :class:`~orchestrator.api.Results`).
         signal: ``instance.variable``.
         max: the largest allowed value (``final_error`` by its magnitude).
-        metric: one of the tracking metrics of :mod:`orchestrator.study.metrics`.
+        metric: one of the tracking metrics of :mod:`orchestrator.plan.metrics`.
         target: the reference value, with ``band`` (computed from the time series).
         band: with it, the metric is computed from the recorded series against ``target``;
             without it the summary's column is used.

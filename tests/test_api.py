@@ -392,7 +392,7 @@ def test_simulate_errors_are_the_cli_errors(tmp_path: Path) -> None:
 
 
 def test_worker_processes_do_not_load_the_api() -> None:
-    probe = ("import sys, orchestrator, orchestrator.run.worker; "
+    probe = ("import sys, orchestrator, orchestrator.execution.worker; "
              "print(sorted({'pandas', 'pyarrow', 'orchestrator.api'} & sys.modules.keys()), "
              "{'read_sweep', 'simulate'} <= set(dir(orchestrator)))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)

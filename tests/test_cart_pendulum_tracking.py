@@ -18,7 +18,7 @@ import pytest
 from controllers import Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel
 from orchestrator.engine.simulator import Simulator
-from orchestrator.study.metrics import effort_metrics, tracking_metrics
+from orchestrator.plan.metrics import effort_metrics, tracking_metrics
 from orchestrator.system.loader import load_system
 
 STOP = 15.0  # [s]

@@ -16,8 +16,8 @@ from lxml import etree
 
 from orchestrator.cli import main
 from orchestrator.errors import ConfigError
-from orchestrator.study.checks import CHECK_FAILED
-from orchestrator.study.sweep import load_sweep
+from orchestrator.plan.checks import CHECK_FAILED
+from orchestrator.plan.sweep import load_sweep
 from orchestrator.testing import assert_bounded, assert_close_to, assert_settles, assert_tracks
 
 SWEEP = """\
@@ -241,7 +241,7 @@ def test_assertions_name_the_run_the_value_and_the_bound(done: Path) -> None:
 
 
 def test_a_failed_run_fails_every_check_on_it_and_every_statistic() -> None:
-    from orchestrator.study.checks import Bound, Checks, checked_rows, evaluate, finished
+    from orchestrator.plan.checks import Bound, Checks, checked_rows, evaluate, finished
 
     summary = pd.DataFrame({"run": [0, 1, 2], "status": ["ok", "failed", "ok"],
                             "error": ["", "controller: theta = 1.6 at t = 2.0 s is outside the controller's domain "

@@ -16,10 +16,10 @@ import numpy as np
 import psutil
 import pytest
 
-from orchestrator.run.executors import open_executor
-from orchestrator.study.sweep import SweepPlan, parse_sweep, prepare
+from orchestrator.execution.executors import open_executor
+from orchestrator.plan.sweep import SweepPlan, parse_sweep, prepare
 from orchestrator.results.outcome import Outcome
-from orchestrator.run.worker import Task, WorkerInit
+from orchestrator.execution.worker import Task, WorkerInit
 
 RUNS = 6
 POLL = 0.01  # [s] between looks at the Dask workers' memory
@@ -41,11 +41,11 @@ def tasks(sweep: SweepPlan) -> list[Task]:
 
 
 def worker_processes() -> set[int]:
-    """Pids of this process's live descendants that run ``orchestrator.run.worker``."""
+    """Pids of this process's live descendants that run ``orchestrator.execution.worker``."""
     pids = set()
     for child in psutil.Process().children(recursive=True):
         try:
-            if child.status() != psutil.STATUS_ZOMBIE and "orchestrator.run.worker" in " ".join(child.cmdline()):
+            if child.status() != psutil.STATUS_ZOMBIE and "orchestrator.execution.worker" in " ".join(child.cmdline()):
                 pids.add(child.pid)
         except psutil.NoSuchProcess:
             pass

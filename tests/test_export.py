@@ -18,7 +18,7 @@ import scipy.io
 
 from orchestrator.cli import main
 from orchestrator.results.mat import matlab_name
-from orchestrator.study.sweep import load_sweep, prepare
+from orchestrator.plan.sweep import load_sweep, prepare
 
 SWEEP = """
 name = "starts"

@@ -18,19 +18,19 @@ PACKAGES = ("orchestrator", "controllers", "fmus")
 """The packages whose import graphs must be free of circles (each on its own, and all together)."""
 
 # docs/design.md, "The orchestrator's layers": lowest first. A module may import its own layer
-# and the layers below it, never one above; orchestrator.results.schema is a leaf that the study
+# and the layers below it, never one above; orchestrator.results.schema is a leaf that the plan
 # layer may import (prepare recognises a results folder by its manifest's name before anything
 # is written), so it imports the base layer and the leaf writer results.atomic only.
 LAYERS = (
     ("base", ("orchestrator.errors", "orchestrator.tables", "orchestrator.paths")),
     ("system", ("orchestrator.system",)),
     ("engine", ("orchestrator.engine",)),
-    ("study", ("orchestrator.study",)),
+    ("plan", ("orchestrator.plan",)),
     ("results", ("orchestrator.results",)),
-    ("run", ("orchestrator.run",)),
+    ("execution", ("orchestrator.execution",)),
     ("front", ("orchestrator.api", "orchestrator.cli", "orchestrator")),
 )
-EXCEPTIONS = {("study", "orchestrator.results.schema")}
+EXCEPTIONS = {("plan", "orchestrator.results.schema")}
 LEAVES = {"orchestrator.results.schema": {"orchestrator.results.atomic"}, "orchestrator.results.atomic": set()}
 
 
@@ -52,8 +52,8 @@ def test_find_cycle_names_a_circle_and_accepts_a_tree() -> None:
 
 def test_import_graph_counts_late_and_type_checking_imports() -> None:
     graph = import_graph(("orchestrator",))
-    assert "orchestrator.run.executors" in graph["orchestrator.run.session"]  # imported inside open_session
-    assert "orchestrator.study.sweep" in graph["orchestrator.run.worker"]  # under TYPE_CHECKING only
+    assert "orchestrator.execution.executors" in graph["orchestrator.execution.session"]  # imported inside open_session
+    assert "orchestrator.plan.sweep" in graph["orchestrator.execution.worker"]  # under TYPE_CHECKING only
     assert "fmus.slave" in import_graph(("fmus",))["fmus.fmi"]  # and in the FMU kit
 
 
@@ -85,7 +85,7 @@ def test_the_leaves_a_lower_layer_may_import_import_only_the_base() -> None:
 def test_a_worker_process_loads_no_builder_no_pythonfmu_and_no_analysis_stack() -> None:
     heavy = ("pythonfmu", "pythonfmu3", "fmus", "controllers", "pandas", "pyarrow", "dask", "distributed", "scipy",
              "matplotlib")
-    probe = ("import sys; import orchestrator.run.worker; "
+    probe = ("import sys; import orchestrator.execution.worker; "
              f"print(sorted(m for m in sys.modules if m.partition('.')[0] in {heavy!r}))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=ROOT)
     assert done.stdout == "[]\n", f"a worker process imports {done.stdout.strip()}; expected none of {heavy}"

@@ -14,7 +14,7 @@ from controllers.quadcopter.params import parameters, quadcopter_law
 from fmus.inprocess import simulate_closed_loop
 from fmus.quadcopter.physics import QuadcopterParams, dynamics
 from orchestrator.engine.simulator import Simulator
-from orchestrator.study.metrics import tracking_metrics
+from orchestrator.plan.metrics import tracking_metrics
 from orchestrator.engine.result import SimulationError
 from orchestrator.errors import ConfigError
 from orchestrator.system.loader import load_system

@@ -17,7 +17,7 @@ from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.quadcopter import FlightReference
 from orchestrator.engine.simulator import Simulator
 from orchestrator.engine.result import SimulationError
-from orchestrator.study.metrics import effort_metrics, tracking_metrics
+from orchestrator.plan.metrics import effort_metrics, tracking_metrics
 from orchestrator.system.loader import load_system
 from settling import settling_time
 

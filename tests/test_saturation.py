@@ -10,7 +10,7 @@ import pytest
 
 from orchestrator.engine.result import SimulationError
 from orchestrator.engine.simulator import Simulator
-from orchestrator.study.metrics import tracking_metrics
+from orchestrator.plan.metrics import tracking_metrics
 from orchestrator.system.loader import load_system
 from settling import settling_time
 

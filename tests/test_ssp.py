@@ -26,7 +26,7 @@ from fmpy.ssp.ssd import read_ssd, read_ssv
 from orchestrator.cli import main
 from orchestrator.engine.simulator import Simulator
 from orchestrator.errors import ConfigError
-from orchestrator.study.sources import export_source
+from orchestrator.plan.sources import export_source
 from orchestrator.system.ssp import export_ssp, read_ssp
 from orchestrator.system.loader import load_system
 

@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 
 from orchestrator.cli import COMMANDS, main
 from orchestrator.errors import ConfigError
-from orchestrator.study.expand import SweepSettings
-from orchestrator.study.sweep import load_sweep, parse_sweep, prepare
+from orchestrator.plan.expand import SweepSettings
+from orchestrator.plan.sweep import load_sweep, parse_sweep, prepare
 
 
 def doc(top: str = 'name = "ok"\nsystem = "cart_pendulum_nstsmc"', simulation: str = "stop_time = 0.1",

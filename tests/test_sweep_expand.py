@@ -1,4 +1,4 @@
-"""Sweep expansion (orchestrator.study.expand): every mode's count, order, bounds and seeding."""
+"""Sweep expansion (orchestrator.plan.expand): every mode's count, order, bounds and seeding."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from orchestrator.errors import ConfigError
-from orchestrator.study.expand import MAX_RUNS, Axis, SweepSettings, expand
+from orchestrator.plan.expand import MAX_RUNS, Axis, SweepSettings, expand
 
 ROUND_OFF = 1e-12  # linspace/geomspace end points and the inverse CDFs are exact up to round-off
 

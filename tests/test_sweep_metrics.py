@@ -1,4 +1,4 @@
-"""Run metrics (orchestrator.study.metrics) against values computed by hand on synthetic signals."""
+"""Run metrics (orchestrator.plan.metrics) against values computed by hand on synthetic signals."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import ConfigError
-from orchestrator.study.metrics import (
+from orchestrator.plan.metrics import (
     EFFORT,
     TRACKING,
     MetricSpec,

@@ -30,8 +30,8 @@ import scipy.io
 from fmus.build import build_script
 from orchestrator.cli import main
 from orchestrator.results.schema import read_manifest
-from orchestrator.run.sweep import run_sweep
-from orchestrator.study.sweep import load_sweep, prepare
+from orchestrator.execution.sweep import run_sweep
+from orchestrator.plan.sweep import load_sweep, prepare
 
 SOURCES = Path(__file__).parent / "fmus"
 ORCHESTRATE = [sys.executable, "-m", "orchestrator.cli"]  # for sweeps that a test kills
@@ -273,7 +273,7 @@ def worker_processes(parent: int) -> set[psutil.Process]:
     found = set()
     for child in psutil.Process(parent).children():
         with contextlib.suppress(psutil.Error):  # exited meanwhile, or not yet exec'd into a worker
-            if "orchestrator.run.worker" in " ".join(child.cmdline()):
+            if "orchestrator.execution.worker" in " ".join(child.cmdline()):
                 found.add(child)
     return found
 

@@ -28,7 +28,7 @@ from scipy.optimize import minimize_scalar
 from fmus.build import build_script
 from orchestrator.cli import main
 from orchestrator.results.schema import read_manifest
-from orchestrator.study.tune import (
+from orchestrator.plan.tune import (
     Budget,
     Constraint,
     TunedParameter,

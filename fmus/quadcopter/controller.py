@@ -8,7 +8,7 @@ The reference outputs ``x_ref``.. ``psi_ref`` after do_step(t_k, h) are the refe
 t_k + h, the communication point at which a host reads them together with the plant's state
 at t_k + h: a recorded row pairs them at the same instant whatever the coupling (and between
 samples, with ``sample_period`` > 0), so metrics compare them sample by sample
-(orchestrator.study.metrics). The rotor speeds and sliding variables are what the law computed from
+(orchestrator.plan.metrics). The rotor speeds and sliding variables are what the law computed from
 the last sample, held.
 """
 

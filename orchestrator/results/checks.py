@@ -19,7 +19,7 @@ from typing import Any
 import pandas as pd
 
 from ..errors import ConfigError
-from ..study.checks import CheckResult, Checks, checked_rows, evaluate, match_reference
+from ..plan.checks import CheckResult, Checks, checked_rows, evaluate, match_reference
 from .atomic import atomic_write
 from .folder import read_summary
 from .schema import TUNE_RESULT
@@ -67,7 +67,7 @@ def read_reference(checks: Checks, expected: Mapping[str, Mapping[str, Any]]) ->
 
 
 def check_folder(checks: Checks, folder: Path, reference: pd.DataFrame | None = None) -> list[CheckResult]:
-    """Every check on a finished results folder (see :func:`orchestrator.study.checks.evaluate`)."""
+    """Every check on a finished results folder (see :func:`orchestrator.plan.checks.evaluate`)."""
     return evaluate(checks, folder_rows(folder), reference)
 
 

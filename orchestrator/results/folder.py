@@ -9,7 +9,7 @@ Layout of ``results/<name>/`` (the names: :mod:`.schema`)::
     runs/run-000012.parquet  time series of run 12: ``time`` and every recorded signal
     runs/run-000012.json     run 12's record: status, error, wall time, metrics
     .lock                    held (flock) by the sweep writing into the folder
-    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.run.tune`)
+    candidates.*, tune.json  a tuning's own tables (written by :mod:`orchestrator.execution.tune`)
 
 Every file is written under a temporary name, flushed to disk and renamed, so a kill leaves
 either the old file or the new one, never half of one. A run's record is written after its
@@ -49,8 +49,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import ConfigError, OutputError
-from ..study.metrics import metric_columns, score
-from ..study.sweep import Run, SweepPlan
+from ..plan.metrics import metric_columns, score
+from ..plan.sweep import Run, SweepPlan
 from ..system.check import system_units
 from ..system.serial import system_description
 from .outcome import Outcome

@@ -2,7 +2,7 @@
 
 A leaf (standard library, :mod:`orchestrator.errors` and the atomic writer), so that the
 sweep's preparation can recognise a results folder before anything is written
-(:func:`orchestrator.study.sweep.prepare`), and the results layer, the runs, the report and
+(:func:`orchestrator.plan.sweep.prepare`), and the results layer, the runs, the report and
 the export all name the same files. :class:`Manifest` is manifest.json: :func:`load_manifest`
 reads it, :func:`write_manifest` writes it; :func:`read_manifest` is the same reading as
 the JSON object (what the Python API shows as ``Results.manifest``).

@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from ...errors import counted
-from ...study.metrics import DEFINITIONS
+from ...plan.metrics import DEFINITIONS
 from ..schema import REPORT_MARK, Manifest
 from . import shape
 from .units import column_unit, with_unit

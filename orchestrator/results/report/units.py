@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ...study.metrics import metric_unit
+from ...plan.metrics import metric_unit
 from ...system.fmu import read_model
 from ..schema import Manifest
 

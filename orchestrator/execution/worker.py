@@ -44,7 +44,7 @@ from ..system.model import StartValue, System
 from ..system.serial import system_data, system_from_data
 
 if TYPE_CHECKING:
-    from ..study.sweep import SweepPlan
+    from ..plan.sweep import SweepPlan
 
 __all__ = ["Task", "WorkerInit", "ChildPool", "serve"]
 
@@ -52,7 +52,7 @@ _HEADER = struct.Struct(">Q")
 _START_ATTEMPTS = 2  # a child that dies before it takes a run is replaced once, not blamed on the run
 _OUTPUT_TAIL = 600  # characters of a dead child's output quoted in the failure reason
 _EXIT_WAIT = 1.0  # [s] a child given the end of its input has this long to exit before it is killed
-_CHILD = "import sys; from orchestrator.run.worker import serve; serve(int(sys.argv[1]), int(sys.argv[2]))"
+_CHILD = "import sys; from orchestrator.execution.worker import serve; serve(int(sys.argv[1]), int(sys.argv[2]))"
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class Task:
 class WorkerInit:
     """What a worker process needs: the systems as plain data and where their FMU files are.
 
-    The parent checked every system against its FMUs (:func:`orchestrator.study.sweep.prepare`),
+    The parent checked every system against its FMUs (:func:`orchestrator.plan.sweep.prepare`),
     so the child rebuilds them and trusts that check (:meth:`simulator`).
 
     Attributes:

@@ -1,10 +1,10 @@
 """Running a tuning (``orchestrate tune FILE``): differential evolution with the co-simulation in the loop.
 
 The search works in the unit cube, one coordinate per tuned parameter, mapped to its bounds
-linearly or logarithmically (:class:`~orchestrator.study.tune.TunedParameter`). scipy's
+linearly or logarithmically (:class:`~orchestrator.plan.tune.TunedParameter`). scipy's
 ``differential_evolution`` gets a ``workers`` map that sends a whole generation, every
 candidate on every scenario, to the executor as one batch (local worker processes or Dask,
-:mod:`orchestrator.run.executors`); the objective function then only reads the scores. The
+:mod:`orchestrator.execution.executors`); the objective function then only reads the scores. The
 defaults, when inside the bounds, are a member of the initial population. An optional
 Nelder-Mead polish from the best candidate follows, one candidate at a time (its scenarios
 in parallel).
@@ -40,8 +40,8 @@ import pandas as pd
 
 from ..results.atomic import atomic_write
 from ..results.schema import CANDIDATES, CANDIDATES_CSV, TUNE_RESULT
-from ..study.sweep import Run
-from ..study.tune import Score, TunePlan, pareto_front, score_candidate
+from ..plan.sweep import Run
+from ..plan.tune import Score, TunePlan, pareto_front, score_candidate
 from .session import Session, open_session, task
 
 __all__ = ["Candidate", "TuneOutcome", "run_tune"]
@@ -302,7 +302,7 @@ def run_tune(plan: TunePlan, *, fresh: bool = False, workers: int | None = None,
     """Run a tuning, re-using the runs recorded in its results folder, and write its results.
 
     Args:
-        plan: the prepared tuning (see :func:`orchestrator.study.tune.prepare_tune`).
+        plan: the prepared tuning (see :func:`orchestrator.plan.tune.prepare_tune`).
         fresh: delete the folder's earlier results and start over.
         workers: number of worker processes; None means the file's ``[executor] workers``,
             else every core.

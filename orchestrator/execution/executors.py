@@ -1,6 +1,6 @@
 """Executors: run a sweep's tasks in worker processes here, or on a Dask cluster.
 
-Both drive the same worker processes (:mod:`orchestrator.run.worker`), so a run gives the same
+Both drive the same worker processes (:mod:`orchestrator.execution.worker`), so a run gives the same
 numbers bit for bit wherever it runs, and both apply the per-run time limit and turn a
 crashed worker process into a failed run. An executor is a session: opened once, it runs
 any number of batches of tasks (a sweep is one batch, a tuning one batch per generation),
@@ -43,7 +43,7 @@ from ..results.outcome import Outcome
 from .worker import ChildPool, Task, WorkerInit
 
 if TYPE_CHECKING:
-    from ..study.sweep import ExecutorSettings
+    from ..plan.sweep import ExecutorSettings
 
 __all__ = ["CONNECT_TIMEOUT", "LocalExecutor", "DaskExecutor", "check_reachable", "open_executor"]
 

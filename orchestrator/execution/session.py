@@ -17,7 +17,7 @@ from typing import Any
 from ..errors import ConfigError
 from ..results.folder import ResultsFolder
 from ..results.outcome import Outcome
-from ..study.sweep import ExecutorSettings, Run, SweepPlan
+from ..plan.sweep import ExecutorSettings, Run, SweepPlan
 from .worker import Task, WorkerInit
 
 __all__ = ["default_workers", "session_workers", "task", "Session", "open_session"]

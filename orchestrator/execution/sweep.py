@@ -19,7 +19,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from ..results.outcome import Outcome
-from ..study.sweep import SweepPlan
+from ..plan.sweep import SweepPlan
 from .session import open_session, task
 
 __all__ = ["SweepOutcome", "run_sweep"]
@@ -96,7 +96,7 @@ def run_sweep(plan: SweepPlan, *, fresh: bool = False, workers: int | None = Non
     """Run every unfinished run of ``plan`` and write the results folder.
 
     Args:
-        plan: the prepared sweep (see :func:`orchestrator.study.sweep.prepare`).
+        plan: the prepared sweep (see :func:`orchestrator.plan.sweep.prepare`).
         fresh: delete the folder's earlier results of this sweep and start over.
         workers: number of worker processes; None means the file's ``[executor] workers``,
             else every core.

@@ -1,6 +1,6 @@
 """Exporting what ``orchestrate export-ssp`` is given: a built-in system, a system file or a sweep file.
 
-A sweep file needs the study layer (its system with the fixed parameters, one parameter set
+A sweep file needs the plan layer (its system with the fixed parameters, one parameter set
 per run), so this sits here, above the SSP format it writes (:mod:`orchestrator.system.ssp`).
 """
 

@@ -6,7 +6,7 @@ search and within which bounds, the objective (a weighted sum of metric columns 
 keys of ``[sweep]``) are the runs that score one candidate, its held-out scenarios
 (``[tune.holdout]``) the runs that compare the defaults and the tuned values afterwards.
 Loading reads no FMU; preparing checks every name against the FMUs' model descriptions and
-writes nothing. :mod:`orchestrator.run.tune` runs the search.
+writes nothing. :mod:`orchestrator.execution.tune` runs the search.
 
 Scoring a candidate on its scenarios (one run each): J_s = sum of weight * metric on
 scenario s; the objective is max_s J_s (``aggregate = "worst"``) or the mean. A scenario
@@ -18,7 +18,7 @@ that infeasible candidates rank by how far they are from feasible.
 
 Length: the file's typed tables, their check against the FMUs and the scoring they define
 belong together (a scoring rule and the key that sets it change as one); the search that
-uses them is :mod:`orchestrator.run.tune`.
+uses them is :mod:`orchestrator.execution.tune`.
 """
 
 from __future__ import annotations
