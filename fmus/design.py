@@ -45,6 +45,7 @@ from controllers.design.description import PlantDescription
 from controllers.design.codegen import fmi_unit
 from controllers.design.errors import DescriptionError
 from controllers.design.limits import check_generated
+from controllers.design.progress import Progress
 from controllers.parameters import Parameter
 from fmus import designed_adapter
 from fmus.build import build_script, replace_text
@@ -408,7 +409,7 @@ def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> li
 
 
 def design(description: str | Path, out: str | Path | None = None, *, native: bool = True,
-           platforms: tuple[str, ...] = ()) -> Design:
+           platforms: tuple[str, ...] = (), progress: Progress | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
     Args:
@@ -418,6 +419,7 @@ def design(description: str | Path, out: str | Path | None = None, *, native: bo
         native: also write the native twins (C FMUs) in ``DIR/native/`` (fmus/native).
         platforms: FMI 2 platforms to cross-compile the twins for besides this machine's
             (``linux64``, ``win64``, ``darwin64``; zig).
+        progress: where each step reports itself and its time (default: nothing printed).
 
     Raises:
         DesignError: the description is refused, ``out`` is empty or not a folder, or the design
@@ -430,8 +432,10 @@ def design(description: str | Path, out: str | Path | None = None, *, native: bo
     if folder.exists() and not folder.is_dir():
         raise DesignError(f"--out {folder}: expected a folder for the design, received a file; give another "
                                f"location")
-    p = _Plant(plant, derive(plant))
-    texts = _texts(p, folder.as_posix())
+    progress = progress if progress is not None else Progress(enabled=False)
+    p = _Plant(plant, derive(plant, progress))
+    with progress.step("generated modules, systems, sweep, tune file and report"):
+        texts = _texts(p, folder.as_posix())
     check_generated(texts, plant.name)
     scripts = [folder / f"src/fmus/designed/{p.snake}/fmi2/{p.name}{suffix}.py" for suffix in KINDS]
     written = [*(folder / rel for rel in texts), *(folder / f"{s.stem}.fmu" for s in scripts)]
@@ -442,7 +446,8 @@ def design(description: str | Path, out: str | Path | None = None, *, native: bo
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
         replace_text(folder / rel, text)
     _ignore_in_project(folder)
-    fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src") for s in scripts)
+    fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src")
+                 for s in progress.loop(scripts, "FMUs"))
     twins = build_native(p, folder, fmus, platforms) if native else ()
     return Design(
         name=p.name, folder=folder, fmus=fmus,

@@ -1,8 +1,9 @@
 """Command line ``orchestrate``.
 
     orchestrate build [NAME ...]          bring the named project FMUs (FMI 2.0 and 3.0), or all, up to date
-    orchestrate design PLANT.toml [--out DIR]  the paper's design for a plant description: FMUs, systems,
-                                          a sweep and a tune file in DIR, then a check run (docs/designer.md)
+    orchestrate design PLANT.toml [--out DIR] [--quiet]  the paper's design for a plant description: FMUs,
+                                          systems, a sweep and a tune file in DIR, then a check run (docs/designer.md);
+                                          each step and its time on stderr unless --quiet
     orchestrate run SYSTEM [options]      run a built-in system or a system TOML file once
     orchestrate FILE.toml [options]       run a sweep file (docs/sweeps.md); --junit FILE.xml: its [checks] (docs/ci.md)
     orchestrate tune FILE [options]       tune parameters by differential evolution (docs/tuning.md)
@@ -50,7 +51,7 @@ from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
-from .study.metrics import tracking_metrics
+from .plan.metrics import tracking_metrics
 from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
@@ -59,7 +60,7 @@ from .system.model import System
 if TYPE_CHECKING:
     import pandas as pd
 
-    from .study.checks import Checks
+    from .plan.checks import Checks
 
 __all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
@@ -89,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     design.add_argument("description", metavar="PLANT.toml",
                         help="the plant description (docs/designer.md), or a shipped example's name (gantry_crane)")
     design.add_argument("--out", metavar="DIR", help="the design folder (default: ./<plant name in snake case>/)")
+    design.add_argument("--quiet", action="store_true", help="no progress lines (each step and its time) on stderr")
     design.add_argument("--no-native", action="store_true",
                         help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
     design.add_argument("--platforms", metavar="LIST", default="",
@@ -182,12 +184,14 @@ def _build(args: argparse.Namespace) -> int:
 
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
+    from controllers.design.progress import Progress
 
     platforms = _platforms(args.platforms)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
-        made = designer.design(args.description, out, native=not args.no_native, platforms=platforms)
+        made = designer.design(args.description, out, native=not args.no_native, platforms=platforms,
+                                 progress=Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
@@ -330,7 +334,7 @@ def _export(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     from .api import read_sweep
-    from .run.sweep import run_sweep
+    from .execution.sweep import run_sweep
 
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
@@ -366,7 +370,7 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
                   failed: bool) -> int:
     """Evaluate ``[checks]`` on the finished folder, print the table, write --junit; the exit status."""
     from .results.checks import check_folder, folder_rows, write_junit
-    from .study.checks import CHECK_FAILED, finished, format_table
+    from .plan.checks import CHECK_FAILED, finished, format_table
 
     results = check_folder(checks, folder, reference) if checks else []
     if results:
@@ -384,7 +388,7 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
 
 def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
-    from .run.tune import run_tune
+    from .execution.tune import run_tune
 
     plan = read_tune(args.file, None if args.out is None else output_path(args.out, "--out")).plan
     checks = plan.spec.sweep.checks
@@ -408,7 +412,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
-    from .study.sources import export_source
+    from .plan.sources import export_source
 
     check_file_target(args.out, "OUT.ssp", "system.ssp")
     check_distinct([args.out], [args.source] if Path(args.source).is_file() else [], "OUT.ssp")
