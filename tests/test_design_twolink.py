@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from controllers import regular_form as rf
 from controllers.design import DerivationCheckError, DescriptionError, derive, import_generated, load, loads
 from controllers.design import derivation as derivation_module
 from controllers.design import law_module, plant_module
@@ -77,8 +78,8 @@ def test_the_generated_plant_is_the_textbooks(arm):
     name, plant, out = arm
     textbook = ARMS[name][0]
     physics = import_generated(out / "src" / "fmus" / "designed" / name / "physics.py")
-    params_cls = next(getattr(physics, n) for n in dir(physics) if n.endswith("Params"))
-    params = params_cls()
+    laws = import_generated(out / "src" / "controllers" / "designed" / name / "law.py")
+    params = rf.parameter_type(f"{laws.NAME}Params", laws.PARAMETERS)()  # the plant FMU's own parameter type
     values = {x.name: x.default for x in plant.parameters}
     rng = np.random.default_rng(7)
     worst = 0.0

@@ -335,3 +335,17 @@ def test_the_report_needs_no_fmu(moved: Path) -> None:
     assert main(["report", str(moved / "out")]) == 0
     older = (moved / "out" / "report.html").read_text(encoding="utf-8")
     assert "[rad]" not in older and "could not be from CartPendulum.fmu, CartPendulumLQR.fmu." in older
+
+
+def test_a_fixed_value_says_whether_it_replaces_the_systems() -> None:
+    # issue 28: "x0 = 0.5 m (replaced by the fixed value below)" was printed when the value was the same.
+    from orchestrator.results.report.page import what_was_run
+    from orchestrator.results.schema import Manifest
+
+    system = {"components": [{"name": "plant", "fmu": "CartPendulum.fmu", "start": {"x0": 0.5, "theta0": 0.3}}],
+              "connections": [], "settings": {"coupling": "gauss-seidel", "order": ["plant"], "start_time": 0.0,
+                                              "stop_time": 1.0, "step_size": 1e-3, "output_interval": 1e-2}}
+    manifest = Manifest(systems={"s": system}, fixed_parameters={"plant.x0": 0.5, "plant.theta0": 0.1})
+    page = what_was_run(manifest, pd.DataFrame(), {"plant.x0": "m", "plant.theta0": "rad"})
+    assert "x0 = 0.5 m (fixed below, the same value)" in page
+    assert "theta0 = 0.3 rad (replaced by the fixed value below)" in page

@@ -89,7 +89,7 @@ SIGNALS = [signal.SIGINT, signal.SIGTERM]
 def test_design_signalled_while_building_says_one_line_and_leaves_no_temporary_folder(sig: signal.Signals,
                                                                                         tmp_path: Path) -> None:
     out = tmp_path / "out"
-    signalled(["design", str(EXAMPLE), "--out", str(out)], tmp_path,
+    signalled(["design", str(EXAMPLE), "--out", str(out), "--quiet"], tmp_path,
               lambda: out.is_dir() and any(p.name.startswith(".build-") for p in out.iterdir()), sig)
     assert temporary(out) == []
 

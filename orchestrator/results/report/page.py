@@ -93,7 +93,8 @@ def what_was_run(manifest: Manifest, summary: pd.DataFrame, units: dict[str, str
     def start(instance: str, name: str, value: object) -> str:
         key = f"{instance}.{name}"
         unit = units.get(key)
-        replaced = " (swept below)" if key in axes else " (replaced by the fixed value below)" if key in fixed else ""
+        replaced = (" (swept below)" if key in axes else "" if key not in fixed
+                    else " (fixed below, the same value)" if fixed[key] == value else " (replaced by the fixed value below)")
         return f"{name} = {shape.value(value)}{' ' + unit if unit else ''}{replaced}"
 
     # Systems of the same instances, connections and settings (e.g. one plant under several
