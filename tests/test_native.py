@@ -147,7 +147,7 @@ def test_model_descriptions_match_the_pythonfmu_twins(designs):
         with zipfile.ZipFile(twin) as z:
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
             listed = [f.get("name") for f in root.find("CoSimulation/SourceFiles")]
-            assert listed == ["model.c", "ns_core.c", "ns_fmi2.c"]
+            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c"]
             assert all(f"sources/{name}" in z.namelist() for name in listed)
 
 
@@ -426,7 +426,7 @@ def test_messages_print_floats_as_python_repr(tmp_path):
                     '{ ns_repr(strtod(argv[i], NULL), b, sizeof b); printf("%s\\n", b); } return 0; }\n')
     exe = tmp_path / "repr"
     subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", f"-I{RUNTIME}", "-o", str(exe), str(main),
-                    str(RUNTIME / "ns_core.c"), "-lm"], check=True, capture_output=True)
+                    str(RUNTIME / "ns_numeric.c"), "-lm"], check=True, capture_output=True)
     rng = random.Random(1)
     values = [0.5, -1.0, 1e-5, 1e-4, 0.0001234, 1e16, 1e15, 123456789012345.0, 1.5e300, -2.5e-300, 5e-324, 0.1,
               1 / 3, 2.0**53, 9.81, -0.23, 1e22, 0.0, -0.0, math.inf, -math.inf, math.nan]
@@ -473,7 +473,7 @@ def test_a_hand_written_model_is_packed_as_the_twins_are(designs, tmp_path):
     twin = zipfile.ZipFile(designs["cart_pendulum"].native[0])
     gain, integrator = (build_model(PAIR / name, tmp_path) for name in ("NativeGain", "NativeIntegrator"))
     with zipfile.ZipFile(gain) as z:
-        for name in ("ns_runtime.h", "ns_core.c", "ns_fmi2.c", "fmi2Functions.h"):
+        for name in ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "fmi2Functions.h"):
             assert z.read(f"sources/{name}") == twin.read(f"sources/{name}"), name
     assert read_model_description(str(gain)).coSimulation.canGetAndSetFMUstate
     results = {}

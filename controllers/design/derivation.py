@@ -45,7 +45,7 @@ Steps, each in the paper's terms (the report in :mod:`.report` prints every one)
 Bounded work (issue 24): expressions over :data:`SIMPLIFY_LIMIT` operations are kept exact and
 unsimplified; more than six parameters in T and V are lumped first (:mod:`.lumping`) and the
 results mapped back; numpy warnings are errors inside :func:`derive`; the objects are checked
-against each other numerically before they are returned (:func:`_check_numerically`).
+against each other numerically before they are returned (:func:`.checks.check_numerically`).
 
 About 670 lines, one module: the steps above are one pipeline over one set of sympy symbols,
 in the paper's order; :func:`derive` runs them top to bottom, each as a step of its
@@ -55,15 +55,14 @@ in the paper's order; :func:`derive` runs them top to bottom, each as a step of 
 from __future__ import annotations
 
 import math
-import warnings
-from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
 
 from .description import Lagrangian, PlantDescription
-from .errors import ClassError, DerivationCheckError, DescriptionError
+from .checks import CHECK_POINTS, check_numerically, coordinate_span, psi_fits, samples, strict
+from .errors import ClassError, DescriptionError
 from .intervals import sign_over
 from .lumping import lump
 from .progress import Progress
@@ -87,8 +86,6 @@ _QUADRATURE_TOLERANCE = 1e-12  # bound on |psi error| / max(1, max |psi|) over t
 # two-link arms' Fbar_1; every expression of the four earlier examples that pays to simplify is
 # far below it (the cart-pendulum's largest simplified one has about 110 operations).
 SIMPLIFY_LIMIT = 250
-_CHECK_POINTS = 64  # sample points of the numerical checks of psi_1 and of the regular form
-_CHECK_TOLERANCE = 1e-9  # their relative tolerance
 
 
 @dataclass(frozen=True)
@@ -217,9 +214,7 @@ def _lagrange(plant: PlantDescription, dyn: Lagrangian, q, qd, u):
 
 
 def _grid(plant: PlantDescription, k: int, points: int = 201) -> np.ndarray:
-    c = plant.coordinates[k]
-    low, high = c.range if c.range is not None else (plant.equilibrium[k] - 1.0, plant.equilibrium[k] + 1.0)
-    return np.linspace(low, high, points)
+    return np.linspace(*coordinate_span(plant, k), points)
 
 
 def _check_gn(plant: PlantDescription, q, G, exact: dict) -> None:
@@ -317,45 +312,6 @@ def _atanh_pairs(e: sp.Expr) -> sp.Expr:
     return sp.Add(*rest, *out)
 
 
-def _gauss_psi(ratio_num, qn_eq: float, points: np.ndarray, panels: int = 64) -> np.ndarray:
-    """psi_1 at ``points`` by composite Gauss-Legendre quadrature of psi_1' from q_n* (the checks' reference)."""
-    nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_NODES)
-    out = []
-    for p in points:
-        edges = np.linspace(qn_eq, p, panels + 1)
-        half = (edges[1:] - edges[:-1]) / 2
-        mids = (edges[1:] + edges[:-1]) / 2
-        xs = mids[:, None] + half[:, None] * nodes[None, :]
-        out.append(float(np.sum(half[:, None] * weights[None, :] * np.asarray(ratio_num(xs), dtype=float))))
-    return np.array(out)
-
-
-def _psi_fits(cand: sp.Expr, qn: sp.Symbol, ratio: sp.Expr, qn_eq: float, points: np.ndarray,
-              defaults: dict) -> str | None:
-    """Why the closed form ``cand`` is not psi_1 on ``points`` (None: it is, to _CHECK_TOLERANCE).
-
-    Two tests in real arithmetic: its derivative (symbolic) is G_1/G_n at every point, and its
-    value is the quadrature of G_1/G_n from q_n* (which a jump between points, at a branch cut
-    of atan or log, would fail).
-    """
-    ratio_num = sp.lambdify([qn], ratio.subs(defaults), "numpy")
-    try:
-        value = np.asarray(sp.lambdify([qn], cand.subs(defaults), "numpy")(points), dtype=float) * np.ones_like(points)
-        slope = np.asarray(sp.lambdify([qn], sp.diff(cand, qn).subs(defaults), "numpy")(points), dtype=float)
-        target = np.asarray(ratio_num(points), dtype=float) * np.ones_like(points)
-        integral = _gauss_psi(ratio_num, qn_eq, points)
-    except (FloatingPointError, TypeError, ValueError, ZeroDivisionError, RuntimeWarning, np.exceptions.ComplexWarning) as exc:
-        return f"it does not evaluate in real arithmetic on the range ({type(exc).__name__}: {exc})"
-    scale = max(1.0, float(np.max(np.abs(target))), float(np.max(np.abs(integral))))
-    slope_error = float(np.max(np.abs(slope * np.ones_like(points) - target))) / scale
-    value_error = float(np.max(np.abs(value - integral))) / scale
-    if not (slope_error <= _CHECK_TOLERANCE and value_error <= _CHECK_TOLERANCE):
-        return (f"d psi_1/d{qn} differs from G_1/G_n by {slope_error:.3g} and psi_1 from the quadrature of "
-                f"G_1/G_n by {value_error:.3g} (relative, at {len(points)} points of the range; tolerance "
-                f"{_CHECK_TOLERANCE:g})")
-    return None
-
-
 def _psi(plant: PlantDescription, q, ratio: sp.Expr, exact: dict) -> Psi:
     qn, qn_eq = q[-1], plant.equilibrium[-1]
     defaults = plant.parameter_defaults()
@@ -377,15 +333,9 @@ def _psi(plant: PlantDescription, q, ratio: sp.Expr, exact: dict) -> Psi:
         cand = _resolve_abs(_real_antiderivative(candidate), qn, span, defaults, exact)
         cand = cand - cand.subs(qn, qn_eq)
         cand = _atanh_pairs(sp.simplify(cand) if sp.count_ops(cand) < 60 else cand)
-        if _psi_fits(cand, qn, ratio, qn_eq, _samples(span, _CHECK_POINTS), defaults) is None:
+        if psi_fits(cand, qn, ratio, qn_eq, samples(span, CHECK_POINTS), defaults) is None:
             return Psi(cand)
     return _quadrature(plant, q, ratio)
-
-
-def _samples(span: tuple[float, float], count: int, seed: int = 0) -> np.ndarray:
-    """``count`` points of ``span``: both ends and seeded uniform ones between (deterministic)."""
-    inner = np.random.default_rng(seed).uniform(span[0], span[1], count - 2)
-    return np.concatenate([[span[0]], np.sort(inner), [span[1]]])
 
 
 def _quadrature(plant: PlantDescription, q, ratio: sp.Expr) -> Psi:
@@ -485,65 +435,6 @@ def _linear(e: sp.Expr, u: sp.Symbol) -> tuple[sp.Expr, sp.Expr]:
     return e.subs(u, 0), k
 
 
-@contextmanager
-def _strict():
-    """numpy's floating-point warnings (and complex-to-real casts) are errors inside the derivation."""
-    with np.errstate(all="raise"), warnings.catch_warnings():
-        warnings.simplefilter("error", RuntimeWarning)
-        warnings.simplefilter("error", np.exceptions.ComplexWarning)
-        yield
-
-
-def _sample_states(plant: PlantDescription, count: int, seed: int = 1) -> dict[str, np.ndarray]:
-    """Seeded sample states over the operating region: coordinates in their ranges, rates and the input in [-1, 1]."""
-    rng = np.random.default_rng(seed)
-    out = {}
-    for k, c in enumerate(plant.coordinates):
-        grid = _grid(plant, k)
-        out[c.name] = rng.uniform(grid[0], grid[-1], count)
-        out[c.rate] = rng.uniform(-1.0, 1.0, count)
-    out[plant.input.name] = rng.uniform(-1.0, 1.0, count)
-    return out
-
-
-def _check_numerically(plant: PlantDescription, q, qd, u, M, rhs, F, G, ratio, psi: Psi, fbar1, phi_gain, v, w) -> None:
-    """The derivation's objects against each other at sample states, in real arithmetic, to _CHECK_TOLERANCE.
-
-    (3) against a numerical solve of M q'' = rhs, G_1/G_n against its definition, y'' of the
-    transformation (computed from q'' with psi_1' and psi_1'') against Fbar_1, and Fbar_1 against
-    Phi v + W. Each failure is a defect of the designer (the simplification kept an expression
-    that is not equal, a branch of psi_1 was taken wrongly): DerivationCheckError.
-    """
-    defaults = plant.parameter_defaults()
-    values = _sample_states(plant, _CHECK_POINTS)
-    args = [*q, *qd, u]
-    point = [values[c.name] for c in plant.coordinates] + [values[c.rate] for c in plant.coordinates] + [values[plant.input.name]]
-
-    def num(e: sp.Expr) -> np.ndarray:
-        return np.asarray(sp.lambdify(args, e.subs(defaults), "numpy")(*point), dtype=float) * np.ones(_CHECK_POINTS)
-
-    def compare(what: str, got: np.ndarray, want: np.ndarray) -> None:
-        scale = max(float(np.max(np.abs(want))), 1e-300)
-        error = float(np.max(np.abs(got - want))) / scale
-        if not error <= _CHECK_TOLERANCE:
-            raise DerivationCheckError(f"internal error: the derivation's numerical check failed: {what} differ by "
-                                       f"{error:.3g} of their peak at {_CHECK_POINTS} sample states of the operating "
-                                       f"region (tolerance {_CHECK_TOLERANCE:g}); nothing was written")
-
-    n = len(q)
-    qdd = np.array([num(F[i] + G[i] * u) for i in range(n)])
-    if M is not None:
-        Mn = np.array([[num(M[i, j]) for j in range(n)] for i in range(n)]).transpose(2, 0, 1)
-        b = np.array([num(r) for r in rhs]).T
-        compare("(3) and a numerical solve of M(q) q'' = Q + b U", qdd, np.linalg.solve(Mn, b[..., None])[..., 0].T)
-    gn = num(G[-1])
-    compare("G_1/G_n and its simplified form", num(ratio), num(G[0]) / gn)
-    slope, curve = num(ratio), num(sp.diff(ratio, q[-1]))
-    ydd = qdd[0] - slope * qdd[-1] - curve * values[plant.coordinates[-1].rate] ** 2
-    compare("y'' = q_1'' - psi_1' q_n'' - psi_1'' q_n'^2 and Fbar_1 of the regular form (4)-(5)", num(fbar1), ydd)
-    compare("Fbar_1 and Phi v + W", num(phi_gain * v + w), num(fbar1))
-
-
 def derive(plant: PlantDescription, progress: Progress | None = None) -> Derivation:
     """Derive every object of the design for ``plant``.
 
@@ -557,7 +448,7 @@ def derive(plant: PlantDescription, progress: Progress | None = None) -> Derivat
         DescriptionError: a sign the derivation needs cannot be decided on the declared ranges.
         DerivationCheckError: a numerical check of the derivation failed (an internal error).
     """
-    with _strict():
+    with strict():
         return _derive(plant, progress if progress is not None else Progress(enabled=False))
 
 
@@ -616,7 +507,7 @@ def _derive(given: PlantDescription, progress: Progress) -> Derivation:
     fbarn, gbarn = F[-1], G[-1]
     f0, s0, v, phi_gain, w = _virtual_input(plant, q, qd, ratio, fbar1, progress)
     with progress.step("numerical checks: (3), G_1/G_n, Fbar_1, Phi v + W at sample states"):
-        _check_numerically(plant, q, qd, u, M, rhs, F, G, ratio, psi, fbar1, phi_gain, v, w)
+        check_numerically(plant, q, qd, u, M, rhs, F, G, ratio, fbar1, phi_gain, v, w)
 
     # (6)-(17): the chain of sliding variables; phi_1, phi_2 stay symbols (controllers.fixed_time).
     # The chain is differentiated along the regular form (5) itself: q_1'' = Fbar_1 + psi_1'' q_n'^2

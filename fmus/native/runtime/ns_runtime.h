@@ -151,6 +151,8 @@ int ns_set(ns_instance *in, int vr, double value);   /* NS_ERROR (logged) if not
 int ns_check_vr(ns_instance *in, const char *function, int vr, size_t n);
 void ns_logf(ns_instance *in, int status, const char *fmt, ...);
 void ns_repr(double value, char *out, size_t size);  /* Python's repr of a float */
+/* K of u = -K x for (A, B, Q = diag(q), R = r), n states; 0 when no stabilising solution is found */
+int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int n, double *gain);
 
 /* math the generated code calls */
 double ns_gauss_legendre(double (*rate)(const double *p, double q), const double *p, double from, double to,
