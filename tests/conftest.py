@@ -30,3 +30,25 @@ def engine(request, monkeypatch):
         pytest.skip(kernel.describe("auto"))
     monkeypatch.setenv(kernel.ENGINE_VARIABLE, request.param)
     return request.param
+
+
+# ---- s6-speed: the shipped design examples, designed once per session (tests/shared_designs.py) ----
+@pytest.fixture(scope="session")
+def designed(tmp_path_factory):
+    """A function: shipped example name -> tests/shared_designs.py's Designed; its folder is read, never written."""
+    import os
+
+    from shared_designs import designed_once
+
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "designed"  # xdist: the workers' common
+    return functools.cache(functools.partial(designed_once, root))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config):
+    # -s (--capture=no) asks for the tests' prints (docs/*.md show such commands); xdist's workers
+    # would swallow them, so the tests run in this process then (pyproject's addopts has -n 2).
+    if config.getoption("capture") == "no" and getattr(config.option, "numprocesses", None):
+        config.option.numprocesses = 0
+# ---- end s6-speed ----

@@ -50,11 +50,10 @@ def design(capsys, description, out=None):
 
 
 @pytest.fixture(scope="module")
-def cart_design(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cart") / "design"
-    status = cli.main(["design", str(EXAMPLES / "cart_pendulum.toml"), "--out", str(out)])
-    assert status == 0
-    return out
+def cart_design(designed):
+    made = designed("cart_pendulum")  # through the command with --out, once per session (tests/shared_designs.py)
+    assert made.status == 0, made.err
+    return made.folder
 
 
 def relative_differences(a, b, names):
@@ -93,14 +92,17 @@ def run_nstsmc(folder, snake, starts, record):
         return simulator.run(starts)
 
 
-def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(capsys, tmp_path, monkeypatch):
-    # Default folder ./gantry_crane/; the check run is the description's: y* a smooth step of 1 m
-    # in 4 s from t = 1 s, from a 0.2 rad sway.
-    monkeypatch.chdir(tmp_path)
-    status, out, err = design(capsys, EXAMPLES / "gantry_crane.toml")
+def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(designed):
+    # Default folder ./gantry_crane/ (tests/shared_designs.py designs it without --out, once per
+    # session); the check run is the description's: y* a smooth step of 1 m in 4 s from t = 1 s,
+    # from a 0.2 rad sway.
+    made = designed("gantry_crane")
+    status, out, err = made.status, made.out, made.err
     assert status == 0 and all(line.startswith("design: ") for line in err.splitlines())  # progress only
     assert "the description's gains stabilise GantryCrane" in out
-    folder = tmp_path / "gantry_crane"
+    folder = made.folder
+    assert folder.name == "gantry_crane" and f"designed GantryCrane: {Path('gantry_crane') / 'gantry_crane_derivation.md'}" \
+        in out.splitlines()  # the command's own paths: relative, in the folder it was run from
     assert sorted(p.name for p in folder.glob("*.fmu")) == ["GantryCrane.fmu", "GantryCraneLQR.fmu",
                                                             "GantryCraneNSTSMC.fmu", "GantryCraneSMC.fmu"]
     r = run_nstsmc(folder, "gantry_crane", {}, ["plant.x", "plant.theta", "controller.xi1"])
@@ -112,17 +114,18 @@ def test_the_crane_moves_its_load_by_a_metre_and_damps_the_sway(capsys, tmp_path
     assert np.max(np.abs(r["plant.theta"])) < 0.5  # the move does not swing the load far
 
 
-def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsys, tmp_path):
+def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(designed):
     # Its file's tuned gains bring x from 3 mm into the check's 1 % (30 um) within its 40 s run
     # (stop_time: the spring's slow mode does not settle that far in 15 s).
-    status, out, err = design(capsys, EXAMPLES / "tora.toml", tmp_path / "tora")
+    made = designed("tora")  # through the command with --out, once per session (tests/shared_designs.py)
+    status, out, err, folder = made.status, made.out, made.err, made.folder
     assert status == 0 and all(line.startswith("design: ") for line in err.splitlines())  # progress only
     assert "for 40 s from x = 0.003" in out and "the description's gains stabilise Tora" in out
     record = ["plant.x", "plant.theta", "controller.xi1", "controller.y"]
     step = {"controller.ref_shape": 2, "controller.ref_amplitude": 0.002, "controller.ref_period": 4.0,
             "controller.ref_start": 1.0}  # y* steps by 2 mm over 4 s: the rotor must hold asin(2 mm / c)
-    moving = run_nstsmc(tmp_path / "tora", "tora", step, record)
-    still = run_nstsmc(tmp_path / "tora", "tora", {}, record)
+    moving = run_nstsmc(folder, "tora", step, record)
+    still = run_nstsmc(folder, "tora", {}, record)
     # E = 0 for the TORA (constant Phi): the tracking error does not see y* at all (to the
     # round-off the loop amplifies, 1e-6 of the 3 mm as for the cart above) ...
     np.testing.assert_allclose(moving["controller.xi1"], still["controller.xi1"], rtol=0, atol=1e-8)
@@ -143,15 +146,15 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
     with pytest.raises(SimulationError, match=r"controller at t = 0\.\d+: fmi2DoStep returned discard; FMU log: "
                                               r"controller: theta = 1\.4\d* at t = 0\.\d+ s is outside the "
                                               r"controller's domain \[-1\.4, 1\.4\]"):
-        run_nstsmc(tmp_path / "tora", "tora", sine, record)
+        run_nstsmc(folder, "tora", sine, record)
 
 
-def test_the_inertia_wheel_pendulum_stays_up_and_tracks_a_sine(capsys, tmp_path):
-    status, out, err = design(capsys, EXAMPLES / "inertia_wheel_pendulum.toml", tmp_path / "iwp")
-    assert status == 0 and "the description's gains stabilise InertiaWheelPendulum" in out
+def test_the_inertia_wheel_pendulum_stays_up_and_tracks_a_sine(designed):
+    made = designed("inertia_wheel_pendulum")  # through the command with --out, once per session
+    assert made.status == 0 and "the description's gains stabilise InertiaWheelPendulum" in made.out
     sine = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.02, "controller.ref_period": 10.0,
             "controller.ref_start": 1.0}
-    r = run_nstsmc(tmp_path / "iwp", "inertia_wheel_pendulum", sine,
+    r = run_nstsmc(made.folder, "inertia_wheel_pendulum", sine,
                    ["plant.theta", "plant.phi", "controller.xi1", "controller.y"])
     assert r["plant.theta"][0] == 0.2
     tail = r.time >= 10.0

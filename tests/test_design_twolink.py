@@ -66,12 +66,13 @@ ARMS = {"pendubot": (pendubot_textbook, "Pendubot", ("theta1", "theta2", "theta3
 
 
 @pytest.fixture(scope="module", params=list(ARMS))
-def arm(request, tmp_path_factory):
-    """(name, description, design folder) of one arm, designed once through the command."""
+def arm(request, designed):
+    """(name, description, design folder) of one arm, designed once per session through the command
+    (tests/shared_designs.py)."""
     name = request.param
-    out = tmp_path_factory.mktemp(name) / "design"
-    assert cli.main(["design", str(EXAMPLES / f"{name}.toml"), "--out", str(out), "--quiet"]) == 0
-    return name, load(EXAMPLES / f"{name}.toml"), out
+    made = designed(name)
+    assert made.status == 0, made.err
+    return name, load(EXAMPLES / f"{name}.toml"), made.folder
 
 
 def test_the_generated_plant_is_the_textbooks(arm):
@@ -183,11 +184,14 @@ def test_a_closed_form_psi_on_a_complex_branch_is_not_taken():
     assert der.psi.closed is None and der.psi.error_bound <= 1e-12 * max(1.0, 1.5 * 1.2)
 
 
-def test_two_derivations_generate_byte_identical_modules():
+def test_two_derivations_generate_byte_identical_modules(designed):
+    # The first derivation is the one `orchestrate design` made (its modules in the session's design
+    # folder, tests/shared_designs.py; under xdist possibly in another process), the second this one.
     for name in ("cart_pendulum", "acrobot"):
-        first, second = (derive(load(EXAMPLES / f"{name}.toml")) for _ in range(2))
-        assert plant_module(first) == plant_module(second)
-        assert law_module(first) == law_module(second)
+        folder = designed(name).folder / "src"
+        second = derive(load(EXAMPLES / f"{name}.toml"))
+        assert (folder / "fmus" / "designed" / name / "physics.py").read_text(encoding="utf-8") == plant_module(second)
+        assert (folder / "controllers" / "designed" / name / "law.py").read_text(encoding="utf-8") == law_module(second)
 
 
 def test_progress_lines_on_stderr_unless_quiet(tmp_path, capsys):

@@ -38,22 +38,18 @@ AGREEMENT = 1e-9
 STOP = 10.0  # [s]
 
 
-class _Designs(dict):
-    """Every shipped design example, designed with its native twins on first use (no check run)."""
-
-    def __init__(self, factory):
-        super().__init__()
-        self._factory = factory
-
-    def __missing__(self, example: str):
-        made = designer.design(EXAMPLES / f"{example}.toml", self._factory.mktemp(example))
-        self[example] = made
-        return made
-
-
 @pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    return _Designs(tmp_path_factory)
+def designs(designed):
+    """Shipped design example name -> its fmus.design.Design (native twins too), designed once per session
+    through the command (tests/shared_designs.py)."""
+    class _Designs(dict):
+        def __missing__(self, example: str):
+            made = designed(example)
+            assert made.status == 0, made.err
+            self[example] = made.made
+            return made.made
+
+    return _Designs()
 
 
 def _run(system: Path, start: dict) -> orc.Result:
