@@ -33,6 +33,7 @@ LOG_SPAN = 100.0
 """Positive values spanning more than this ratio get a logarithmic axis."""
 _COLUMNS = 3  # subplots per row
 _ZOOM = 10.0  # the error panel of a time history shows +-_ZOOM band widths
+_BAND_COLOUR = "0.55"  # the settling band: a grey outside the curves' colour cycle, so no envelope looks like it
 
 
 def file_name(name: str) -> str:
@@ -115,10 +116,10 @@ def time_history(folder: Path, signal: str, ok: pd.DataFrame, axes: Sequence[str
         if isinstance(spec["target"], str):
             label += f" around {spec['target']}"
         else:
-            ax.axhspan(spec["target"] - band, spec["target"] + band, color="tab:green", alpha=0.3, linewidth=0,
+            ax.axhspan(spec["target"] - band, spec["target"] + band, color=_BAND_COLOUR, alpha=0.3, linewidth=0,
                        label=label)
         (zoom,) = zoom
-        zoom.axhspan(-band, band, color="tab:green", alpha=0.3, linewidth=0, label=label)
+        zoom.axhspan(-band, band, color=_BAND_COLOUR, alpha=0.3, linewidth=0, label=label)
         _curves(zoom, errors, envelopes)
         zoom.set_ylim(-_ZOOM * band, _ZOOM * band)
         zoom.set_ylabel(with_unit(f"e = {signal} - {shape.value(spec['target'])}", unit), fontsize=8)
