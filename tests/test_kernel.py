@@ -212,8 +212,16 @@ def test_parallel_first_builds_share_one_cached_kernel(tmp_path: Path) -> None:
     assert len([p for p in (tmp_path / "kernel").iterdir()]) == 1  # no temporary left behind
 
 
+@pytest.fixture
+def ctrl_c_raises():
+    """SIGINT raises KeyboardInterrupt here, as in a terminal: ``pytest &`` inherits an ignored SIGINT."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.mark.parametrize("engine", ["python", "compiled"])
-def test_ctrl_c_interrupts_a_run_within_a_second_and_the_next_run_completes(engine: str) -> None:
+def test_ctrl_c_interrupts_a_run_within_a_second_and_the_next_run_completes(engine: str, ctrl_c_raises) -> None:
     # 30 s of the LQR loop take over a second here on either loop: the signal comes mid-run.
     system = load_system("cart_pendulum_lqr").with_settings(stop_time=30.0)
     with Simulator(system, engine=engine) as simulator:
