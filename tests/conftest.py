@@ -44,11 +44,4 @@ def designed(tmp_path_factory):
     root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "designed"  # xdist: the workers' common
     return functools.cache(functools.partial(designed_once, root))
 
-
-@pytest.hookimpl(tryfirst=True)
-def pytest_cmdline_main(config):
-    # -s (--capture=no) asks for the tests' prints (docs/*.md show such commands); xdist's workers
-    # would swallow them, so the tests run in this process then (pyproject's addopts has -n 2).
-    if config.getoption("capture") == "no" and getattr(config.option, "numprocesses", None):
-        config.option.numprocesses = 0
 # ---- end s6-speed ----
