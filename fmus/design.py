@@ -33,7 +33,7 @@ output, a parameter, a file) are the ones the others use.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 
 from types import ModuleType
@@ -117,6 +117,12 @@ class _Plant:
     def laws(self) -> ModuleType:
         """The generated laws module (its declarations: what the Python FMUs and the native twins both read)."""
         return _laws(law_module(self.der), self.snake)
+
+    def adapter(self, kind: str | None, slave, kit):
+        """The FMU adapter of ``kind`` (None: the plant) on ``slave``, as the template's script makes it."""
+        if kind is None:
+            return designed_adapter.plant(slave, kit, self.laws, _laws(plant_module(self.der), self.snake).dynamics)
+        return designed_adapter.controller(slave, kit, self.laws, kind)
 
 
 def _bands(p: _Plant) -> tuple[float, float]:
@@ -360,13 +366,15 @@ def native_texts(p: _Plant, folder: str) -> dict[str, str]:
             "sweep.toml": _sweep(p, f"{folder}/native"), "tune.toml": _tune(p, f"{folder}/native", tables)}
 
 
-def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platforms: tuple[str, ...] = ()) -> tuple[Path, ...]:
-    """The native twins of the four FMUs in ``folder/native/`` with their systems, sweep and tune file."""
+def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platforms: tuple[str, ...] = (),
+                 fmi_version: str = "2.0") -> tuple[Path, ...]:
+    """The native twins (FMI ``fmi_version``) of the four FMUs in ``folder/native/`` with their systems, sweep and tune file."""
     native = folder / "native"
     native.mkdir(parents=True, exist_ok=True)
     for rel, text in native_texts(p, folder.as_posix()).items():
         replace_text(native / rel, text)
-    return tuple(build_twin(p, kind, fmu, native, platforms) for kind, fmu in zip(KINDS.values(), pythonfmus))
+    return tuple(build_twin(p, kind, fmu, native, platforms, fmi_version, partial(p.adapter, kind))
+                 for kind, fmu in zip(KINDS.values(), pythonfmus))
 
 
 SHIPPED_NATIVE = ("cart_pendulum",)
@@ -374,8 +382,9 @@ SHIPPED_NATIVE = ("cart_pendulum",)
 quadcopter is no plant of the designer's class and stays pythonfmu)."""
 
 
-def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> list[tuple[Path, str]]:
-    """Build the shipped plants' native twins and their system files into ``dest`` (fmus/dist/native/).
+def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = (), fmi_version: str = "2.0") -> list[tuple[Path, str]]:
+    """Build the shipped plants' native twins and their system files into ``dest`` (FMI 2.0:
+    fmus/dist/native/, FMI 3.0: fmus/dist/fmi3/native/, beside the pythonfmu FMUs of each version).
 
     Through the same path as ``orchestrate design``: each example description is designed into a
     temporary folder and its ``native/`` folder copied. Keyed by a hash of what they are made
@@ -388,11 +397,11 @@ def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> li
 
     from fmus.build import DIST, ROOT
 
-    dest = dest or DIST / "native"
+    dest = dest or DIST / ("native" if fmi_version == "2.0" else "fmi3/native")
     examples = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples"
     inputs = sorted([*(examples / f"{name}.toml" for name in SHIPPED_NATIVE), *(ROOT / "controllers" / "design").glob("*.py"),
                      Path(__file__), *(ROOT / "fmus" / "native").rglob("*.[chp]*")])
-    key = hashlib.sha256(repr(platforms).encode() + b"".join(p.read_bytes() for p in inputs if p.is_file())).hexdigest()
+    key = hashlib.sha256(repr((platforms, fmi_version)).encode() + b"".join(p.read_bytes() for p in inputs if p.is_file())).hexdigest()
     stamp = dest / ".key"
     if stamp.exists() and stamp.read_text() == key:
         return [(path, "") for path in sorted(dest.iterdir()) if path.name != ".key"]
@@ -400,7 +409,7 @@ def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> li
     built = []
     for name in SHIPPED_NATIVE:
         with tempfile.TemporaryDirectory(prefix="nstsmc-native-design-") as tmp:
-            design(examples / f"{name}.toml", Path(tmp), platforms=platforms)
+            design(examples / f"{name}.toml", Path(tmp), platforms=platforms, fmi_version=fmi_version)
             for path in sorted((Path(tmp) / "native").iterdir()):
                 shutil.copyfile(path, dest / path.name)
                 built.append((dest / path.name, f"native twin from {name}.toml"))
@@ -409,7 +418,7 @@ def native_dist(dest: Path | None = None, platforms: tuple[str, ...] = ()) -> li
 
 
 def design(description: str | Path, out: str | Path | None = None, *, native: bool = True,
-           platforms: tuple[str, ...] = (), progress: Progress | None = None) -> Design:
+           platforms: tuple[str, ...] = (), fmi_version: str = "2.0", progress: Progress | None = None) -> Design:
     """Derive the design of ``description`` and write its folder (module docstring), FMUs built.
 
     Args:
@@ -417,14 +426,19 @@ def design(description: str | Path, out: str | Path | None = None, *, native: bo
         out: the design folder; None means ``./<snake name>/``. Existing files of a design are
             replaced; a file where the folder should be is refused.
         native: also write the native twins (C FMUs) in ``DIR/native/`` (fmus/native).
-        platforms: FMI 2 platforms to cross-compile the twins for besides this machine's
-            (``linux64``, ``win64``, ``darwin64``; zig).
+        platforms: platforms to cross-compile the twins for besides this machine's (zig): FMI 2.0
+            ``linux64``, ``win64``, ``darwin64``; FMI 3.0 ``x86_64-linux``, ``x86_64-windows``,
+            ``x86_64-darwin``, ``aarch64-darwin`` (fmus.native.build.LAYOUTS).
+        fmi_version: the native twins' FMI version, ``"2.0"`` or ``"3.0"``. The pythonfmu FMUs
+            are FMI 2.0 either way.
         progress: where each step reports itself and its time (default: nothing printed).
 
     Raises:
         DesignError: the description is refused, ``out`` is empty or not a folder, or the design
             would overwrite the description; nothing is written.
     """
+    if fmi_version not in ("2.0", "3.0"):
+        raise DesignError(f"fmi_version: expected 2.0 or 3.0, received {fmi_version!r}")
     if out is not None and str(out) == "":  # Path("") would be the current folder
         raise DesignError("--out: received an empty path; expected a folder name for the design")
     plant = load(description)
@@ -448,7 +462,7 @@ def design(description: str | Path, out: str | Path | None = None, *, native: bo
     _ignore_in_project(folder)
     fmus = tuple(build_script(s, folder, strict=True, handles_state=True, overlay=folder / "src")
                  for s in progress.loop(scripts, "FMUs"))
-    twins = build_native(p, folder, fmus, platforms) if native else ()
+    twins = build_native(p, folder, fmus, platforms, fmi_version) if native else ()
     return Design(
         name=p.name, folder=folder, fmus=fmus,
         systems={kind: folder / f"{p.snake}_{kind}.toml" for kind in ("nstsmc", "smc", "lqr")},

@@ -28,21 +28,11 @@ static void host_log(void *instance, int status, const char *category, const cha
         in->callbacks.logger(in->callbacks.componentEnvironment, in->core.name, (fmi2Status)status, category, escaped);
 }
 
-/* The phases each call is allowed in, as bits of 1 << enum ns_phase. */
-#define IN(p) (1 << (p))
-#define ANY_BUT_NOTHING (IN(NS_INSTANTIATED) | IN(NS_INITIALIZATION) | IN(NS_STEP) | IN(NS_TERMINATED) | IN(NS_FAILED))
-#define GETTABLE (IN(NS_INITIALIZATION) | IN(NS_STEP) | IN(NS_TERMINATED) | IN(NS_FAILED))
-#define SETTABLE (IN(NS_INSTANTIATED) | IN(NS_INITIALIZATION) | IN(NS_STEP))
-
-static const char *const PHASES[] = {"instantiated", "initialization mode", "step mode", "terminated", "error"};
+#define IN(p) NS_IN(p)
 
 static int allowed(fmi2Component c, const char *function, int phases)
 {
-    ns_instance *in = (ns_instance *)c;
-    if (c == NULL) return 0;
-    if (phases & IN(in->s.phase)) return 1;
-    ns_logf(in, NS_ERROR, "%s: %s is not allowed in %s", in->name, function, PHASES[in->s.phase]);
-    return 0;
+    return ns_allowed((ns_instance *)c, function, phases);
 }
 
 static int arrays(fmi2Component c, const char *function, const fmi2ValueReference vr[], size_t nvr,
@@ -63,15 +53,10 @@ static int arrays(fmi2Component c, const char *function, const fmi2ValueReferenc
 
 static int typed(fmi2Component c, const char *function, const fmi2ValueReference vr[], size_t nvr, int type)
 {
-    ns_instance *in = (ns_instance *)c;
     static const char *const TYPES[] = {"Real", "Integer", "Boolean"};
     size_t i;
     for (i = 0; i < nvr; i++)
-        if (in->m->vars[vr[i]].type != type) {
-            ns_logf(in, NS_ERROR, "%s: %s: %s (value reference %u) is a %s, not a %s", in->name, function,
-                    in->m->vars[vr[i]].name, vr[i], TYPES[in->m->vars[vr[i]].type], TYPES[type]);
-            return 0;
-        }
+        if (ns_check_type((ns_instance *)c, function, (int)vr[i], type, TYPES) != NS_OK) return 0;
     return 1;
 }
 
@@ -112,7 +97,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 {
     (void)nCategories;
     (void)categories;
-    if (!allowed(c, "fmi2SetDebugLogging", ANY_BUT_NOTHING)) return fmi2Error;
+    if (!allowed(c, "fmi2SetDebugLogging", NS_ANY_PHASE)) return fmi2Error;
     ((ns_instance *)c)->logging = loggingOn ? 1 : 0;
     return fmi2OK;
 }
@@ -153,7 +138,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
-    if (!allowed(c, "fmi2Reset", ANY_BUT_NOTHING)) return fmi2Error;
+    if (!allowed(c, "fmi2Reset", NS_ANY_PHASE)) return fmi2Error;
     ns_reset((ns_instance *)c);
     return fmi2OK;
 }
@@ -161,7 +146,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     size_t i;
-    if (!allowed(c, "fmi2GetReal", GETTABLE) || !arrays(c, "fmi2GetReal", vr, nvr, value)
+    if (!allowed(c, "fmi2GetReal", NS_GETTABLE) || !arrays(c, "fmi2GetReal", vr, nvr, value)
         || !typed(c, "fmi2GetReal", vr, nvr, NS_REAL))
         return fmi2Error;
     for (i = 0; i < nvr; i++) value[i] = ns_get((ns_instance *)c, (int)vr[i]);
@@ -171,7 +156,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     size_t i;
-    if (!allowed(c, "fmi2GetInteger", GETTABLE) || !arrays(c, "fmi2GetInteger", vr, nvr, value)
+    if (!allowed(c, "fmi2GetInteger", NS_GETTABLE) || !arrays(c, "fmi2GetInteger", vr, nvr, value)
         || !typed(c, "fmi2GetInteger", vr, nvr, NS_INTEGER))
         return fmi2Error;
     for (i = 0; i < nvr; i++) value[i] = (fmi2Integer)ns_get((ns_instance *)c, (int)vr[i]);
@@ -181,7 +166,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     size_t i;
-    if (!allowed(c, "fmi2GetBoolean", GETTABLE) || !arrays(c, "fmi2GetBoolean", vr, nvr, value)
+    if (!allowed(c, "fmi2GetBoolean", NS_GETTABLE) || !arrays(c, "fmi2GetBoolean", vr, nvr, value)
         || !typed(c, "fmi2GetBoolean", vr, nvr, NS_BOOLEAN))
         return fmi2Error;
     for (i = 0; i < nvr; i++) value[i] = ns_get((ns_instance *)c, (int)vr[i]) != 0.0 ? fmi2True : fmi2False;
@@ -190,7 +175,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
-    if (!allowed(c, "fmi2GetString", GETTABLE) || !arrays(c, "fmi2GetString", vr, nvr, value)) return fmi2Error;
+    if (!allowed(c, "fmi2GetString", NS_GETTABLE) || !arrays(c, "fmi2GetString", vr, nvr, value)) return fmi2Error;
     if (nvr > 0) {
         ns_logf((ns_instance *)c, NS_ERROR, "%s: fmi2GetString: the FMU has no String variables", ((ns_instance *)c)->name);
         return fmi2Error;
@@ -201,7 +186,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     size_t i;
-    if (!allowed(c, "fmi2SetReal", SETTABLE) || !arrays(c, "fmi2SetReal", vr, nvr, value)
+    if (!allowed(c, "fmi2SetReal", NS_SETTABLE) || !arrays(c, "fmi2SetReal", vr, nvr, value)
         || !typed(c, "fmi2SetReal", vr, nvr, NS_REAL))
         return fmi2Error;
     for (i = 0; i < nvr; i++)
@@ -212,7 +197,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
     size_t i;
-    if (!allowed(c, "fmi2SetInteger", SETTABLE) || !arrays(c, "fmi2SetInteger", vr, nvr, value)
+    if (!allowed(c, "fmi2SetInteger", NS_SETTABLE) || !arrays(c, "fmi2SetInteger", vr, nvr, value)
         || !typed(c, "fmi2SetInteger", vr, nvr, NS_INTEGER))
         return fmi2Error;
     for (i = 0; i < nvr; i++)
@@ -223,7 +208,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
     size_t i;
-    if (!allowed(c, "fmi2SetBoolean", SETTABLE) || !arrays(c, "fmi2SetBoolean", vr, nvr, value)
+    if (!allowed(c, "fmi2SetBoolean", NS_SETTABLE) || !arrays(c, "fmi2SetBoolean", vr, nvr, value)
         || !typed(c, "fmi2SetBoolean", vr, nvr, NS_BOOLEAN))
         return fmi2Error;
     for (i = 0; i < nvr; i++)
@@ -233,7 +218,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
-    if (!allowed(c, "fmi2SetString", SETTABLE) || !arrays(c, "fmi2SetString", vr, nvr, value)) return fmi2Error;
+    if (!allowed(c, "fmi2SetString", NS_SETTABLE) || !arrays(c, "fmi2SetString", vr, nvr, value)) return fmi2Error;
     if (nvr > 0) {
         ns_logf((ns_instance *)c, NS_ERROR, "%s: fmi2SetString: the FMU has no String variables", ((ns_instance *)c)->name);
         return fmi2Error;
@@ -241,101 +226,47 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmi2OK;
 }
 
-/* FMU state: a copy of the instance's ns_state (everything it changes after instantiation). */
-#define STATE_MAGIC 0x4e53534dUL  /* "NSSM" */
-
-typedef struct {
-    unsigned long magic;
-    ns_state s;
-} saved_state;
+/* FMU state: a copy of the instance's ns_state (ns_state.c). */
+static fmi2Status status_of(int status) { return status == NS_OK ? fmi2OK : fmi2Error; }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    saved_state *saved;
-    if (!allowed(c, "fmi2GetFMUstate", ANY_BUT_NOTHING)) return fmi2Error;
-    if (state == NULL) return fmi2Error;
-    saved = (saved_state *)*state;
-    if (saved == NULL) {
-        saved = (saved_state *)malloc(sizeof *saved);
-        if (saved == NULL) return fmi2Error;
-        *state = saved;
-    }
-    saved->magic = STATE_MAGIC;
-    saved->s = ((ns_instance *)c)->s;
-    return fmi2OK;
+    if (!allowed(c, "fmi2GetFMUstate", NS_ANY_PHASE)) return fmi2Error;
+    return status_of(ns_state_get((ns_instance *)c, "fmi2GetFMUstate", state));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
-    const saved_state *saved = (const saved_state *)state;
-    if (!allowed(c, "fmi2SetFMUstate", ANY_BUT_NOTHING)) return fmi2Error;
-    if (saved == NULL || saved->magic != STATE_MAGIC) {
-        ns_logf((ns_instance *)c, NS_ERROR, "%s: fmi2SetFMUstate: not an FMU state of this FMU", ((ns_instance *)c)->name);
-        return fmi2Error;
-    }
-    ((ns_instance *)c)->s = saved->s;
-    return fmi2OK;
+    if (!allowed(c, "fmi2SetFMUstate", NS_ANY_PHASE)) return fmi2Error;
+    return status_of(ns_state_set((ns_instance *)c, "fmi2SetFMUstate", state));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    if (!allowed(c, "fmi2FreeFMUstate", ANY_BUT_NOTHING)) return fmi2Error;
-    if (state != NULL) {
-        free(*state);
-        *state = NULL;
-    }
+    if (!allowed(c, "fmi2FreeFMUstate", NS_ANY_PHASE)) return fmi2Error;
+    ns_state_free(state);
     return fmi2OK;
 }
-
-/* Serialised: a header naming the model (GUID) and the ns_state's bytes. */
-#define GUID_BYTES 40
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     (void)state;
-    if (!allowed(c, "fmi2SerializedFMUstateSize", ANY_BUT_NOTHING) || size == NULL) return fmi2Error;
-    *size = GUID_BYTES + sizeof(ns_state);
+    if (!allowed(c, "fmi2SerializedFMUstateSize", NS_ANY_PHASE) || size == NULL) return fmi2Error;
+    *size = ns_state_size();
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    const saved_state *saved = (const saved_state *)state;
-    char guid[GUID_BYTES];
-    if (!allowed(c, "fmi2SerializeFMUstate", ANY_BUT_NOTHING)) return fmi2Error;
-    if (saved == NULL || saved->magic != STATE_MAGIC || bytes == NULL || size < GUID_BYTES + sizeof(ns_state)) {
-        ns_logf((ns_instance *)c, NS_ERROR, "%s: fmi2SerializeFMUstate: expected an FMU state of this FMU and %lu bytes",
-                ((ns_instance *)c)->name, (unsigned long)(GUID_BYTES + sizeof(ns_state)));
-        return fmi2Error;
-    }
-    memset(guid, 0, sizeof guid);
-    strncpy(guid, NS_MODEL.guid, GUID_BYTES - 1);
-    memcpy(bytes, guid, GUID_BYTES);
-    memcpy(bytes + GUID_BYTES, &saved->s, sizeof(ns_state));
-    return fmi2OK;
+    if (!allowed(c, "fmi2SerializeFMUstate", NS_ANY_PHASE)) return fmi2Error;
+    return status_of(ns_state_serialize((ns_instance *)c, "fmi2SerializeFMUstate", state, (unsigned char *)bytes, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
-    saved_state *saved;
-    char guid[GUID_BYTES];
-    if (!allowed(c, "fmi2DeSerializeFMUstate", ANY_BUT_NOTHING) || state == NULL) return fmi2Error;
-    memset(guid, 0, sizeof guid);
-    strncpy(guid, NS_MODEL.guid, GUID_BYTES - 1);
-    if (bytes == NULL || size != GUID_BYTES + sizeof(ns_state) || memcmp(bytes, guid, GUID_BYTES) != 0) {
-        ns_logf((ns_instance *)c, NS_ERROR, "%s: fmi2DeSerializeFMUstate: not a serialised state of this FMU (GUID %s, "
-                "%lu bytes)", ((ns_instance *)c)->name, NS_MODEL.guid, (unsigned long)(GUID_BYTES + sizeof(ns_state)));
-        return fmi2Error;
-    }
-    saved = (saved_state *)*state;
-    if (saved == NULL) {
-        saved = (saved_state *)malloc(sizeof *saved);
-        if (saved == NULL) return fmi2Error;
-        *state = saved;
-    }
-    saved->magic = STATE_MAGIC;
-    memcpy(&saved->s, bytes + GUID_BYTES, sizeof(ns_state));
-    return fmi2OK;
+    if (!allowed(c, "fmi2DeSerializeFMUstate", NS_ANY_PHASE)) return fmi2Error;
+    return status_of(ns_state_deserialize((ns_instance *)c, "fmi2DeSerializeFMUstate", (const unsigned char *)bytes,
+                                          size, state));
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

@@ -123,6 +123,7 @@ typedef struct {
     double w_f[NS_RBF_MAX_WEIGHTS], w_g[NS_RBF_MAX_WEIGHTS];
     double gain[NS_MAX_STATES];/* LQR */
     double u_eq;
+    double time;               /* the last communication point (FMI 3.0's independent variable) */
 } ns_state;
 
 typedef void (*ns_logger)(void *instance, int status, const char *category, const char *message);
@@ -138,6 +139,12 @@ typedef struct {
 
 /* Phases of the state machine (FMI 2 names; FMI 3 maps its own onto them). */
 enum ns_phase { NS_INSTANTIATED, NS_INITIALIZATION, NS_STEP, NS_TERMINATED, NS_FAILED };
+/* The phases a call is allowed in, as bits of 1 << enum ns_phase (ns_allowed). */
+#define NS_IN(p) (1 << (p))
+#define NS_ANY_PHASE (NS_IN(NS_INSTANTIATED) | NS_IN(NS_INITIALIZATION) | NS_IN(NS_STEP) | NS_IN(NS_TERMINATED) \
+                      | NS_IN(NS_FAILED))
+#define NS_GETTABLE (NS_IN(NS_INITIALIZATION) | NS_IN(NS_STEP) | NS_IN(NS_TERMINATED) | NS_IN(NS_FAILED))
+#define NS_SETTABLE (NS_IN(NS_INSTANTIATED) | NS_IN(NS_INITIALIZATION) | NS_IN(NS_STEP))
 
 extern const ns_model NS_MODEL;
 
@@ -153,6 +160,18 @@ void ns_logf(ns_instance *in, int status, const char *fmt, ...);
 void ns_repr(double value, char *out, size_t size);  /* Python's repr of a float */
 /* K of u = -K x for (A, B, Q = diag(q), R = r), n states; 0 when no stabilising solution is found */
 int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int n, double *gain);
+
+/* what both FMI layers check and keep alike (ns_state.c); function: the FMI call, for the messages */
+int ns_allowed(ns_instance *in, const char *function, int phases);  /* 1: allowed; 0: logged (or in is NULL) */
+void ns_unsupported(ns_instance *in, const char *function, const char *why);  /* logs why */
+int ns_check_type(ns_instance *in, const char *function, int vr, int type, const char *const names[3]);
+int ns_state_get(ns_instance *in, const char *function, void **state);  /* allocates *state if NULL */
+int ns_state_set(ns_instance *in, const char *function, const void *state);
+void ns_state_free(void **state);
+size_t ns_state_size(void);  /* of a serialised FMU state */
+int ns_state_serialize(ns_instance *in, const char *function, const void *state, unsigned char *bytes, size_t size);
+int ns_state_deserialize(ns_instance *in, const char *function, const unsigned char *bytes, size_t size,
+                         void **state);
 
 /* math the generated code calls */
 double ns_gauss_legendre(double (*rate)(const double *p, double q), const double *p, double from, double to,
