@@ -81,7 +81,12 @@ def _parser() -> argparse.ArgumentParser:
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     build_command.add_argument("--native", action="store_true",
                                help="also build the native twins (C FMUs) of the cart-pendulum's design and their "
-                                    "system files into fmus/dist/native/ (docs/fmu-hosts.md)")
+                                    "system files, FMI 2.0 into fmus/dist/native/, FMI 3.0 into "
+                                    "fmus/dist/fmi3/native/ (docs/fmu-hosts.md)")
+    build_command.add_argument("--fmi-version", choices=("2.0", "3.0"), metavar="VERSION",
+                               help="with --native: build the twins of this FMI version only, 2.0 or 3.0 (default: "
+                                    "both, as the pythonfmu FMUs)")
+    _platforms_option(build_command, "with --native: ")
     build_command.set_defaults(handler=_build)
 
     design = commands.add_parser("design", help="derive the paper's design for a plant description file (or a "
@@ -93,9 +98,10 @@ def _parser() -> argparse.ArgumentParser:
     design.add_argument("--quiet", action="store_true", help="no progress lines (each step and its time) on stderr")
     design.add_argument("--no-native", action="store_true",
                         help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
-    design.add_argument("--platforms", metavar="LIST", default="",
-                        help="cross-compile the native twins for these FMI 2 platforms too: all, or a list of "
-                             "linux64,win64,darwin64 (zig, the ziglang package)")
+    design.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0", metavar="VERSION",
+                        help="the native twins' FMI version, 2.0 or 3.0 (default 2.0); the pythonfmu FMUs of a "
+                             "design are FMI 2.0 (pythonfmu 0.7) either way")
+    _platforms_option(design, "")
     design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
@@ -150,6 +156,14 @@ def _sweep_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _platforms_option(parser: argparse.ArgumentParser, prefix: str) -> None:
+    parser.add_argument("--platforms", metavar="LIST", default="",
+                        help=f"{prefix}cross-compile the native twins for these platforms too (zig, the ziglang "
+                             f"package): all (FMI 3.0's include aarch64-darwin), or a list: FMI 2.0 "
+                             f"linux64,win64,darwin64; FMI 3.0 x86_64-linux,x86_64-windows,x86_64-darwin,"
+                             f"aarch64-darwin (the FMI 2.0 names stand for the x86_64 ones)")
+
+
 def _engine_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--engine", choices=ENGINES, metavar="LOOP",
                         help="the master loop: python, compiled (the C kernel), or auto (default: compiled where "
@@ -172,13 +186,19 @@ def _build(args: argparse.Namespace) -> int:
     for name in args.names:
         if name not in names:
             raise unknown_name("project FMU", name, names)
+    if not args.native and (args.fmi_version or args.platforms):
+        raise ConfigError("--fmi-version and --platforms choose the native twins: expected --native with them "
+                          "(the pythonfmu FMUs are built in both FMI versions, for this machine)")
+    versions = (args.fmi_version,) if args.fmi_version else ("2.0", "3.0")
+    platforms = {version: _platforms(args.platforms, version) for version in versions} if args.native else {}
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
     if args.native:
         from fmus import design as designer  # the designer (sympy) and the C back-end: for --native only
 
-        for path, why in designer.native_dist():
-            print(f"built: {path} ({why})" if why else f"up to date: {path}")
+        for version in versions:
+            for path, why in designer.native_dist(platforms=platforms[version], fmi_version=version):
+                print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 
@@ -186,12 +206,12 @@ def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
     from controllers.design.progress import Progress
 
-    platforms = _platforms(args.platforms)
+    platforms = _platforms(args.platforms, args.fmi_version)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
         made = designer.design(args.description, out, native=not args.no_native, platforms=platforms,
-                                 progress=Progress(enabled=not args.quiet))
+                               fmi_version=args.fmi_version, progress=Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
@@ -203,16 +223,18 @@ def _design(args: argparse.Namespace) -> int:
     return _check_design(made, designer.SETTLED_FOR)
 
 
-def _platforms(text: str) -> tuple[str, ...]:
-    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of FMI 2 platforms."""
-    known = ("linux64", "win64", "darwin64")
+def _platforms(text: str, fmi_version: str = "2.0") -> tuple[str, ...]:
+    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of the version's platforms."""
+    from fmus.native.build import LAYOUTS, platform_name
+
+    known = tuple(LAYOUTS[fmi_version].platforms)
     if text.strip() == "all":
         return known
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     for name in names:
-        if name not in known:
-            raise unknown_name("platform", name, known)
-    return names
+        if platform_name(name, fmi_version) not in known:
+            raise unknown_name(f"FMI {fmi_version} platform", name, known)
+    return tuple(platform_name(name, fmi_version) for name in names)
 
 
 def _check_design(made, window: float) -> int:

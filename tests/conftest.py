@@ -20,6 +20,31 @@ def built():
     return functools.cache(build.ensure_built)
 
 
+class _Designs(dict):
+    """Shipped design examples, designed with their native twins on first use (no check run):
+    ``designs[example]`` with FMI 2.0 twins, ``designs[example, "3.0"]`` with FMI 3.0 twins."""
+
+    def __init__(self, factory):
+        super().__init__()
+        self._factory = factory
+
+    def __missing__(self, key):
+        from fmus import design as designer  # the designer (sympy): only for the tests that design
+
+        example, version = key if isinstance(key, tuple) else (key, "2.0")
+        examples = build.ROOT / "controllers" / "design" / "examples"
+        made = designer.design(examples / f"{example}.toml", self._factory.mktemp(f"{example}-{version}"),
+                               fmi_version=version)
+        self[key] = made
+        return made
+
+
+@pytest.fixture(scope="session")
+def designs(tmp_path_factory):
+    """The design examples of the native twins' tests, once per session (tests/test_native*.py)."""
+    return _Designs(tmp_path_factory)
+
+
 @pytest.fixture(params=["python", "compiled"])
 def engine(request, monkeypatch):
     """Each master loop in turn, for the tests of the failure paths: the default of every Simulator

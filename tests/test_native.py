@@ -38,24 +38,6 @@ AGREEMENT = 1e-9
 STOP = 10.0  # [s]
 
 
-class _Designs(dict):
-    """Every shipped design example, designed with its native twins on first use (no check run)."""
-
-    def __init__(self, factory):
-        super().__init__()
-        self._factory = factory
-
-    def __missing__(self, example: str):
-        made = designer.design(EXAMPLES / f"{example}.toml", self._factory.mktemp(example))
-        self[example] = made
-        return made
-
-
-@pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    return _Designs(tmp_path_factory)
-
-
 def _run(system: Path, start: dict) -> orc.Result:
     return orc.simulate(system, start, ["plant.*", "controller.*"], stop_time=STOP)
 
@@ -147,7 +129,7 @@ def test_model_descriptions_match_the_pythonfmu_twins(designs):
         with zipfile.ZipFile(twin) as z:
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
             listed = [f.get("name") for f in root.find("CoSimulation/SourceFiles")]
-            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c"]
+            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_state.c", "ns_fmi2.c"]
             assert all(f"sources/{name}" in z.namelist() for name in listed)
 
 
@@ -473,7 +455,7 @@ def test_a_hand_written_model_is_packed_as_the_twins_are(designs, tmp_path):
     twin = zipfile.ZipFile(designs["cart_pendulum"].native[0])
     gain, integrator = (build_model(PAIR / name, tmp_path) for name in ("NativeGain", "NativeIntegrator"))
     with zipfile.ZipFile(gain) as z:
-        for name in ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "fmi2Functions.h"):
+        for name in ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_state.c", "ns_fmi2.c", "fmi2Functions.h"):
             assert z.read(f"sources/{name}") == twin.read(f"sources/{name}"), name
     assert read_model_description(str(gain)).coSimulation.canGetAndSetFMUstate
     results = {}

@@ -33,7 +33,7 @@ from fmus.native import fmi3
 from fmus.native.ccode import model_source
 
 __all__ = ["RUNTIME", "PLATFORMS", "FMI_VERSIONS", "LAYOUTS", "host_platform", "build_twin", "build_model",
-           "compile_binary", "build_description", "NativeBuildError"]
+           "compile_binary", "build_description", "platform_name", "NativeBuildError"]
 
 RUNTIME = Path(__file__).parent / "runtime"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -62,6 +62,12 @@ LAYOUTS = {
 FMI_VERSIONS = tuple(LAYOUTS)
 PLATFORMS = LAYOUTS["2.0"].platforms
 """The FMI 2.0 platform folders -> (zig target, library suffix)."""
+_FMI3_NAMES = {"linux64": "x86_64-linux", "win64": "x86_64-windows", "darwin64": "x86_64-darwin"}
+
+
+def platform_name(name: str, fmi_version: str) -> str:
+    """``name`` as a platform folder of ``fmi_version``: FMI 3.0 reads the FMI 2.0 names as their x86_64 platforms."""
+    return _FMI3_NAMES.get(name, name) if fmi_version == "3.0" else name
 # -fno-builtin-pow: the compilers fold pow(x, 2) into x*x, while the Python FMU's x**2 calls libm pow, which
 # is not always correctly rounded; folded, the TORA NSTSMC twin drifted 4.4e-12 of the input's peak from t = 6.92 s.
 _CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden", "-fno-builtin-pow")
