@@ -237,7 +237,7 @@ def test_calls_out_of_turn_and_bad_arrays_are_refused_with_a_message(cart, tmp_p
         "null values": (lambda: dll.fmi3GetFloat64(c, vr, 2, None, 2), "p: fmi3GetFloat64: expected value-reference and "
                                                                 "value arrays, received a null pointer"),
         "unknown value reference": (lambda: dll.fmi3GetFloat64(c, (fmi3ValueReference * 1)(n + 1), 1, out, 1),
-                                    f"p: fmi3GetFloat64: unknown value reference {n + 1} (expected 0 to {n - 1})"),
+                                    f"p: fmi3GetFloat64: unknown value reference {n + 1} (expected 0 to {n})"),
         "wrong type": (lambda: dll.fmi3GetInt32(c, vr, 1, (ctypes.c_int32 * 1)(), 1),
                        f"p: fmi3GetInt32: x (value reference {x}) is a Float64, not an Int32"),
         "a type the FMU has none of": (lambda: dll.fmi3GetUInt8(c, vr, 1, (ctypes.c_uint8 * 1)(), 1),

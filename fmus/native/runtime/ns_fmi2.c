@@ -30,6 +30,11 @@ static void host_log(void *instance, int status, const char *category, const cha
 
 #define IN(p) NS_IN(p)
 
+static fmi2Status status_of(int status)
+{
+    return status == NS_OK ? fmi2OK : status == NS_DISCARD ? fmi2Discard : fmi2Error;
+}
+
 static int allowed(fmi2Component c, const char *function, int phases)
 {
     return ns_allowed((ns_instance *)c, function, phases);
@@ -40,12 +45,7 @@ static int arrays(fmi2Component c, const char *function, const fmi2ValueReferenc
 {
     ns_instance *in = (ns_instance *)c;
     size_t i;
-    if (nvr == 0) return 1;
-    if (vr == NULL || values == NULL) {
-        ns_logf(in, NS_ERROR, "%s: %s: expected value-reference and value arrays, received a null pointer", in->name,
-                function);
-        return 0;
-    }
+    if (!ns_check_arrays(in, function, nvr, vr, values)) return 0;
     for (i = 0; i < nvr; i++)
         if (ns_check_vr(in, function, (int)vr[i], nvr) != NS_OK) return 0;
     return 1;
@@ -97,9 +97,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 {
     (void)nCategories;
     (void)categories;
-    if (!allowed(c, "fmi2SetDebugLogging", NS_ANY_PHASE)) return fmi2Error;
-    ((ns_instance *)c)->logging = loggingOn ? 1 : 0;
-    return fmi2OK;
+    return status_of(ns_set_logging((ns_instance *)c, "fmi2SetDebugLogging", loggingOn));
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
@@ -112,35 +110,22 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    if (!allowed(c, "fmi2EnterInitializationMode", IN(NS_INSTANTIATED))) return fmi2Error;
-    ((ns_instance *)c)->s.phase = NS_INITIALIZATION;
-    return fmi2OK;
+    return status_of(ns_enter_initialization((ns_instance *)c, "fmi2EnterInitializationMode"));
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    ns_instance *in = (ns_instance *)c;
-    if (!allowed(c, "fmi2ExitInitializationMode", IN(NS_INITIALIZATION))) return fmi2Error;
-    if (ns_exit_initialization(in) != NS_OK) {
-        in->s.phase = NS_FAILED;
-        return fmi2Error;
-    }
-    in->s.phase = NS_STEP;
-    return fmi2OK;
+    return status_of(ns_end_initialization((ns_instance *)c, "fmi2ExitInitializationMode"));
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
-    if (!allowed(c, "fmi2Terminate", IN(NS_STEP) | IN(NS_FAILED))) return fmi2Error;
-    ((ns_instance *)c)->s.phase = NS_TERMINATED;
-    return fmi2OK;
+    return status_of(ns_terminate((ns_instance *)c, "fmi2Terminate"));
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
-    if (!allowed(c, "fmi2Reset", NS_ANY_PHASE)) return fmi2Error;
-    ns_reset((ns_instance *)c);
-    return fmi2OK;
+    return status_of(ns_reset_call((ns_instance *)c, "fmi2Reset"));
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
@@ -227,47 +212,10 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 /* FMU state: a copy of the instance's ns_state (ns_state.c). */
-static fmi2Status status_of(int status) { return status == NS_OK ? fmi2OK : fmi2Error; }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
-{
-    if (!allowed(c, "fmi2GetFMUstate", NS_ANY_PHASE)) return fmi2Error;
-    return status_of(ns_state_get((ns_instance *)c, "fmi2GetFMUstate", state));
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
-{
-    if (!allowed(c, "fmi2SetFMUstate", NS_ANY_PHASE)) return fmi2Error;
-    return status_of(ns_state_set((ns_instance *)c, "fmi2SetFMUstate", state));
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
-{
-    if (!allowed(c, "fmi2FreeFMUstate", NS_ANY_PHASE)) return fmi2Error;
-    ns_state_free(state);
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
-{
-    (void)state;
-    if (!allowed(c, "fmi2SerializedFMUstateSize", NS_ANY_PHASE) || size == NULL) return fmi2Error;
-    *size = ns_state_size();
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
-{
-    if (!allowed(c, "fmi2SerializeFMUstate", NS_ANY_PHASE)) return fmi2Error;
-    return status_of(ns_state_serialize((ns_instance *)c, "fmi2SerializeFMUstate", state, (unsigned char *)bytes, size));
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
-{
-    if (!allowed(c, "fmi2DeSerializeFMUstate", NS_ANY_PHASE)) return fmi2Error;
-    return status_of(ns_state_deserialize((ns_instance *)c, "fmi2DeSerializeFMUstate", (const unsigned char *)bytes,
-                                          size, state));
-}
+NS_FMU_STATE_FUNCTIONS(fmi2Status, fmi2Component, fmi2FMUstate, fmi2Byte, status_of, fmi2GetFMUstate,
+                       fmi2SetFMUstate, fmi2FreeFMUstate, fmi2SerializedFMUstateSize, fmi2SerializeFMUstate,
+                       fmi2DeSerializeFMUstate)
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
@@ -297,19 +245,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    ns_instance *in = (ns_instance *)c;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!allowed(c, "fmi2DoStep", IN(NS_STEP))) return fmi2Error;
-    if (!(communicationStepSize > 0.0)) {
-        ns_logf(in, NS_ERROR, "%s: fmi2DoStep: expected a communication step size > 0, received %g", in->name,
-                communicationStepSize);
-        return fmi2Error;
-    }
-    switch (ns_step(in, currentCommunicationPoint, communicationStepSize)) {
-    case NS_OK: return fmi2OK;
-    case NS_DISCARD: return fmi2Discard;
-    default: return fmi2Error;
-    }
+    return status_of(ns_do_step((ns_instance *)c, "fmi2DoStep", currentCommunicationPoint, communicationStepSize));
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)

@@ -57,16 +57,13 @@ static int arrays(fmi3Instance c, const char *function, const fmi3ValueReference
                 "received %lu", in->name, function, (unsigned long)nvr, (unsigned long)n_values);
         return 0;
     }
-    if (nvr == 0) return 1;
-    if (vr == NULL || values == NULL) {
-        ns_logf(in, NS_ERROR, "%s: %s: expected value-reference and value arrays, received a null pointer", in->name,
-                function);
-        return 0;
-    }
+    if (!ns_check_arrays(in, function, nvr, vr, values)) return 0;
     for (i = 0; i < nvr; i++)
-        if (vr[i] != TIME_VR && ns_check_vr(in, function, vr[i] > (fmi3ValueReference)NS_MAX_VARS ? -1 : (int)vr[i],
-                                            nvr) != NS_OK)
+        if (vr[i] > TIME_VR) {  /* time is the last */
+            ns_logf(in, NS_ERROR, "%s: %s: unknown value reference %lu (expected 0 to %lu)", in->name, function,
+                    (unsigned long)vr[i], (unsigned long)TIME_VR);
             return 0;
+        }
     return 1;
 }
 
@@ -93,22 +90,39 @@ static int checked(fmi3Instance c, const char *function, int phases, const fmi3V
            && typed(c, function, vr, nvr, type);
 }
 
-static fmi3Status set_each(fmi3Instance c, const char *function, const fmi3ValueReference vr[], size_t nvr,
-                           const double *value, size_t i)
-{
-    ns_instance *in = (ns_instance *)c;
-    if (vr[i] == TIME_VR) {
-        ns_logf(in, NS_ERROR, "%s: %s: time is the independent variable; it cannot be set", in->name, function);
-        return fmi3Error;
-    }
-    (void)nvr;
-    return ns_set(in, (int)vr[i], *value) == NS_OK ? fmi3OK : fmi3Error;
-}
-
-static double value_of(fmi3Instance c, fmi3ValueReference vr)
+/* Every getter and setter of the three types: checked, then value by value through the core. */
+static fmi3Status get_values(fmi3Instance c, const char *function, const fmi3ValueReference vr[], size_t nvr,
+                             void *values, size_t n_values, int type)
 {
     const ns_instance *in = (const ns_instance *)c;
-    return vr == TIME_VR ? in->s.time : ns_get(in, (int)vr);
+    size_t i;
+    if (!checked(c, function, NS_GETTABLE, vr, nvr, values, n_values, type)) return fmi3Error;
+    for (i = 0; i < nvr; i++) {
+        double value = vr[i] == TIME_VR ? in->s.time : ns_get(in, (int)vr[i]);
+        if (type == NS_REAL) ((fmi3Float64 *)values)[i] = value;
+        else if (type == NS_INTEGER) ((fmi3Int32 *)values)[i] = (fmi3Int32)value;
+        else ((fmi3Boolean *)values)[i] = value != 0.0;
+    }
+    return fmi3OK;
+}
+
+static fmi3Status set_values(fmi3Instance c, const char *function, const fmi3ValueReference vr[], size_t nvr,
+                             const void *values, size_t n_values, int type)
+{
+    ns_instance *in = (ns_instance *)c;
+    size_t i;
+    if (!checked(c, function, NS_SETTABLE, vr, nvr, values, n_values, type)) return fmi3Error;
+    for (i = 0; i < nvr; i++) {
+        double value = type == NS_REAL ? ((const fmi3Float64 *)values)[i]
+                       : type == NS_INTEGER ? (double)((const fmi3Int32 *)values)[i]
+                       : (((const fmi3Boolean *)values)[i] ? 1.0 : 0.0);
+        if (vr[i] == TIME_VR) {
+            ns_logf(in, NS_ERROR, "%s: %s: time is the independent variable; it cannot be set", in->name, function);
+            return fmi3Error;
+        }
+        if (ns_set(in, (int)vr[i], value) != NS_OK) return fmi3Error;
+    }
+    return fmi3OK;
 }
 
 static fmi3Status unsupported(fmi3Instance c, const char *function, const char *why)
@@ -123,9 +137,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCa
 {
     (void)nCategories;
     (void)categories;
-    if (!allowed(c, "fmi3SetDebugLogging", NS_ANY_PHASE)) return fmi3Error;
-    ((ns_instance *)c)->logging = loggingOn ? 1 : 0;
-    return fmi3OK;
+    return status_of(ns_set_logging((ns_instance *)c, "fmi3SetDebugLogging", loggingOn));
 }
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
@@ -196,23 +208,16 @@ void fmi3FreeInstance(fmi3Instance c)
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
+    int status = ns_enter_initialization((ns_instance *)c, "fmi3EnterInitializationMode");
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    if (!allowed(c, "fmi3EnterInitializationMode", NS_IN(NS_INSTANTIATED))) return fmi3Error;
-    ((ns_instance *)c)->s.time = startTime;
-    ((ns_instance *)c)->s.phase = NS_INITIALIZATION;
-    return fmi3OK;
+    if (status == NS_OK) ((ns_instance *)c)->s.time = startTime;
+    return status_of(status);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
 {
-    ns_instance *in = (ns_instance *)c;
-    if (!allowed(c, "fmi3ExitInitializationMode", NS_IN(NS_INITIALIZATION))) return fmi3Error;
-    if (ns_exit_initialization(in) != NS_OK) {
-        in->s.phase = NS_FAILED;
-        return fmi3Error;
-    }
-    in->s.phase = NS_STEP;  /* Co-Simulation without Event Mode: straight into Step Mode */
-    return fmi3OK;
+    /* Co-Simulation without Event Mode: from Initialization Mode straight into Step Mode */
+    return status_of(ns_end_initialization((ns_instance *)c, "fmi3ExitInitializationMode"));
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance c)
@@ -222,16 +227,12 @@ fmi3Status fmi3EnterEventMode(fmi3Instance c)
 
 fmi3Status fmi3Terminate(fmi3Instance c)
 {
-    if (!allowed(c, "fmi3Terminate", NS_IN(NS_STEP) | NS_IN(NS_FAILED))) return fmi3Error;
-    ((ns_instance *)c)->s.phase = NS_TERMINATED;
-    return fmi3OK;
+    return status_of(ns_terminate((ns_instance *)c, "fmi3Terminate"));
 }
 
 fmi3Status fmi3Reset(fmi3Instance c)
 {
-    if (!allowed(c, "fmi3Reset", NS_ANY_PHASE)) return fmi3Error;
-    ns_reset((ns_instance *)c);
-    return fmi3OK;
+    return status_of(ns_reset_call((ns_instance *)c, "fmi3Reset"));
 }
 
 /* ---- the variables: Float64, Int32, Boolean ---- */
@@ -239,61 +240,36 @@ fmi3Status fmi3Reset(fmi3Instance c)
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
                           size_t nValues)
 {
-    size_t i;
-    if (!checked(c, "fmi3GetFloat64", NS_GETTABLE, vr, nvr, values, nValues, NS_REAL)) return fmi3Error;
-    for (i = 0; i < nvr; i++) values[i] = value_of(c, vr[i]);
-    return fmi3OK;
+    return get_values(c, "fmi3GetFloat64", vr, nvr, values, nValues, NS_REAL);
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 values[], size_t nValues)
 {
-    size_t i;
-    if (!checked(c, "fmi3GetInt32", NS_GETTABLE, vr, nvr, values, nValues, NS_INTEGER)) return fmi3Error;
-    for (i = 0; i < nvr; i++) values[i] = (fmi3Int32)value_of(c, vr[i]);
-    return fmi3OK;
+    return get_values(c, "fmi3GetInt32", vr, nvr, values, nValues, NS_INTEGER);
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean values[],
                           size_t nValues)
 {
-    size_t i;
-    if (!checked(c, "fmi3GetBoolean", NS_GETTABLE, vr, nvr, values, nValues, NS_BOOLEAN)) return fmi3Error;
-    for (i = 0; i < nvr; i++) values[i] = value_of(c, vr[i]) != 0.0;
-    return fmi3OK;
+    return get_values(c, "fmi3GetBoolean", vr, nvr, values, nValues, NS_BOOLEAN);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 values[],
                           size_t nValues)
 {
-    size_t i;
-    if (!checked(c, "fmi3SetFloat64", NS_SETTABLE, vr, nvr, values, nValues, NS_REAL)) return fmi3Error;
-    for (i = 0; i < nvr; i++)
-        if (set_each(c, "fmi3SetFloat64", vr, nvr, &values[i], i) != fmi3OK) return fmi3Error;
-    return fmi3OK;
+    return set_values(c, "fmi3SetFloat64", vr, nvr, values, nValues, NS_REAL);
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 values[],
                         size_t nValues)
 {
-    size_t i;
-    if (!checked(c, "fmi3SetInt32", NS_SETTABLE, vr, nvr, values, nValues, NS_INTEGER)) return fmi3Error;
-    for (i = 0; i < nvr; i++) {
-        double value = (double)values[i];
-        if (set_each(c, "fmi3SetInt32", vr, nvr, &value, i) != fmi3OK) return fmi3Error;
-    }
-    return fmi3OK;
+    return set_values(c, "fmi3SetInt32", vr, nvr, values, nValues, NS_INTEGER);
 }
 
 fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
                           size_t nValues)
 {
-    size_t i;
-    if (!checked(c, "fmi3SetBoolean", NS_SETTABLE, vr, nvr, values, nValues, NS_BOOLEAN)) return fmi3Error;
-    for (i = 0; i < nvr; i++) {
-        double value = values[i] ? 1.0 : 0.0;
-        if (set_each(c, "fmi3SetBoolean", vr, nvr, &value, i) != fmi3OK) return fmi3Error;
-    }
-    return fmi3OK;
+    return set_values(c, "fmi3SetBoolean", vr, nvr, values, nValues, NS_BOOLEAN);
 }
 
 /* The types the FMU has no variables of: an empty call is fine, any value reference is refused. */
@@ -357,45 +333,9 @@ fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
 
 /* ---- FMU state: a copy of the instance's ns_state (ns_state.c) ---- */
 
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
-{
-    if (!allowed(c, "fmi3GetFMUState", NS_ANY_PHASE)) return fmi3Error;
-    return status_of(ns_state_get((ns_instance *)c, "fmi3GetFMUState", state));
-}
-
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
-{
-    if (!allowed(c, "fmi3SetFMUState", NS_ANY_PHASE)) return fmi3Error;
-    return status_of(ns_state_set((ns_instance *)c, "fmi3SetFMUState", state));
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
-{
-    if (!allowed(c, "fmi3FreeFMUState", NS_ANY_PHASE)) return fmi3Error;
-    ns_state_free(state);
-    return fmi3OK;
-}
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
-{
-    (void)state;
-    if (!allowed(c, "fmi3SerializedFMUStateSize", NS_ANY_PHASE)) return fmi3Error;
-    if (size == NULL) return unsupported(c, "fmi3SerializedFMUStateSize", "expected a pointer to the size");
-    *size = ns_state_size();
-    return fmi3OK;
-}
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte serializedState[], size_t size)
-{
-    if (!allowed(c, "fmi3SerializeFMUState", NS_ANY_PHASE)) return fmi3Error;
-    return status_of(ns_state_serialize((ns_instance *)c, "fmi3SerializeFMUState", state, serializedState, size));
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size, fmi3FMUState *state)
-{
-    if (!allowed(c, "fmi3DeserializeFMUState", NS_ANY_PHASE)) return fmi3Error;
-    return status_of(ns_state_deserialize((ns_instance *)c, "fmi3DeserializeFMUState", serializedState, size, state));
-}
+NS_FMU_STATE_FUNCTIONS(fmi3Status, fmi3Instance, fmi3FMUState, fmi3Byte, status_of, fmi3GetFMUState,
+                       fmi3SetFMUState, fmi3FreeFMUState, fmi3SerializedFMUStateSize, fmi3SerializeFMUState,
+                       fmi3DeserializeFMUState)
 
 /* ---- stepping ---- */
 
@@ -406,27 +346,19 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
     ns_instance *in = (ns_instance *)c;
     int status;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!allowed(c, "fmi3DoStep", NS_IN(NS_STEP))) return fmi3Error;
-    if (eventHandlingNeeded == NULL || terminateSimulation == NULL || earlyReturn == NULL
-        || lastSuccessfulTime == NULL) {
+    if (in != NULL && (eventHandlingNeeded == NULL || terminateSimulation == NULL || earlyReturn == NULL
+                       || lastSuccessfulTime == NULL)) {
         ns_logf(in, NS_ERROR, "%s: fmi3DoStep: expected pointers for eventHandlingNeeded, terminateSimulation, "
                 "earlyReturn and lastSuccessfulTime, received a null pointer", in->name);
         return fmi3Error;
     }
+    status = ns_do_step(in, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    if (in == NULL) return fmi3Error;
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
-    *lastSuccessfulTime = currentCommunicationPoint;
-    if (!(communicationStepSize > 0.0)) {
-        ns_logf(in, NS_ERROR, "%s: fmi3DoStep: expected a communication step size > 0, received %g", in->name,
-                communicationStepSize);
-        return fmi3Error;
-    }
-    status = ns_step(in, currentCommunicationPoint, communicationStepSize);
-    if (status == NS_OK) {
-        in->s.time = currentCommunicationPoint + communicationStepSize;
-        *lastSuccessfulTime = in->s.time;
-    }
+    if (status == NS_OK) in->s.time = currentCommunicationPoint + communicationStepSize;
+    *lastSuccessfulTime = status == NS_OK ? in->s.time : currentCommunicationPoint;
     return status_of(status);
 }
 

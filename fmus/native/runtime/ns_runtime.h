@@ -164,14 +164,51 @@ int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int
 /* what both FMI layers check and keep alike (ns_state.c); function: the FMI call, for the messages */
 int ns_allowed(ns_instance *in, const char *function, int phases);  /* 1: allowed; 0: logged (or in is NULL) */
 void ns_unsupported(ns_instance *in, const char *function, const char *why);  /* logs why */
+int ns_check_arrays(ns_instance *in, const char *function, size_t n, const void *vr, const void *values);  /* 1: ok */
 int ns_check_type(ns_instance *in, const char *function, int vr, int type, const char *const names[3]);
+/* the calls that change the phase, each checked against it */
+int ns_set_logging(ns_instance *in, const char *function, int on);
+int ns_enter_initialization(ns_instance *in, const char *function);
+int ns_end_initialization(ns_instance *in, const char *function);  /* the checks (ns_exit_initialization) */
+int ns_terminate(ns_instance *in, const char *function);
+int ns_reset_call(ns_instance *in, const char *function);
+int ns_do_step(ns_instance *in, const char *function, double t, double h);  /* h > 0, then ns_step */
 int ns_state_get(ns_instance *in, const char *function, void **state);  /* allocates *state if NULL */
 int ns_state_set(ns_instance *in, const char *function, const void *state);
-void ns_state_free(void **state);
-size_t ns_state_size(void);  /* of a serialised FMU state */
+int ns_state_free(ns_instance *in, const char *function, void **state);
+int ns_state_size(ns_instance *in, const char *function, const void *state, size_t *size);  /* serialised */
 int ns_state_serialize(ns_instance *in, const char *function, const void *state, unsigned char *bytes, size_t size);
 int ns_state_deserialize(ns_instance *in, const char *function, const unsigned char *bytes, size_t size,
                          void **state);
+
+/* The six FMU state entry points of one FMI version over the functions above: FMI 2.0's and 3.0's
+ * differ only in their names and types (status_of: the version's status from an enum ns_status). */
+#define NS_FMU_STATE_FUNCTIONS(Status, Instance, State, Byte, status_of, get, set, free_, size, serialize, deserialize) \
+    Status get(Instance c, State *state)                                                                          \
+    {                                                                                                             \
+        return status_of(ns_state_get((ns_instance *)c, #get, state));                                            \
+    }                                                                                                             \
+    Status set(Instance c, State state)                                                                           \
+    {                                                                                                             \
+        return status_of(ns_state_set((ns_instance *)c, #set, state));                                            \
+    }                                                                                                             \
+    Status free_(Instance c, State *state)                                                                        \
+    {                                                                                                             \
+        return status_of(ns_state_free((ns_instance *)c, #free_, state));                                         \
+    }                                                                                                             \
+    Status size(Instance c, State state, size_t *n)                                                               \
+    {                                                                                                             \
+        return status_of(ns_state_size((ns_instance *)c, #size, state, n));                                       \
+    }                                                                                                             \
+    Status serialize(Instance c, State state, Byte bytes[], size_t n)                                             \
+    {                                                                                                             \
+        return status_of(ns_state_serialize((ns_instance *)c, #serialize, state, (unsigned char *)bytes, n));     \
+    }                                                                                                             \
+    Status deserialize(Instance c, const Byte bytes[], size_t n, State *state)                                    \
+    {                                                                                                             \
+        return status_of(ns_state_deserialize((ns_instance *)c, #deserialize, (const unsigned char *)bytes, n,    \
+                                              state));                                                            \
+    }
 
 /* math the generated code calls */
 double ns_gauss_legendre(double (*rate)(const double *p, double q), const double *p, double from, double to,
