@@ -32,11 +32,12 @@ output, a parameter, a file) are the ones the others use.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import cached_property, partial
 from pathlib import Path
 
 from types import ModuleType
+from typing import Any
 
 from controllers import regular_form
 from controllers.design import DesignError, derive, law_module, load, module_names, plant_module, report
@@ -52,7 +53,7 @@ from fmus.build import build_script, replace_text
 from fmus.native.build import NativeBuildError, build_twin
 
 __all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design",
-           "build_native", "native_texts", "SHIPPED_NATIVE", "native_dist"]
+           "build_native", "native_texts", "native_twins", "SHIPPED_NATIVE", "native_dist"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""
@@ -83,6 +84,7 @@ class Design:
     bands: tuple[float, float]  # settling bands of |y - y*| and |z - z*| (_bands), in those units
     gains: str = "the default gains"  # whose gains the check runs: "the description's gains" with a [gains] table
     native: tuple[Path, ...] = ()  # the native twins in DIR/native/ (plant, NSTSMC, SMC, LQR), () with native=False
+    derived: Any = field(default=None, repr=False, compare=False)  # the names and derivation (native_twins)
 
 
 def _snake(name: str) -> str:
@@ -377,6 +379,12 @@ def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platform
                  for kind, fmu in zip(KINDS.values(), pythonfmus))
 
 
+def native_twins(made: Design, fmi_version: str, folder: Path, platforms: tuple[str, ...] = ()) -> Design:
+    """``made`` with native twins of ``fmi_version`` in ``folder/native/`` (and its systems, sweep and
+    tune file), built from the design's derivation and pythonfmu FMUs: nothing is derived again."""
+    return replace(made, native=build_native(made.derived, Path(folder), made.fmus, platforms, fmi_version))
+
+
 SHIPPED_NATIVE = ("cart_pendulum",)
 """The design examples whose native twins ``orchestrate build --native`` puts in fmus/dist/native/ (the
 quadcopter is no plant of the designer's class and stays pythonfmu)."""
@@ -470,5 +478,5 @@ def design(description: str | Path, out: str | Path | None = None, *, native: bo
         initial=dict(zip(plant.state_names, plant.initial)),
         tracking="controller.xi1", unactuated=f"plant.{p.z.name}", z_target=plant.equilibrium[1],
         units=(p.y_unit, p.z_unit), bands=_bands(p),
-        gains="the description's gains" if plant.gains_given else "the default gains", native=twins,
+        gains="the description's gains" if plant.gains_given else "the default gains", native=twins, derived=p,
     )

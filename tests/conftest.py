@@ -22,7 +22,8 @@ def built():
 
 class _Designs(dict):
     """Shipped design examples, designed with their native twins on first use (no check run):
-    ``designs[example]`` with FMI 2.0 twins, ``designs[example, "3.0"]`` with FMI 3.0 twins."""
+    ``designs[example]`` with FMI 2.0 twins, ``designs[example, "3.0"]`` the same design with FMI 3.0
+    twins (its ``native``, in a folder of their own)."""
 
     def __init__(self, factory):
         super().__init__()
@@ -31,10 +32,12 @@ class _Designs(dict):
     def __missing__(self, key):
         from fmus import design as designer  # the designer (sympy): only for the tests that design
 
-        example, version = key if isinstance(key, tuple) else (key, "2.0")
-        examples = build.ROOT / "controllers" / "design" / "examples"
-        made = designer.design(examples / f"{example}.toml", self._factory.mktemp(f"{example}-{version}"),
-                               fmi_version=version)
+        if isinstance(key, tuple):  # the FMI 2.0 design's derivation and pythonfmu FMUs, other twins
+            example, version = key
+            made = designer.native_twins(self[example], version, self._factory.mktemp(f"{example}-{version}"))
+        else:
+            made = designer.design(build.ROOT / "controllers" / "design" / "examples" / f"{key}.toml",
+                                   self._factory.mktemp(key))
         self[key] = made
         return made
 

@@ -37,7 +37,7 @@ _FMI2_TYPE = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
 
 @pytest.fixture(scope="module")
 def cart(designs):
-    """The cart-pendulum designed twice (session fixtures): FMI 2.0 twins, and FMI 3.0 twins."""
+    """The cart-pendulum's design (a session fixture) with FMI 2.0 twins, and with FMI 3.0 twins."""
     return designs["cart_pendulum"], designs["cart_pendulum", "3.0"]
 
 
@@ -53,8 +53,8 @@ def test_fmi3_twin_is_the_fmi2_twin_bit_for_bit_and_follows_the_pythonfmu_fmu(ca
     two, three = cart
     name = two.systems[kind].name
     fmi2_twin = _run(two.folder / "native" / name, start)
-    fmi3_twin = _run(three.folder / "native" / name, start, fmi2_twin.names)
-    python = _run(three.systems[kind], start, fmi2_twin.names)
+    fmi3_twin = _run(three.native[0].parent / name, start, fmi2_twin.names)
+    python = _run(two.systems[kind], start, fmi2_twin.names)
     assert fmi3_twin.names == fmi2_twin.names == python.names
     assert np.array_equal(fmi3_twin.time, fmi2_twin.time)
     for signal in fmi2_twin.names:
@@ -96,7 +96,7 @@ def test_the_interface_is_the_hand_written_fmi3_cart_fmus(cart):
                                           "friction_pivot", "x0", "v0", "theta0", "omega0", "max_substep", "time")),
                         ("CartPendulumNSTSMC", ("x", "v", "theta", "omega", "F", "F_max", "alpha1", "rbf_on",
                                                 "rbf_nodes", "ref_shape", "sample_period", "time"))):
-        twin = {v.name: v for v in read_model_description(str(three.folder / "native" / f"{stem}.fmu")).modelVariables}
+        twin = {v.name: v for v in read_model_description(str(three.native[0].parent / f"{stem}.fmu")).modelVariables}
         hand = {v.name: v for v in read_model_description(str(build.ensure_built(stem, fmi_version="3.0"))).modelVariables}
         for name in names:
             a, b = twin[name], hand[name]
@@ -162,7 +162,7 @@ REFUSED = [case for case in BAD if case[1] in ("M", "friction_cart", "theta0", "
 def test_bad_values_get_fmi3_error_with_the_python_fmus_message(cart, case, tmp_path):
     fmu_name, name, value = case
     two, three = cart
-    twin = three.folder / "native" / f"{fmu_name}.fmu"
+    twin = three.native[0].parent / f"{fmu_name}.fmu"
     log = _Log()
     bad, variables = _open(twin, "bad", tmp_path / "a", log)
     good, _ = _open(twin, "good", tmp_path / "b")  # a second instance in the same process
@@ -181,7 +181,7 @@ def test_bad_values_get_fmi3_error_with_the_python_fmus_message(cart, case, tmp_
 
 def test_fmu_state_round_trips_bit_for_bit(cart, tmp_path):
     """Get, serialise, deserialise, set: the rolled-back pair reruns the same steps exactly (RBF weights, time)."""
-    native = cart[1].folder / "native"
+    native = cart[1].native[0].parent
     plant, pv = _open(native / "CartPendulum.fmu", "plant", tmp_path / "p")
     ctl, cv = _open(native / "CartPendulumNSTSMC.fmu", "ctl", tmp_path / "c")
     _initialise(plant, pv, x0=0.5, theta0=0.3)
@@ -214,7 +214,7 @@ def test_fmu_state_round_trips_bit_for_bit(cart, tmp_path):
 def test_calls_out_of_turn_and_bad_arrays_are_refused_with_a_message(cart, tmp_path):
     """The FMI 3.0 state machine and the argument checks: each refusal is fmi3Error and one message naming it."""
     log = _Log()
-    f, variables = _open(cart[1].folder / "native" / "CartPendulum.fmu", "p", tmp_path / "p", log)
+    f, variables = _open(cart[1].native[0].parent / "CartPendulum.fmu", "p", tmp_path / "p", log)
     dll, c = f.dll, f.component
     vr = (fmi3ValueReference * 2)(variables["x"].valueReference, variables["M"].valueReference)
     out = (fmi3Float64 * 2)()
@@ -264,7 +264,7 @@ def test_sources_rebuild_with_cc_from_the_build_description(cart, tmp_path):
     """buildDescription.xml's sources, compiled with plain cc and -l of its Library, run the closed loop through
     orchestrate exactly (bit for bit) as the shipped binaries do."""
     cc = shutil.which("cc") or shutil.which("gcc")
-    native = cart[1].folder / "native"
+    native = cart[1].native[0].parent
     rebuilt = tmp_path / "native"
     shutil.copytree(native, rebuilt)
     for name in ("CartPendulum", "CartPendulumNSTSMC"):

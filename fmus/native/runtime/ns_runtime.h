@@ -1,7 +1,7 @@
 /* The native FMUs' runtime: one hand-written core shared by every plant and controller FMU.
  *
- * The core knows no FMI version: ns_fmi2.c (and ns_fmi3.c) wrap it in the entry points of
- * one version. What is plant-specific (the expressions from the sympy derivation and the
+ * The core knows no FMI version: ns_fmi2.c and ns_fmi3.c (with ns_fmi3_absent.c) wrap it in
+ * the entry points of one version, over what both check alike (ns_state.c). What is plant-specific (the expressions from the sympy derivation and the
  * variable tables from the Python declarations) comes in as one const ns_model, written by
  * fmus/native/ccode.py into model.c. Every value lives in the instance (ns_instance); the
  * core allocates nothing after instantiation. C99, no dependency but libc and libm.
