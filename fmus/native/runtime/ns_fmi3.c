@@ -5,9 +5,9 @@
  * leaves the instance in an error phase from which Terminate and Reset lead out.
  * ConfigurationMode, Event Mode, clocks and the Model Exchange and Scheduled Execution
  * interfaces are not provided (the model description declares none): those calls
- * (ns_fmi3_absent.c) log why and return fmi3Error. Every call checks the instance pointer, its phase and its arrays (value
- * references in range, nValues = nValueReferences: every variable is a scalar) before it
- * touches anything. The value references are the FMI 2.0 twin's, 0 .. n_vars - 1; the
+ * (ns_fmi3_absent.c) log why and return fmi3Error. Every call checks the instance pointer, its
+ * phase and its arrays (value references in range, nValues = nValueReferences: every variable
+ * is a scalar) before it touches anything. The value references are the FMI 2.0 twin's, 0 .. n_vars - 1; the
  * independent variable time comes after them (TIME_VR). */
 #include "fmi3Functions.h"
 #include "ns_runtime.h"
