@@ -17,9 +17,11 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
-from .errors import require
+from .interval import ABOVE_ONE, POSITIVE, UNIT, Interval, check_value
 
 __all__ = [
+    "FIXED_TIME_RANGES",
+    "REACHING_RANGES",
     "FixedTimeGains",
     "ReachingGains",
     "PhiValue",
@@ -63,6 +65,14 @@ def chi_coefficients(rho: float, eta: float, eps: float) -> tuple[float, float]:
     return chi_bar, varsigma
 
 
+FIXED_TIME_RANGES = {"alpha": POSITIVE, "beta": POSITIVE, "mu": ABOVE_ONE, "eta": UNIT, "rho": UNIT,
+                     "eps": Interval(1.0, 2.0)}
+"""The valid range of each field of :class:`FixedTimeGains`, in field order: the one declaration, which
+the parameter tables (``controllers.parameters.fixed_time_parameters``) and the gains' own check read."""
+REACHING_RANGES = {"alpha": POSITIVE, "beta": POSITIVE, "mu": ABOVE_ONE, "eta": UNIT}
+"""The valid range of each field of :class:`ReachingGains`, in field order (``reaching_parameters``)."""
+
+
 @dataclass(frozen=True)
 class FixedTimeGains:
     """Gains of one fixed-time manifold or attractor, phi(s) of (8)/(15).
@@ -86,13 +96,10 @@ class FixedTimeGains:
     name: str = ""
 
     def __post_init__(self) -> None:
-        n = self.name
-        require(f"alpha{n}", self.alpha, self.alpha > 0.0, "> 0")
-        require(f"beta{n}", self.beta, self.beta > 0.0, "> 0")
-        require(f"mu{n}", self.mu, self.mu > 1.0, "> 1")
-        require(f"eta{n}", self.eta, 0.0 < self.eta < 1.0, "in (0, 1)")
-        require(f"rho{n}", self.rho, 0.0 < self.rho < 1.0, "in (0, 1)")
-        require(f"eps{n}", self.eps, 1.0 < self.eps < 2.0, "in (1, 2)")
+        # The gains' own check is the laws' Python API (the designer, the settling study and the
+        # tests build them directly); an FMU's parameter check reads the same ranges (design.md).
+        for field, valid in FIXED_TIME_RANGES.items():
+            check_value(f"{field}{self.name}", getattr(self, field), valid)
 
     @cached_property
     def chi_bar(self) -> float:
@@ -124,11 +131,8 @@ class ReachingGains:
     name: str = ""
 
     def __post_init__(self) -> None:
-        n = self.name
-        require(f"alpha_bar{n}", self.alpha, self.alpha > 0.0, "> 0")
-        require(f"beta_bar{n}", self.beta, self.beta > 0.0, "> 0")
-        require(f"mu_bar{n}", self.mu, self.mu > 1.0, "> 1")
-        require(f"eta_bar{n}", self.eta, 0.0 < self.eta < 1.0, "in (0, 1)")
+        for field, valid in REACHING_RANGES.items():
+            check_value(f"{field}_bar{self.name}", getattr(self, field), valid)
 
 
 class PhiValue(NamedTuple):

@@ -9,92 +9,18 @@ plan-time range check (``orchestrator.system.ranges``).
 
 from __future__ import annotations
 
-import math
-import numbers
-from dataclasses import dataclass
 from typing import Mapping, NamedTuple, Sequence
 
-from .errors import GainError, closest, require
-from .fixed_time import FixedTimeGains, ReachingGains
+from .errors import GainError, closest
+from .fixed_time import FIXED_TIME_RANGES, REACHING_RANGES, FixedTimeGains, ReachingGains
+from .interval import (ANY, AT_LEAST_ONE, BINARY, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Interval,
+                       check_value)
 from .rbf import RBFSettings
 
 __all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "REFERENCE_SHAPES", "G_LOW", "BINARY",
            "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
            "reaching_gains", "rbf_parameters", "rbf_settings"]
-
-
-@dataclass(frozen=True)
-class Interval:
-    """A range of finite reals; an infinite bound is always open.
-
-    Attributes:
-        low: lower bound.
-        high: upper bound.
-        low_open: whether ``low`` itself is excluded.
-        high_open: whether ``high`` itself is excluded.
-    """
-
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = True
-    high_open: bool = True
-
-    def __contains__(self, value: float) -> bool:
-        # isfinite first: NaN fails every comparison and inf is never a valid parameter.
-        if not math.isfinite(value):
-            return False
-        above = value > self.low if self.low_open else value >= self.low
-        below = value < self.high if self.high_open else value <= self.high
-        return above and below
-
-    def __str__(self) -> str:
-        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
-
-    def expected(self) -> str:
-        """The range in words, as the laws' messages say it: ``> 0``, ``>= 0``, ``in (0, 1]``, ``finite``."""
-        if math.isfinite(self.low) and math.isfinite(self.high):
-            return f"in {self}"
-        if math.isfinite(self.low):
-            return f"{'>' if self.low_open else '>='} {self.low:g}"
-        if math.isfinite(self.high):
-            return f"{'<' if self.high_open else '<='} {self.high:g}"
-        return "finite"
-
-    def bounds(self, integer: bool = False) -> tuple[float | int | None, float | int | None]:
-        """(min, max) of the closed range of doubles (``integer``: of integers) equal to this one; None: unbounded.
-
-        An open bound becomes the next double inside it (next integer), which admits exactly
-        the same values: how a model description's min/max carry open bounds.
-        """
-        def one(bound: float, is_open: bool, inward: float) -> float | int | None:
-            if math.isinf(bound):
-                return None
-            if integer and inward > 0:
-                return math.floor(bound) + 1 if is_open else math.ceil(bound)
-            if integer:
-                return math.ceil(bound) - 1 if is_open else math.floor(bound)
-            return math.nextafter(bound, inward) if is_open else float(bound)
-
-        return one(self.low, self.low_open, math.inf), one(self.high, self.high_open, -math.inf)
-
-
-ANY = Interval()
-"""Every finite real."""
-POSITIVE = Interval(low=0.0)
-NON_NEGATIVE = Interval(low=0.0, low_open=False)
-AT_LEAST_ONE = Interval(low=1.0, low_open=False)
-REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
-"""The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
-G_LOW = Interval(0.0, 1.0, high_open=False)
-"""The RBF estimator's ``rbf_g_low``, (0, 1]."""
-BINARY = Interval(0.0, 1.0, low_open=False, high_open=False)
-"""An Integer switch of 0 or 1 (e.g. the cart's ``ref_target``)."""
-
-_ABOVE_ONE = Interval(low=1.0)
-_UNIT = Interval(0.0, 1.0)  # the open unit interval
-_FIXED_TIME = ("alpha", "beta", "mu", "eta", "rho", "eps")  # FixedTimeGains' fields, in order
-_REACHING = ("alpha", "beta", "mu", "eta")  # ReachingGains' fields, in order
 
 
 class Parameter(NamedTuple):
@@ -111,16 +37,6 @@ class Parameter(NamedTuple):
     unit: str
     description: str
     valid: Interval = ANY
-
-
-def check_value(name: str, value: object, valid: Interval) -> None:
-    """Raise :class:`GainError` naming ``name`` unless ``value`` is a real number in ``valid``.
-
-    The message is the laws' own (:func:`controllers.errors.require`): ``alpha1 must be > 0,
-    received -1.0``, the name as the FMU parameter.
-    """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in valid:
-        raise GainError(f"{name} must be {valid.expected()}, received {value!r}")
 
 
 def table_of(tables: Mapping[str, Mapping[str, Parameter]], kind: str) -> dict[str, Parameter]:
@@ -158,14 +74,16 @@ def fixed_time_parameters(suffix: str, what: str, alpha: float, beta: float) -> 
         alpha: default of ``alpha<suffix>``; ``beta`` of ``beta<suffix>``. The exponents
             default to mu = 1.2, eta = 0.6, rho = 0.05, eps = 1.5 (docs/paper.md).
     """
+    ranges = FIXED_TIME_RANGES
     return {
-        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)", POSITIVE),
-        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)", POSITIVE),
-        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)", _ABOVE_ONE),
-        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)", _UNIT),
-        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)", _UNIT),
+        f"alpha{suffix}": Parameter(alpha, "1", f"{what}: gain of the |s|^kappa term, > 0 (8)", ranges["alpha"]),
+        f"beta{suffix}": Parameter(beta, "1", f"{what}: gain of the chi term, > 0 (8)", ranges["beta"]),
+        f"mu{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1 (9)", ranges["mu"]),
+        f"eta{suffix}": Parameter(0.6, "1", f"{what}: exponent for rho <= |s| <= 1, in (0, 1) (9)", ranges["eta"]),
+        f"rho{suffix}": Parameter(0.05, "1", f"{what}: half-width of the non-singular band, in (0, 1) (9)",
+                                  ranges["rho"]),
         f"eps{suffix}": Parameter(1.5, "1", f"{what}: exponent of chi inside the band, in (1, 2) (9)",
-                                  Interval(1.0, 2.0)),
+                                  ranges["eps"]),
     }
 
 
@@ -178,22 +96,23 @@ def reaching_parameters(suffix: str, what: str, alpha: float, beta: float) -> di
         alpha: default of ``alpha_bar<suffix>``; ``beta`` of ``beta_bar<suffix>``. The exponents
             default to mu_bar = 1.2, eta_bar = 0.6.
     """
+    ranges = REACHING_RANGES
     return {
-        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0", POSITIVE),
-        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0", POSITIVE),
-        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1", _ABOVE_ONE),
-        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)", _UNIT),
+        f"alpha_bar{suffix}": Parameter(alpha, "1", f"{what}: gain alpha_bar, > 0", ranges["alpha"]),
+        f"beta_bar{suffix}": Parameter(beta, "1", f"{what}: gain beta_bar, > 0", ranges["beta"]),
+        f"mu_bar{suffix}": Parameter(1.2, "1", f"{what}: exponent for |s| > 1, > 1", ranges["mu"]),
+        f"eta_bar{suffix}": Parameter(0.6, "1", f"{what}: exponent for |s| <= 1, in (0, 1)", ranges["eta"]),
     }
 
 
 def fixed_time_gains(values: Mapping[str, float | int | bool], suffix: str) -> FixedTimeGains:
     """The gains of :func:`fixed_time_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
-    return FixedTimeGains(*(values[f"{g}{suffix}"] for g in _FIXED_TIME), name=suffix)
+    return FixedTimeGains(*(values[f"{g}{suffix}"] for g in FIXED_TIME_RANGES), name=suffix)
 
 
 def reaching_gains(values: Mapping[str, float | int | bool], suffix: str) -> ReachingGains:
     """The gains of :func:`reaching_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
-    return ReachingGains(*(values[f"{g}_bar{suffix}"] for g in _REACHING), name=suffix)
+    return ReachingGains(*(values[f"{g}_bar{suffix}"] for g in REACHING_RANGES), name=suffix)
 
 
 def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, str]], defaults: RBFSettings,
@@ -226,9 +145,8 @@ def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, st
 
 
 def rbf_settings(values: Mapping[str, float | int | bool], spans: Sequence[str]) -> RBFSettings:
-    """The settings of :func:`rbf_parameters` from resolved ``values``, over the span parameters ``spans``."""
-    for name in spans:
-        require(name, values[name], values[name] > 0.0, "> 0")
+    """The settings of :func:`rbf_parameters` from resolved ``values`` (checked: :func:`resolve`), over the span
+    parameters ``spans``."""
     return RBFSettings(spans=tuple(values[name] for name in spans), nodes=values["rbf_nodes"],
                        width=values["rbf_width"], gamma_f=values["rbf_gamma_f"], gamma_g=values["rbf_gamma_g"],
                        sigma=values["rbf_sigma"], w_max=values["rbf_w_max"], g_low=values["rbf_g_low"],

@@ -94,6 +94,6 @@ def controller(slave: Any, kit: Kit, laws: ModuleType, kind: str) -> ControllerA
         kind: the controller kind.
     """
     outputs = lqr_outputs(laws) if kind == "lqr" else sliding_outputs(laws)
-    domain = {name: Interval(low, high, closed=True) for name, (low, high) in laws.DOMAIN.items()}
+    domain = {name: Interval(low, high, low_open=False, high_open=False) for name, (low, high) in laws.DOMAIN.items()}
     return ControllerAdapter(slave, partial(regular_form.law, laws, kind), regular_form.parameters(laws, kind),
                              states(laws), outputs, kit, domain=domain)

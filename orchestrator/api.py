@@ -43,6 +43,7 @@ from typing import Any, TextIO
 import pandas as pd
 
 from .engine import simulator
+from .engine.layout import check_record
 from .engine.result import Result
 from .errors import ConfigError, counted
 from .paths import output_path
@@ -465,5 +466,7 @@ def simulate(system: System | PathLike, start_values: Mapping[str, StartValue] |
     if isinstance(system, System):  # checked by the Simulator
         return simulator.simulate(system.with_settings(**settings) if settings else system, start_values, names)
     _path(system, "system")
-    system = load_system(system, settings)
-    return simulator.simulate(system, start_values, names, models=models_of(system))  # checked on loading
+    system = load_system(system, settings)  # checked on loading; the record here, where it comes in
+    models = models_of(system)
+    check_record(system, models, names)
+    return simulator.simulate(system, start_values, names, models=models)

@@ -48,6 +48,7 @@ from fmus import build
 
 from .engine.result import Result, SimulationError
 from .engine.kernel import ENGINE_VARIABLE, ENGINES
+from .engine.layout import check_record
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
@@ -280,7 +281,9 @@ def _run(args: argparse.Namespace) -> int:
         check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
     start = time.perf_counter()
-    with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
+    models = models_of(system)  # the system checked on loading; the record here, where it comes in
+    check_record(system, models, args.record)
+    with Simulator(system, args.record, models=models) as simulator:
         try:
             result = simulator.run(overrides)
         except SimulationError as exc:

@@ -36,7 +36,7 @@ def test_the_first_input_outside_is_named(values: tuple[float, ...], name: str) 
 
 
 def test_a_closed_interval_holds_its_ends_and_the_message_names_everything() -> None:
-    crane = {"theta": Interval(-1.2, 1.2, closed=True)}
+    crane = {"theta": Interval(-1.2, 1.2, low_open=False, high_open=False)}
     assert outside(crane, NAMES, (0.0, 0.0, 1.2, 0.0)) is None
     name, value, where = outside(crane, NAMES, (0.0, 0.0, 1.2000001, 0.0))
     assert domain_message("controller", name, value, where, 2.5) == \

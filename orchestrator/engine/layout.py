@@ -19,7 +19,8 @@ from ..errors import ConfigError, unknown_name
 from ..system.fmu import Model
 from ..system.model import TRANSFER_TYPES, System
 
-__all__ = ["KIND_ORDER", "API_KIND", "Recorded", "ReadPlan", "WritePlan", "Layout", "resolve_record", "layout"]
+__all__ = ["KIND_ORDER", "API_KIND", "Recorded", "ReadPlan", "WritePlan", "Layout", "resolve_record", "check_record", "select_record",
+           "layout"]
 
 KIND_ORDER = ("Real", "Integer", "Boolean")
 """The FMI API kinds, in the order of the buffers."""
@@ -77,9 +78,7 @@ class Layout:
 
 def resolve_record(models: Mapping[str, Model], instances: Sequence[str], record: Sequence[str],
                    where: str = "record") -> list[Recorded]:
-    """The variables that ``record`` names (``instance.variable``, ``instance.*``, ``*``), each once, in order.
-
-    ``instance.*`` and ``*`` select outputs of a transferable type.
+    """Check ``record`` where it comes in, then :func:`select_record` it.
 
     Raises:
         ConfigError: not a list of names, an unknown instance or variable (the closest names
@@ -87,7 +86,6 @@ def resolve_record(models: Mapping[str, Model], instances: Sequence[str], record
     """
     if isinstance(record, str):
         raise ConfigError(f"{where}: expected a list of names, received the string {record!r}")
-    chosen: dict[str, Recorded] = {}
     for entry in record:
         if not isinstance(entry, str):
             raise ConfigError(f"{where}: expected 'instance.variable' names, received {entry!r}")
@@ -95,9 +93,6 @@ def resolve_record(models: Mapping[str, Model], instances: Sequence[str], record
             for instance in (instances if entry == "*" else [entry[:-2]]):
                 if instance not in models:
                     raise unknown_name("instance", instance, instances, f"in {where}")
-                for variable in models[instance].variables.values():
-                    if variable.causality == "output" and variable.type in TRANSFER_TYPES:
-                        chosen.setdefault(f"{instance}.{variable.name}", Recorded(instance, variable))
             continue
         instance, dot, name = entry.partition(".")  # an empty instance is an unknown one, named so below
         if not dot or not name:
@@ -108,7 +103,30 @@ def resolve_record(models: Mapping[str, Model], instances: Sequence[str], record
         if variable.type not in TRANSFER_TYPES:
             raise ConfigError(f"{where}: cannot record {entry} of type {variable.type}; "
                               f"expected one of {', '.join(TRANSFER_TYPES)}")
-        chosen.setdefault(entry, Recorded(instance, variable))
+    return select_record(models, instances, record)
+
+
+def check_record(system: System, models: Mapping[str, Model], record: Sequence[str] | None) -> list[Recorded]:
+    """:func:`resolve_record` of a front end's ``record`` (None: ``["*"]``) for a loaded ``system``, where it comes in."""
+    return resolve_record(models, [c.name for c in system.components], ["*"] if record is None else record)
+
+
+def select_record(models: Mapping[str, Model], instances: Sequence[str], record: Sequence[str]) -> list[Recorded]:
+    """The variables that a checked ``record`` names (``instance.variable``, ``instance.*``, ``*``), each once, in order.
+
+    ``instance.*`` and ``*`` select outputs of a transferable type. Nothing is checked: the
+    names were, where they came in (:func:`resolve_record`: a sweep's ``prepare``, the API).
+    """
+    chosen: dict[str, Recorded] = {}
+    for entry in record:
+        if entry == "*" or entry.endswith(".*"):
+            for instance in (instances if entry == "*" else [entry[:-2]]):
+                for variable in models[instance].variables.values():
+                    if variable.causality == "output" and variable.type in TRANSFER_TYPES:
+                        chosen.setdefault(f"{instance}.{variable.name}", Recorded(instance, variable))
+        else:
+            instance, _, name = entry.partition(".")
+            chosen.setdefault(entry, Recorded(instance, models[instance].variables[name]))
     return list(chosen.values())
 
 

@@ -79,10 +79,10 @@ from ..errors import ConfigError, OrchestratorError, unknown_name
 from ..system.check import check_system
 from ..system.fmu import Model
 from ..system.model import Component, StartValue, System, split_name
-from ..system.values import check_start
+from ..system.values import check_start, typed_start
 from . import kernel
 from .binding import Binding, LogSink, bind, status_name
-from .layout import KIND_ORDER, layout, resolve_record
+from .layout import KIND_ORDER, check_record, layout, select_record
 from .result import Result, SimulationError
 
 if TYPE_CHECKING:
@@ -205,11 +205,12 @@ class Simulator:
     """Runs one system many times: extracts and instantiates each FMU once, resets between runs.
 
     Args:
-        system: the system to run; it is checked against its FMUs first, unless ``models``
-            is given.
-        models: the models of ``system``, by instance, when a caller has checked it already
-            (:func:`orchestrator.system.check.check_system`; a worker process trusts its
-            parent's check); None checks ``system`` here.
+        system: the system to run; it and ``record`` are checked against its FMUs first,
+            unless ``models`` is given.
+        models: the models of ``system``, by instance, when a caller has checked ``system``
+            and ``record`` already (:func:`orchestrator.system.check.check_system`,
+            :func:`.layout.resolve_record`; a worker process trusts its parent's ``prepare``);
+            nothing is checked again. None checks both here (the engine's own boundary).
         record: what to record: ``instance.variable`` names (any causality), ``instance.*``
             (every output of an instance) or ``*`` (every output). None means ``["*"]``.
             String variables cannot be recorded.
@@ -222,11 +223,16 @@ class Simulator:
                  models: Mapping[str, Model] | None = None, engine: str | None = None) -> None:
         self.system = system
         self.engine = kernel.choose(engine)
-        self._models = check_system(system) if models is None else dict(models)
-        self._start = {
-            c.name: {name: check_start(self._models[c.name], c.name, name, value) for name, value in c.start.items()}
-            for c in system.components}
-        recorded = resolve_record(self._models, [c.name for c in system.components], ["*"] if record is None else record)
+        if models is None:  # the engine's own boundary: nobody checked this system or record
+            self._models = check_system(system)
+            recorded = check_record(system, self._models, record)
+        else:
+            self._models = dict(models)
+            recorded = select_record(self._models, [c.name for c in system.components],
+                                     ["*"] if record is None else record)
+        # Checked once above or by the caller (check_system): converted, not checked again.
+        self._start = {c.name: {name: typed_start(self._models[c.name], name, value) for name, value in c.start.items()}
+                       for c in system.components}
         self._layout = layout(system, self._models, recorded)
         self._values = {kind: np.zeros(len(names), dtype=_KINDS[kind][2]) for kind, names in self._layout.names.items()}
         self._record_plan = [(kind, np.array(idx, dtype=np.intp)) for kind, idx in self._layout.records]
@@ -326,11 +332,13 @@ class Simulator:
 
     # -- running -------------------------------------------------------------------------
 
-    def run(self, overrides: Mapping[str, StartValue] | None = None) -> Result:
+    def run(self, overrides: Mapping[str, StartValue] | None = None, *, checked: bool = False) -> Result:
         """Run the system once from its start values.
 
         Args:
             overrides: ``instance.variable`` start values for this run only.
+            checked: the overrides are values :func:`~orchestrator.system.values.check_start`
+                returned already (a sweep plan's, sent to a worker process): not checked again.
 
         Raises:
             ConfigError: an override names an unknown or non-settable variable, or has the
@@ -340,7 +348,7 @@ class Simulator:
         """
         if not self._finalizer.alive:
             raise OrchestratorError("this Simulator is closed; create a new one")
-        starts = self._start_values(overrides or {})
+        starts = self._start_values(overrides or {}, checked)
         settings = self.system.settings
         rows = settings.n_outputs
         self._log.clear()
@@ -368,10 +376,15 @@ class Simulator:
             ) from None
         return self._result(time, records, rows, complete=True)
 
-    def _start_values(self, overrides: Mapping[str, StartValue]) -> dict[str, list[tuple[str, list[int], list[Any]]]]:
+    def _start_values(self, overrides: Mapping[str, StartValue],
+                      checked: bool) -> dict[str, list[tuple[str, list[int], list[Any]]]]:
         merged = {name: dict(values) for name, values in self._start.items()}
         instances = list(self._models)
         for qualified, value in overrides.items():
+            if checked:  # check_start's value: its FMI type already
+                instance, _, name = qualified.partition(".")
+                merged[instance][name] = self._models[instance].variables[name], value
+                continue
             instance, dot, name = qualified.partition(".") if isinstance(qualified, str) else ("", "", "")
             if not dot or not name:  # an empty instance is an unknown one, named so below
                 raise ConfigError(f"override: expected 'instance.variable', received {qualified!r}")

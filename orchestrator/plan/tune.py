@@ -93,8 +93,12 @@ class TunedParameter:
         """The parameter value at the unit coordinate ``u`` in [0, 1]."""
         u = min(max(float(u), 0.0), 1.0)
         if self.scale == "log":
-            return math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
-        return self.low + u * (self.high - self.low)
+            value = math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
+        else:
+            value = self.low + u * (self.high - self.low)
+        # Inside the checked bounds, also where rounding would step an ulp over one: the
+        # workers set the value unchecked (the bounds were checked, design.md).
+        return min(max(value, self.low), self.high)
 
     def unit(self, value: float) -> float:
         """The unit coordinate of ``value`` (outside [0, 1] when the value is outside the bounds)."""

@@ -20,7 +20,7 @@ from .fmu import Model
 from .model import INT32, StartValue
 from .ranges import declared_range, range_text
 
-__all__ = ["EXPECTED", "parse_text", "coerce", "check_start"]
+__all__ = ["EXPECTED", "parse_text", "coerce", "check_start", "typed_start"]
 
 EXPECTED = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer",
             "Boolean": "true or false", "String": "a string"}
@@ -50,6 +50,26 @@ def parse_text(kind: str, text: str) -> StartValue | None:
     return None
 
 
+def _converted(kind: str, value: object, strings: Literal["parse", "refuse"]) -> StartValue | None:
+    """``value`` as a value of FMI type ``kind``, or None if it is not one (:func:`coerce` says why)."""
+    if isinstance(value, str) and kind != "String":
+        return parse_text(kind, value) if strings == "parse" else None
+    # numbers.Real and numbers.Integral: numpy's scalars too (a value taken from an array or a
+    # DataFrame), which are not Python ints; neither counts bool (nor numpy's) as a number here.
+    if kind == "Real" and isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return float(value)
+    if kind in ("Integer", "Enumeration") and isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return int(value)
+    if (kind in ("Integer", "Enumeration") and isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value) and float(value).is_integer()):
+        return int(value)
+    if kind == "Boolean" and (isinstance(value, bool) or value in (0, 1)):
+        return bool(value)
+    if kind == "String" and isinstance(value, str):
+        return value
+    return None
+
+
 def coerce(kind: str, value: object, qualified: str, strings: Literal["parse", "refuse"] = "parse") -> StartValue:
     """``value`` as a value of FMI type ``kind`` (exactly: an integral float becomes an int, never a rounded one).
 
@@ -67,28 +87,14 @@ def coerce(kind: str, value: object, qualified: str, strings: Literal["parse", "
     if expected is None:
         raise ConfigError(f"start value of {qualified}: variables of type {kind} cannot be set; expected "
                           f"Real/Float64, Integer/Int32, Enumeration, Boolean or String")
-    if isinstance(value, str) and kind != "String":
-        if strings == "refuse":
-            raise ConfigError(f"{qualified} is {kind}; expected {expected}, received the string {value!r}")
-        parsed = parse_text(kind, value)
-        if parsed is not None:
-            return parsed
-    # numbers.Real and numbers.Integral: numpy's scalars too (a value taken from an array or a
-    # DataFrame), which are not Python ints; neither counts bool (nor numpy's) as a number here.
-    elif kind == "Real" and isinstance(value, numbers.Real) and not isinstance(value, bool):
-        return float(value)
-    elif kind in ("Integer", "Enumeration") and isinstance(value, numbers.Integral) and not isinstance(value, bool):
-        return int(value)
-    elif (kind in ("Integer", "Enumeration") and isinstance(value, numbers.Real) and not isinstance(value, bool)
-          and math.isfinite(value) and float(value).is_integer()):
-        return int(value)
-    elif kind == "Boolean" and (isinstance(value, bool) or value in (0, 1)):
-        return bool(value)
-    elif kind == "String" and isinstance(value, str):
-        return value
-    raise ConfigError(
-        f"start value of {qualified} ({kind}): expected {expected}, received {value!r} ({type(value).__name__})"
-    )
+    if isinstance(value, str) and kind != "String" and strings == "refuse":
+        raise ConfigError(f"{qualified} is {kind}; expected {expected}, received the string {value!r}")
+    converted = _converted(kind, value, strings)
+    if converted is None:
+        raise ConfigError(
+            f"start value of {qualified} ({kind}): expected {expected}, received {value!r} ({type(value).__name__})"
+        )
+    return converted
 
 
 def _check_range(variable: ScalarVariable, value: StartValue, qualified: str) -> None:
@@ -134,3 +140,14 @@ def check_start(model: Model, instance: str, name: str, value: object, where: st
     converted = coerce(variable.type, value, f"{instance}.{name}", strings)
     _check_range(variable, converted, f"{instance}.{name}")
     return variable, converted
+
+
+def typed_start(model: Model, name: str, value: StartValue) -> tuple[ScalarVariable, StartValue]:
+    """A start value that :func:`check_start` accepted already, as its variable's FMI type; nothing is checked.
+
+    A System keeps its start values as they were written (its fingerprint hashes them), so
+    the engine converts a checked system's values to their FMI types here, the conversion
+    :func:`check_start` made, without its checks.
+    """
+    variable = model.variables[name]
+    return variable, _converted(variable.type, value, "parse")
