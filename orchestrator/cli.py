@@ -280,9 +280,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
+    check_record(system, models := models_of(system), args.record)  # the system was checked on loading
     start = time.perf_counter()
-    models = models_of(system)  # the system checked on loading; the record here, where it comes in
-    check_record(system, models, args.record)
     with Simulator(system, args.record, models=models) as simulator:
         try:
             result = simulator.run(overrides)

@@ -89,3 +89,21 @@ def test_a_worker_process_loads_no_builder_no_pythonfmu_and_no_analysis_stack() 
              f"print(sorted(m for m in sys.modules if m.partition('.')[0] in {heavy!r}))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=ROOT)
     assert done.stdout == "[]\n", f"a worker process imports {done.stdout.strip()}; expected none of {heavy}"
+
+
+@pytest.mark.parametrize(("received", "valid"), [
+    ("thta0", ("theta0", "x0", "omega0", "v0", "theta")),
+    ("alpha3", ("alpha1", "alpha2", "beta1", "alpha_bar")),
+    ("zzz", ("theta0", "x0")),
+])
+def test_the_two_did_you_means_suggest_the_same_names(received: str, valid: tuple[str, ...]) -> None:
+    """controllers and orchestrator may not import each other: each owns one did-you-mean, over the same difflib call."""
+    import re
+
+    from controllers.errors import closest
+    from orchestrator.errors import unknown_name
+
+    suggested = str(unknown_name("variable", received, valid))
+    ours = re.findall(r"'([^']+)'", closest(received, valid))
+    theirs = re.findall(r"'([^']+)'", suggested.split("did you mean", 1)[1]) if "did you mean" in suggested else []
+    assert ours == theirs and (ours or received == "zzz")

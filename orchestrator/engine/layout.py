@@ -19,8 +19,8 @@ from ..errors import ConfigError, unknown_name
 from ..system.fmu import Model
 from ..system.model import TRANSFER_TYPES, System
 
-__all__ = ["KIND_ORDER", "API_KIND", "Recorded", "ReadPlan", "WritePlan", "Layout", "resolve_record", "check_record", "select_record",
-           "layout"]
+__all__ = ["KIND_ORDER", "API_KIND", "Recorded", "ReadPlan", "WritePlan", "Layout", "resolve_record", "check_record",
+           "select_record", "layout"]
 
 KIND_ORDER = ("Real", "Integer", "Boolean")
 """The FMI API kinds, in the order of the buffers."""
@@ -107,12 +107,12 @@ def resolve_record(models: Mapping[str, Model], instances: Sequence[str], record
 
 
 def check_record(system: System, models: Mapping[str, Model], record: Sequence[str] | None) -> list[Recorded]:
-    """:func:`resolve_record` of a front end's ``record`` (None: ``["*"]``) for a loaded ``system``, where it comes in."""
+    """:func:`resolve_record` of a front end's ``record`` (None: ``["*"]``) for a loaded ``system``, where it enters."""
     return resolve_record(models, [c.name for c in system.components], ["*"] if record is None else record)
 
 
 def select_record(models: Mapping[str, Model], instances: Sequence[str], record: Sequence[str]) -> list[Recorded]:
-    """The variables that a checked ``record`` names (``instance.variable``, ``instance.*``, ``*``), each once, in order.
+    """The variables a checked ``record`` names (``instance.variable``, ``instance.*``, ``*``), once each, in order.
 
     ``instance.*`` and ``*`` select outputs of a transferable type. Nothing is checked: the
     names were, where they came in (:func:`resolve_record`: a sweep's ``prepare``, the API).

@@ -74,6 +74,7 @@ import numpy as np
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
+from fmpy.model_description import ScalarVariable
 
 from ..errors import ConfigError, OrchestratorError, unknown_name
 from ..system.check import check_system
@@ -125,6 +126,10 @@ class _Get(NamedTuple):
     n: int
     pointer: Any
     function: str
+
+
+_Override = tuple[str, str, tuple[ScalarVariable, StartValue]]
+"""An override as the start values hold it: instance, variable name, (variable, value of its FMI type)."""
 
 
 class _Failure(Exception):
@@ -332,13 +337,12 @@ class Simulator:
 
     # -- running -------------------------------------------------------------------------
 
-    def run(self, overrides: Mapping[str, StartValue] | None = None, *, checked: bool = False) -> Result:
+    def run(self, overrides: Mapping[str, StartValue] | None = None) -> Result:
         """Run the system once from its start values.
 
         Args:
-            overrides: ``instance.variable`` start values for this run only.
-            checked: the overrides are values :func:`~orchestrator.system.values.check_start`
-                returned already (a sweep plan's, sent to a worker process): not checked again.
+            overrides: ``instance.variable`` start values for this run only, checked here
+                (:func:`~orchestrator.system.values.check_start`).
 
         Raises:
             ConfigError: an override names an unknown or non-settable variable, or has the
@@ -346,9 +350,23 @@ class Simulator:
             SimulationError: an FMU call failed or a value became NaN/inf; carries the
                 partial result.
         """
+        self._ensure_open()
+        return self._run(self._checked(overrides or {}))
+
+    def run_planned(self, overrides: Mapping[str, StartValue]) -> Result:
+        """:meth:`run` with overrides that ``check_start`` returned already (a plan's, in a worker process).
+
+        Nothing is checked again: the values are set as they are.
+        """
+        self._ensure_open()
+        return self._run(self._planned(overrides))
+
+    def _ensure_open(self) -> None:
         if not self._finalizer.alive:
             raise OrchestratorError("this Simulator is closed; create a new one")
-        starts = self._start_values(overrides or {}, checked)
+
+    def _run(self, overrides: list[_Override]) -> Result:
+        starts = self._start_values(overrides)
         settings = self.system.settings
         rows = settings.n_outputs
         self._log.clear()
@@ -376,21 +394,28 @@ class Simulator:
             ) from None
         return self._result(time, records, rows, complete=True)
 
-    def _start_values(self, overrides: Mapping[str, StartValue],
-                      checked: bool) -> dict[str, list[tuple[str, list[int], list[Any]]]]:
-        merged = {name: dict(values) for name, values in self._start.items()}
-        instances = list(self._models)
+    def _checked(self, overrides: Mapping[str, StartValue]) -> list[_Override]:
+        typed, instances = [], list(self._models)
         for qualified, value in overrides.items():
-            if checked:  # check_start's value: its FMI type already
-                instance, _, name = qualified.partition(".")
-                merged[instance][name] = self._models[instance].variables[name], value
-                continue
             instance, dot, name = qualified.partition(".") if isinstance(qualified, str) else ("", "", "")
             if not dot or not name:  # an empty instance is an unknown one, named so below
                 raise ConfigError(f"override: expected 'instance.variable', received {qualified!r}")
             if instance not in self._models:
                 raise unknown_name("instance", instance, instances, f"in override {qualified!r}")
-            merged[instance][name] = check_start(self._models[instance], instance, name, value, "in the overrides")
+            model = self._models[instance]
+            typed.append((instance, name, check_start(model, instance, name, value, "in the overrides")))
+        return typed
+
+    def _planned(self, overrides: Mapping[str, StartValue]) -> list[_Override]:
+        # check_start's values, of their FMI types already: only put beside their variables.
+        parts = [(qualified.partition("."), value) for qualified, value in overrides.items()]
+        return [(instance, name, (self._models[instance].variables[name], value))
+                for (instance, _, name), value in parts]
+
+    def _start_values(self, overrides: list[_Override]) -> dict[str, list[tuple[str, list[int], list[Any]]]]:
+        merged = {name: dict(values) for name, values in self._start.items()}
+        for instance, name, typed in overrides:
+            merged[instance][name] = typed
         grouped = {}
         for instance, values in merged.items():
             by_kind: dict[str, tuple[list[int], list[Any]]] = {}

@@ -138,7 +138,7 @@ def _execute(simulators: dict[str, Simulator | str], init: WorkerInit, task: Tas
         return Outcome(task.run, False, simulator)
     start = time.perf_counter()
     try:
-        result = simulator.run(task.overrides, checked=True)  # the plan's values: check_start's
+        result = simulator.run_planned(task.overrides)
         return Outcome(task.run, True, "", time.perf_counter() - start, result.time, dict(result.signals))
     except SimulationError as exc:
         partial = exc.result

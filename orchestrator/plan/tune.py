@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import ConfigError, unknown_name
 from ..system.check import models_of
-from ..system.values import check_start
+from ..system.values import check_start, typed_start
 from ..tables import as_table, build, check_keys, qualified, read_toml, typed
 from .expand import SweepSettings
 from .metrics import metric_columns
@@ -428,13 +428,15 @@ def _defaults(spec: TuneSpec, plan: SweepPlan) -> dict[str, float]:
                 check_start(model, instance, name, value, f"in {where}")
             except ConfigError as exc:
                 raise ConfigError(f"{where} {bound}: {exc}") from None
-        start = system.component(instance).start.get(name, variable.start)
-        value = spec.sweep.parameters.get(parameter.key, start)
-        if value is None:
+        value = spec.sweep.parameters.get(parameter.key, system.component(instance).start.get(name))
+        if value is not None:  # from [parameters] (checked by prepare) or the system (checked on loading)
+            defaults[parameter.key] = typed_start(model, name, value)[1]
+            continue
+        if variable.start is None:
             raise ConfigError(f"{where}: {parameter.key} has no start value; expected one in [parameters] (the "
                               f"defaults are scored against the tuned values)")
-        try:
-            defaults[parameter.key] = check_start(model, instance, name, value, f"in {where}")[1]
+        try:  # the FMU's own start value, checked here where it comes in
+            defaults[parameter.key] = check_start(model, instance, name, variable.start, f"in {where}")[1]
         except ConfigError as exc:
             raise ConfigError(f"{where} (its default, from [parameters] or the FMU): {exc}") from None
     return defaults
