@@ -1,8 +1,9 @@
 """Start values: the one conversion of a value to a variable's FMI type, and its checks.
 
-Every start value passes :func:`check_start`, whatever its source (system file, SSP
-parameter set, sweep axis, tuning bound, ``--set``): settable, of its type, inside its
-type's range and its declared min/max. Text is parsed by :func:`parse_text` where text is
+Every start value passes :func:`check_start` once, where it comes in, whatever its source
+(system file, SSP parameter set, sweep axis, tuning bound, ``--set``): settable, of its type,
+inside its type's range and its declared min/max. What comes later trusts it
+(:func:`typed_start`: the conversion alone, docs/design.md). Text is parsed by :func:`parse_text` where text is
 what the source holds (the command line, an SSP parameter set); a sweep file's strings are
 String values, never numbers in disguise (``strings="refuse"``).
 """
