@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from .interval import ANY, Interval
+from .interval import Interval
 
 __all__ = ["Interval", "FINITE", "Domain", "outside", "domain_message"]
 
 
-FINITE = ANY
+FINITE = Interval()
 """The domain of an input without a declared range: every finite value."""
 
 Domain = Mapping[str, Interval]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
-from .interval import ABOVE_ONE, POSITIVE, UNIT, Interval, check_value
+from .interval import Interval, check_value
 
 __all__ = [
     "FIXED_TIME_RANGES",
@@ -65,11 +65,12 @@ def chi_coefficients(rho: float, eta: float, eps: float) -> tuple[float, float]:
     return chi_bar, varsigma
 
 
-FIXED_TIME_RANGES = {"alpha": POSITIVE, "beta": POSITIVE, "mu": ABOVE_ONE, "eta": UNIT, "rho": UNIT,
+_POSITIVE, _ABOVE_ONE, _UNIT = Interval(low=0.0), Interval(low=1.0), Interval(0.0, 1.0)
+FIXED_TIME_RANGES = {"alpha": _POSITIVE, "beta": _POSITIVE, "mu": _ABOVE_ONE, "eta": _UNIT, "rho": _UNIT,
                      "eps": Interval(1.0, 2.0)}
 """The valid range of each field of :class:`FixedTimeGains`, in field order: the one declaration, which
 the parameter tables (``controllers.parameters.fixed_time_parameters``) and the gains' own check read."""
-REACHING_RANGES = {"alpha": POSITIVE, "beta": POSITIVE, "mu": ABOVE_ONE, "eta": UNIT}
+REACHING_RANGES = {"alpha": _POSITIVE, "beta": _POSITIVE, "mu": _ABOVE_ONE, "eta": _UNIT}
 """The valid range of each field of :class:`ReachingGains`, in field order (``reaching_parameters``)."""
 
 

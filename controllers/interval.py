@@ -4,9 +4,10 @@ Every declared range is an Interval: a parameter's valid range in its table
 (:class:`controllers.parameters.Parameter`), the fields of the laws' gain objects
 (:mod:`controllers.fixed_time`), a law's domain (:mod:`controllers.domain`), a plant's
 parameter ranges (``fmus.validation``), the FMUs' min/max (:meth:`Interval.bounds`) and the
-native twins' checks. :func:`check_value` is the laws' check of a value against one. A leaf:
-it imports only :mod:`controllers.errors`, so that the declarations and the objects they
-build can both use it.
+native twins' checks; the named ranges of the tables (``POSITIVE``, ``G_LOW``, ...) are in
+:mod:`controllers.parameters`. :func:`check_value` is the laws' check of a value against one.
+A leaf: it imports only :mod:`controllers.errors`, so that the declarations and the objects
+they build can both use it.
 """
 
 from __future__ import annotations
@@ -17,8 +18,7 @@ from dataclasses import dataclass
 
 from .errors import GainError
 
-__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "ABOVE_ONE", "UNIT", "REFERENCE_SHAPES",
-           "G_LOW", "BINARY", "check_value"]
+__all__ = ["Interval", "check_value"]
 
 
 @dataclass(frozen=True)
@@ -74,23 +74,6 @@ class Interval:
             return math.nextafter(bound, inward) if is_open else float(bound)
 
         return one(self.low, self.low_open, math.inf), one(self.high, self.high_open, -math.inf)
-
-
-ANY = Interval()
-"""Every finite real."""
-POSITIVE = Interval(low=0.0)
-NON_NEGATIVE = Interval(low=0.0, low_open=False)
-AT_LEAST_ONE = Interval(low=1.0, low_open=False)
-REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
-"""The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
-G_LOW = Interval(0.0, 1.0, high_open=False)
-"""The RBF estimator's ``rbf_g_low``, (0, 1]."""
-BINARY = Interval(0.0, 1.0, low_open=False, high_open=False)
-"""An Integer switch of 0 or 1 (e.g. the cart's ``ref_target``)."""
-ABOVE_ONE = Interval(low=1.0)
-"""The fixed-time exponents mu, > 1."""
-UNIT = Interval(0.0, 1.0)
-"""The open unit interval (0, 1)."""
 
 
 def check_value(name: str, value: object, valid: Interval) -> None:

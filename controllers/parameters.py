@@ -13,14 +13,26 @@ from typing import Mapping, NamedTuple, Sequence
 
 from .errors import GainError, closest
 from .fixed_time import FIXED_TIME_RANGES, REACHING_RANGES, FixedTimeGains, ReachingGains
-from .interval import (ANY, AT_LEAST_ONE, BINARY, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Interval,
-                       check_value)
+from .interval import Interval, check_value
 from .rbf import RBFSettings
 
 __all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "REFERENCE_SHAPES", "G_LOW", "BINARY",
            "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
            "reaching_gains", "rbf_parameters", "rbf_settings"]
+
+
+ANY = Interval()
+"""Every finite real."""
+POSITIVE = Interval(low=0.0)
+NON_NEGATIVE = Interval(low=0.0, low_open=False)
+AT_LEAST_ONE = Interval(low=1.0, low_open=False)
+REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
+"""The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
+G_LOW = Interval(0.0, 1.0, high_open=False)
+"""The RBF estimator's ``rbf_g_low``, (0, 1]."""
+BINARY = Interval(0.0, 1.0, low_open=False, high_open=False)
+"""An Integer switch of 0 or 1 (e.g. the cart's ``ref_target``)."""
 
 
 class Parameter(NamedTuple):
