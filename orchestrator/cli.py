@@ -429,7 +429,7 @@ def _export_fmu(args: argparse.Namespace) -> int:
     _refuse_study_file(args.system)
     system = load_system(args.system)
     check_distinct([args.out], _inputs(args.system, system), "OUT.fmu")
-    print(export_fmu(system, args.out))
+    print(export_fmu(system, args.out, models=models_of(system)))  # checked on loading
     return 0
 
 

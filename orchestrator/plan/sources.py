@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..tables import read_toml
+from ..system.check import models_of
 from ..system.loader import load_system
 from ..system.ssp import export_ssp, with_start_values
 from .sweep import load_sweep, prepare
@@ -34,7 +35,8 @@ def export_source(source: str, out: str | os.PathLike[str]) -> Path:
         _, _, data = read_toml(path, "system or sweep file")
         if "components" not in data:
             return _export_sweep(path, out)
-    return export_ssp(load_system(source), out)
+    system = load_system(source)
+    return export_ssp(system, out, models=models_of(system))  # checked on loading
 
 
 def _export_sweep(path: Path, out: str | os.PathLike[str]) -> Path:
@@ -48,4 +50,4 @@ def _export_sweep(path: Path, out: str | os.PathLike[str]) -> Path:
     base = with_start_values(system, fixed)
     width = len(str(max(len(plan.runs) - 1, 0)))
     runs = {f"run_{run.id:0{width}d}": dict(run.overrides) for run in plan.runs}
-    return export_ssp(base, out, runs)
+    return export_ssp(base, out, runs, models=models_of(base))  # the system and the values checked by prepare

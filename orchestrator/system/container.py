@@ -76,8 +76,11 @@ def _container_variable(system: System, instance: str, causality: str, variable:
     )
 
 
-def export_fmu(system: System, out: str | os.PathLike[str]) -> Path:
+def export_fmu(system: System, out: str | os.PathLike[str], *, models: Mapping[str, Model] | None = None) -> Path:
     """Write ``system`` as one FMI 2.0 Co-Simulation FMU ``out`` (fmpy's container); return its path.
+
+    ``models``: the models of ``system`` when it was checked already (loaded): nothing is
+    checked again; None checks it here.
 
     Raises:
         ConfigError: the system does not match its FMUs, connects a type the container cannot
@@ -86,7 +89,7 @@ def export_fmu(system: System, out: str | os.PathLike[str]) -> Path:
     out = Path(out)
     if out.suffix != ".fmu":
         raise ConfigError(f"FMU file name: expected a name ending in .fmu, received {out.name!r}")
-    models = check_system(system)
+    models = check_system(system) if models is None else models
     for component in system.components:
         # The container unpacks each FMU into resources/<file stem>: one stem, one file.
         same = {c.fmu.resolve() for c in system.components if c.fmu.stem == component.fmu.stem}

@@ -43,6 +43,7 @@ from fmpy.ssp.ssd import read_ssd
 
 from ..errors import ConfigError
 from .check import check_system
+from .fmu import Model
 from .model import SettingsError, StartValue, System, split_name
 from .toml import system_from_table
 from .values import EXPECTED, parse_text
@@ -172,7 +173,8 @@ def _ssd(system: System, models: Mapping[str, Any], files: Mapping[Path, str],
 
 
 def export_ssp(system: System, out: str | os.PathLike[str],
-               runs: Mapping[str, Mapping[str, StartValue]] | None = None) -> Path:
+               runs: Mapping[str, Mapping[str, StartValue]] | None = None, *,
+               models: Mapping[str, Model] | None = None) -> Path:
     """Write ``system`` as the SSP 1.0 archive ``out``; return its path.
 
     Args:
@@ -180,6 +182,8 @@ def export_ssp(system: System, out: str | os.PathLike[str],
         out: the ``.ssp`` file to write (replaced atomically).
         runs: more parameter sets, written as ``resources/runs/<name>.ssv``: each is every
             start value of one run (the system's, then these ``instance.variable`` overrides).
+        models: the models of ``system`` when it and ``runs`` were checked already (loaded,
+            or a sweep's ``prepare``): nothing is checked again. None checks ``system`` here.
 
     Raises:
         ConfigError: the system does not match its FMUs, or a run names an unknown variable.
@@ -187,7 +191,7 @@ def export_ssp(system: System, out: str | os.PathLike[str],
     out = Path(out)
     if out.suffix != ".ssp":
         raise ConfigError(f"SSP file name: expected a name ending in .ssp, received {out.name!r}")
-    models = check_system(system)
+    models = check_system(system) if models is None else models
     files = _archive_names(system)
     parameters = _typed_starts(system, models, {})
     documents = {"SystemStructure.ssd": _ssd(system, models, files, parameters),
