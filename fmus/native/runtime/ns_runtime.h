@@ -108,6 +108,30 @@ typedef struct ns_model {
     double (*feedthrough)(const double *p, double u);
 } ns_model;
 
+/* A reference with its derivatives up to NS_ORDER (controllers/reference.py Reference): shape 0 constant,
+ * 1 sine, 2 the smooth step C^smoothness; step holds that polynomial's monomial coefficients. */
+#define NS_ORDER 4
+#define NS_MAX_SMOOTHNESS 12
+typedef struct {
+    int shape, smoothness;
+    double offset, amplitude, period, start;
+    double step[2 * NS_MAX_SMOOTHNESS + 2];
+} ns_reference;
+
+/* What shaping needs of a plant (controllers/regular_form.py zero_dynamics, from the generated
+ * zero_dynamics and zero_dynamics_rest), at the nominal parameters p: psi_1(z) of (4); z'' while q_1
+ * moves on x*(t), x = (x*, x*', z, z'), q1dd = x*''; a^2 (> 0 a saddle, < 0 a centre); and z at rest,
+ * from which the grid solves for w = z - z*. */
+typedef struct {
+    double (*psi)(const double *p, double z);
+    double (*accel)(const double *p, const double *x, double q1dd);
+    double (*a2)(const double *p);
+    double rest;
+} ns_zero_dynamics;
+
+/* y* shaped so that q1 follows x* (ns_shaping.c): allocated by ns_shape, released by ns_shaped_free */
+typedef struct ns_shaped ns_shaped;
+
 /* Everything an instance changes after instantiation: FMU state = one copy of this struct. */
 typedef struct {
     double v[NS_MAX_VARS];     /* every variable's value by value reference (Integers, Booleans exactly) */
@@ -153,6 +177,18 @@ void ns_logf(ns_instance *in, int status, const char *fmt, ...);
 void ns_repr(double value, char *out, size_t size);  /* Python's repr of a float */
 /* K of u = -K x for (A, B, Q = diag(q), R = r), n states; 0 when no stabilising solution is found */
 int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int n, double *gain);
+
+/* references and their shaping (ns_shaping.c) */
+int ns_reference_init(ns_reference *r, int shape, double offset, double amplitude, double period, double start,
+                      int smoothness);  /* NS_ERROR: smoothness outside NS_ORDER .. NS_MAX_SMOOTHNESS */
+void ns_reference_jet(const ns_reference *r, double t, double out[NS_ORDER + 1]);
+/* NULL on failure, the reason (shaping.py's GainError text) in error */
+ns_shaped *ns_shape(const ns_reference *ref, const ns_zero_dynamics *zd, const double *p, char *error, size_t size);
+void ns_shaped_jet(const ns_shaped *s, const ns_reference *ref, double t, double out[NS_ORDER + 1]);
+double ns_shaped_tilt(const ns_shaped *s);
+int ns_shaped_points(const ns_shaped *s);
+int ns_shaped_modes(const ns_shaped *s);
+void ns_shaped_free(ns_shaped *s);
 
 /* math the generated code calls */
 double ns_gauss_legendre(double (*rate)(const double *p, double q), const double *p, double from, double to,
