@@ -30,16 +30,17 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 import numpy as np
 
 from .blocks import lqr_gain, saturate
-from .errors import require
+from .errors import GainError, require
 from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
-from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value,
+from .parameters import (AT_LEAST_ONE, BINARY, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value,
                          fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters, resolve, table_of)
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
+from .shaping import ZeroDynamics, refusal, shape_reference
 
-__all__ = ["QUADRATURE_NODES", "KINDS", "DESIGN_STEP_SMOOTHNESS", "gauss_legendre",
-           "parameter_type", "model", "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput",
-           "LQRController", "tables", "parameters", "law", "per_second"]
+__all__ = ["QUADRATURE_NODES", "KINDS", "REF_TARGETS", "gauss_legendre", "parameter_type", "model", "zero_dynamics",
+           "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables", "parameters",
+           "law", "per_second"]
 
 QUADRATURE_NODES = 5
 """Gauss-Legendre points per panel of :func:`gauss_legendre` (the designer's error bound assumes it)."""
@@ -47,8 +48,10 @@ _NODES, _WEIGHTS = (tuple(float(v) for v in a) for a in np.polynomial.legendre.l
 
 KINDS = ("nstsmc", "smc", "lqr")
 """The controller kinds of every designed plant."""
-DESIGN_STEP_SMOOTHNESS = 4
-"""The designed laws' smooth step is C4: the designs were checked and tuned on it, and they track y* unshaped."""
+SADDLE = "saddle"  # a generated ZERO_DYNAMICS (controllers/design/zero_dynamics.py), else "centre" or ""
+Q1, OUTPUT = 0, 1
+REF_TARGETS = (Q1, OUTPUT)
+"""``ref_target``: the reference is the actuated coordinate's (q_1 follows x*: y* shaped), or the paper's output y's."""
 
 Manifold = Callable[[float], PhiValue]
 
@@ -89,6 +92,26 @@ def _model_type(laws: ModuleType) -> type:
 def model(laws: ModuleType, **values: float) -> Any:
     """The nominal model of the plant ``laws`` (its ``PARAMETERS``, defaults for those not given), checked."""
     return _model_type(laws)(**values)
+
+
+def zero_dynamics(laws: ModuleType, params: Any) -> ZeroDynamics:
+    """What :mod:`controllers.shaping` needs of the plant ``laws`` on its nominal model ``params``, in w = z - z*.
+
+    From the generated ``zero_dynamics`` (z'' with q_1 on x*(t)) and ``zero_dynamics_rest`` (a^2), and
+    ``psi`` (vectorised here: the quadrature's psi is scalar). Shaping's grid starts from w = 0.
+
+    Raises:
+        GainError: the designer refused shaping for this plant (``SHAPING_REFUSAL``, named).
+    """
+    if laws.SHAPING_REFUSAL:
+        raise GainError(f"ref_target = 0 (the reference is {laws.COORDINATES[0][0]}'s): {laws.SHAPING_REFUSAL}")
+    rest = laws.EQUILIBRIUM[2]
+    psi = np.vectorize(lambda w: laws.psi(rest + float(w), params), otypes=[float])
+
+    def accel(w: np.ndarray, dw: np.ndarray, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
+        return laws.zero_dynamics((x, dx, rest + w, dw), ddx, params)
+
+    return ZeroDynamics(psi=psi, accel=accel, a2=float(laws.zero_dynamics_rest(params)))
 
 
 class SlidingOutput(NamedTuple):
@@ -224,6 +247,18 @@ class LQRController:
         return LQROutput(saturate(u, self.u_max), e0)
 
 
+def _default_refusal(laws: ModuleType) -> str:
+    """"" where ref_target = 0 shapes the description's own reference, else why the default is 1 (a description's tail)."""
+    if laws.SHAPING_REFUSAL:
+        return "; 0 is refused for this plant (its design report says why), so the default is 1"
+    ref = laws.REFERENCE
+    reference = Reference(ref["y_ref"], ref["ref_shape"], ref["ref_amplitude"], ref["ref_period"], ref["ref_start"])
+    if refusal(ZeroDynamics(None, None, 1.0 if laws.ZERO_DYNAMICS == SADDLE else -1.0), reference):
+        return ("; the zero dynamics are a centre, which shapes a sine but no step (the design report says why), so "
+                "the default for the description's step is 1")
+    return ""
+
+
 def per_second(unit: str, power: int = 1) -> str:
     """``unit``/s^power as the FMUs write units: ``m`` -> ``m/s``, ``1`` -> ``1/s``, ``rad`` (2) -> ``rad/s2``."""
     suffix = "s" if power == 1 else f"s{power}"
@@ -244,8 +279,12 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
     common = {f"{name}_nom": par._replace(description=f"nominal {par.description} of the controller's model")
               for name, par in laws.PARAMETERS.items()}
     common |= {
-        "y_ref": Parameter(ref["y_ref"], y_unit, f"reference y* of the output y = {q1} - psi_1({z}) (4): constant part"),
-        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C4)",
+        "y_ref": Parameter(ref["y_ref"], y_unit, f"constant part of the reference: of {q1}* (ref_target 0), of y* of "
+                                                 f"the output y = {q1} - psi_1({z}) (4) (ref_target 1)"),
+        "ref_target": Parameter(OUTPUT if _default_refusal(laws) else Q1, "1",
+                                f"what the reference is for: 0 {q1} ({q1} follows {q1}*: y* shaped), 1 the paper's "
+                                f"output y (4)" + _default_refusal(laws), BINARY),
+        "ref_shape": Parameter(ref["ref_shape"], "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)",
                                REFERENCE_SHAPES),
         "ref_amplitude": Parameter(ref["ref_amplitude"], y_unit, "sine amplitude or smooth-step height"),
         "ref_period": Parameter(ref["ref_period"], "s", "sine period or smooth-step duration, > 0", POSITIVE),
@@ -311,8 +350,11 @@ def law(laws: ModuleType, kind: str, **values: float | int | bool) -> SlidingLaw
     """
     p = resolve(tables(laws), kind, values)
     params = model(laws, **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"],
-                          smoothness=DESIGN_STEP_SMOOTHNESS)
+    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+    require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS,
+            f"0 (the coordinate {laws.COORDINATES[0][0]}) or 1 (the output y)")
+    if p["ref_target"] == Q1:
+        reference = shape_reference(reference, zero_dynamics(laws, params))
     (q1, q1d, _, _), (z, zd, _, _) = laws.COORDINATES
     u = laws.INPUT[0]
     u_max = p[f"{u}_max"]

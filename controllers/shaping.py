@@ -43,12 +43,13 @@ import numpy as np
 from .errors import GainError, require
 from .reference import ORDER, Reference, Shape
 
-__all__ = ["ZeroDynamics", "regular_form", "ShapedReference", "shape_reference"]
+__all__ = ["ZeroDynamics", "regular_form", "refusal", "ShapedReference", "shape_reference"]
 
 MARGIN = 25.0  # window margin on each side of a step, in time constants a = sqrt(a^2)
 TAIL = 1e-13  # refine the grid until the upper half of the spectrum of z* is below this share of its peak
 TOLERANCE = 1e-14  # chord iteration: stop when the update is below this (absolute, in z's unit) ...
 MAX_ITERATIONS = 200
+RESONANCE = 1e-6  # a centre's harmonic this close (relative, in omega^2) to its frequency is refused
 KEEP = 1e-17  # modes of -psi(z*) below this share of the largest are dropped: below round-off
 MAX_POINTS = 2**16
 POINTS_PER_CONSTANT = 16  # initial grid: a/16 and T/64 at least
@@ -62,8 +63,9 @@ class ZeroDynamics:
         psi: psi(z) of (4), vectorised: y = q1 - psi(z) [unit of q1].
         accel: z'' = accel(z, z', x, x', x'') while q1 moves on x(t), vectorised [unit of z / s^2].
         a2: a^2 = -psi'(0) / Phi_0 [s^2], Phi_0 = d Fbar_1 / d z at rest: on the linearisation
-            q1 = y - a^2 y''. > 0: unstable zero dynamics (a non-minimum-phase q1), the case
-            shaping handles.
+            q1 = y - a^2 y''. > 0: a saddle (unstable zero dynamics, a non-minimum-phase q1: the
+            upright rod), every reference shape; < 0: a centre (the hanging load), periodic
+            references only (:func:`refusal`).
     """
 
     psi: Callable[[np.ndarray], np.ndarray]
@@ -94,6 +96,25 @@ def regular_form(psi: Callable[[Array], Array], dpsi: Callable[[Array], Array], 
     return ZeroDynamics(psi=psi, accel=accel, a2=-float(dpsi(np.float64(0.0))) / phi0)
 
 
+def refusal(dynamics: ZeroDynamics, reference: Reference) -> str:
+    """Why ``reference`` cannot be shaped on ``dynamics`` ("" where it can).
+
+    A centre (a^2 < 0: the undamped hanging load) has no motion at rest both before and after a
+    step of q1: held on x*, the load keeps the swing the move leaves it (for the gantry crane's
+    1 m, 4 s step about 0.2 rad, docs/designer.md), so only its periodic motion under a sine is
+    a bounded target; a^2 = 0 or non-finite has no linear part to solve with.
+    """
+    a2 = dynamics.a2
+    if not (math.isfinite(a2) and a2 != 0.0):
+        return f"a^2 of the zero dynamics must be finite and != 0, received {a2!r}"
+    if a2 < 0.0 and reference.shape is not Shape.SINE and reference.shape is not Shape.CONSTANT:
+        return ("the zero dynamics are a centre (a^2 < 0: an undamped swing), which no step of the actuated "
+                "coordinate leaves at rest: holding it on x* would keep the swing the move leaves; expected "
+                f"ref_shape 0 or 1 (a sine) with ref_target = 0, or ref_target = 1, received ref_shape = "
+                f"{int(reference.shape)}")
+    return ""
+
+
 class ShapedReference:
     """y*(t) with its four derivatives, shaped so that q1 follows ``base`` (x*) on the nominal model.
 
@@ -108,10 +129,11 @@ class ShapedReference:
     """
 
     def __init__(self, base: Reference, dynamics: ZeroDynamics) -> None:
-        require("a^2 of the zero dynamics", dynamics.a2, dynamics.a2 > 0.0,
-                "> 0 (shaping solves unstable zero dynamics: an upright rod)")
+        why = refusal(dynamics, base)
+        if why:
+            raise GainError(f"reference shaping: {why}")
         self.base = base
-        a = math.sqrt(dynamics.a2)
+        a = math.sqrt(abs(dynamics.a2))
         if base.shape is Shape.SINE:
             self._first, self._length, self._periodic = base.start, base.period, True
         else:
@@ -153,7 +175,12 @@ class ShapedReference:
         times = self._grid(points, 0.5)
         x, dx, ddx = self._jets(times)
         omega = 2.0 * np.pi * np.fft.rfftfreq(points, self._length / points)
-        inverse = -1.0 / (omega**2 + 1.0 / dynamics.a2)  # L^-1 of L = d^2/dt^2 - 1/a^2
+        symbol = omega**2 + 1.0 / dynamics.a2  # -L of L = d^2/dt^2 - 1/a^2; a centre: 0 at resonance
+        if np.min(np.abs(symbol)) <= RESONANCE / abs(dynamics.a2):
+            raise GainError(f"reference shaping: the sine resonates with the zero dynamics (a harmonic of "
+                            f"ref_period = {self.base.period!r} s at their frequency {1.0 / math.sqrt(-dynamics.a2):.6g} "
+                            f"rad/s); expected another ref_period")
+        inverse = -1.0 / symbol
         z_hat = np.zeros(omega.size, complex)
         z = np.zeros(points)
         previous = math.inf

@@ -18,7 +18,8 @@ import sympy as sp
 from .description import PlantDescription
 from .errors import DerivationCheckError
 
-__all__ = ["CHECK_POINTS", "CHECK_TOLERANCE", "coordinate_span", "samples", "psi_fits", "strict", "check_numerically"]
+__all__ = ["CHECK_POINTS", "CHECK_TOLERANCE", "coordinate_span", "samples", "psi_fits", "strict", "check_numerically",
+           "check_zero_dynamics"]
 
 CHECK_POINTS = 64  # sample points of the numerical checks of psi_1 and of the regular form
 CHECK_TOLERANCE = 1e-9  # their relative tolerance
@@ -132,3 +133,29 @@ def check_numerically(plant: PlantDescription, q, qd, u, M, rhs, F, G, ratio, fb
     ydd = qdd[0] - slope * qdd[-1] - curve * values[plant.coordinates[-1].rate] ** 2
     compare("y'' = q_1'' - psi_1' q_n'' - psi_1'' q_n'^2 and Fbar_1 of the regular form (4)-(5)", num(fbar1), ydd)
     compare("Fbar_1 and Phi v + W", num(phi_gain * v + w), num(fbar1))
+
+
+def check_zero_dynamics(plant: PlantDescription, q, qd, u, F, G, accel: sp.Expr, q1dd: sp.Symbol) -> None:
+    """The zero dynamics z'' = accel (:mod:`.zero_dynamics`, from psi_1 and Fbar_1) against (3) itself.
+
+    The second route: with q_1'' = x*'' asked of (3), U = (x*'' - F_1)/G_1 and z'' = F_n + G_n U,
+    at the seeded sample states with x*'' in [-1, 1], to CHECK_TOLERANCE (DerivationCheckError).
+    """
+    defaults = plant.parameter_defaults()
+    values = _sample_states(plant, CHECK_POINTS, seed=2)
+    ddx = np.random.default_rng(3).uniform(-1.0, 1.0, CHECK_POINTS)
+    args = [*q, *qd, u, q1dd]
+    point = [values[c.name] for c in plant.coordinates] + [values[c.rate] for c in plant.coordinates] + [
+        values[plant.input.name], ddx]
+
+    def num(e: sp.Expr) -> np.ndarray:
+        return np.asarray(sp.lambdify(args, e.subs(defaults), "numpy")(*point), dtype=float) * np.ones(CHECK_POINTS)
+
+    held = (ddx - num(F[0])) / num(G[0])
+    want = num(F[-1]) + num(G[-1]) * held
+    error = float(np.max(np.abs(num(accel) - want))) / max(float(np.max(np.abs(want))), 1e-300)
+    if not error <= CHECK_TOLERANCE:
+        raise DerivationCheckError(f"internal error: the derivation's numerical check failed: the zero dynamics "
+                                   f"(q_1 held on x*) and (3) with q_1'' = x*'' differ by {error:.3g} of their peak "
+                                   f"at {CHECK_POINTS} sample states (tolerance {CHECK_TOLERANCE:g}); nothing was "
+                                   "written")

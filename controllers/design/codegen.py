@@ -16,8 +16,10 @@ import math
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Callable
 
 import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from controllers.parameters import Interval
@@ -25,14 +27,16 @@ from controllers.rbf import RBFSettings
 from controllers.regular_form import QUADRATURE_NODES
 
 from .derivation import DXI, P1, P2, PSI, R, Derivation, _QUADRATURE_NODES
+from .zero_dynamics import Q1DD
 from .description import Parameter
 from .errors import DescriptionError
 
-__all__ = ["fmi_unit", "plant_accelerations", "plant_module", "law_module", "write_modules", "module_names",
-           "import_generated"]
+__all__ = ["fmi_unit", "plant_accelerations", "zero_dynamics_outputs", "plant_module", "law_module", "write_modules",
+           "module_names", "import_generated"]
 
 RESERVED = {"t", "state", "u", "r", "params", "p1", "p2", "math", "psi", "psi_rate", "stage1", "stage2", "stage3",
-            "linearisation", "dynamics", "gauss_legendre", "Interval", "Parameter", "annotations"}
+            "linearisation", "dynamics", "gauss_legendre", "Interval", "Parameter", "annotations", "numpy",
+            "zero_dynamics", "zero_dynamics_rest"}
 _RBF_DEFAULTS = RBFSettings(spans=(0.5, 2.0), gamma_f=20.0, gamma_g=0.0)  # the cart-pendulum's rbf_* defaults
 assert _QUADRATURE_NODES == QUADRATURE_NODES, "the designer's bound is for the runtime's quadrature"
 
@@ -47,6 +51,11 @@ class _Printer(PythonCodePrinter):
 
 def _print(e: sp.Expr) -> str:
     return _Printer().doprint(e)
+
+
+def _print_numpy(e: sp.Expr) -> str:
+    """numpy's functions: the zero dynamics are evaluated on a whole collocation grid at once (controllers/shaping.py)."""
+    return NumPyPrinter({"fully_qualified_modules": True}).doprint(e)
 
 
 def module_names(name: str) -> tuple[str, str]:
@@ -91,7 +100,7 @@ def _interval(p: Parameter) -> str:
 
 
 def _function(signature: str, doc: str, outputs: list[tuple[str, sp.Expr, str]], inputs: set[str],
-              unpack: list[str], returns: str) -> list[str]:
+              unpack: list[str], returns: str, printer: Callable[[sp.Expr], str] = _print) -> list[str]:
     """One straight-line function: ``unpack`` lines, then the cse'd ``outputs`` in dependency order, then ``returns``.
 
     ``outputs``: (name, expression, comment), where an expression may use an earlier output by
@@ -118,7 +127,7 @@ def _function(signature: str, doc: str, outputs: list[tuple[str, sp.Expr, str]],
     used = free | {s.name for _, e, _ in nodes for s in e.free_symbols}
     lines = [f"def {signature}:", f'    """{doc}"""']
     lines += [f"    {line}" for line in unpack if any(n.strip() in used for n in line.split("=")[0].split(","))]
-    lines += [f"    {name} = {_print(e)}" + (f"  # {c}" if c else "") for name, e, c in order]
+    lines += [f"    {name} = {printer(e)}" + (f"  # {c}" if c else "") for name, e, c in order]
     return lines + [f"    return {returns}"]
 
 
@@ -153,6 +162,38 @@ def plant_accelerations(der: Derivation) -> list[tuple[str, sp.Expr, str]]:
     else:
         return [(f"{c.name}_dd", f + g * der.u, f"(3): F_{c.name} + G_{c.name} {p.input.name}")
                 for c, f, g in zip(p.coordinates, der.F, der.G)]
+
+
+def zero_dynamics_outputs(der: Derivation) -> tuple[list[tuple[str, sp.Expr, str]], list[tuple[str, sp.Expr, str]]]:
+    """(the lines of ``zero_dynamics``, the lines of ``zero_dynamics_rest``): (name, expression, comment), each one cse.
+
+    One list for every back-end (this module's Python, fmus/native's C), as :func:`plant_accelerations`;
+    both empty where shaping is refused (``der.zero.refusal``).
+    """
+    zero = der.zero
+    if zero is None or zero.refusal:
+        return [], []
+    return ([("_zdd", zero.accel, "z'' = (x*'' - psi_1''(z) z'^2 - Fbar_1) / psi_1'(z), q_1 on x*")],
+            [("_a2", zero.a2, f"a^2 = -psi_1'(z*) / (dFbar_1/dz at rest): {zero.kind}")])
+
+
+def _zero_dynamics_functions(der: Derivation) -> list[str]:
+    """``zero_dynamics`` and ``zero_dynamics_rest`` (controllers/design/zero_dynamics.py), or nothing if refused."""
+    accel, rest = zero_dynamics_outputs(der)
+    if not accel:
+        return []
+    state = [f"{', '.join(der.plant.state_names)} = state"]
+    return [
+        "",
+        "",
+        *_function(f"zero_dynamics(state, {Q1DD.name}, params)",
+                   "z'' while q_1 moves on x*(t): state = (x*, x*', z, z'), _q1dd = x*''; floats or numpy arrays.",
+                   accel, _inputs(der, [Q1DD]), state + _unpack_params(der), "_zdd", _print_numpy),
+        "",
+        "",
+        *_function("zero_dynamics_rest(params)", "a^2 of the linearised zero dynamics z'' = (z - z*)/a^2 + ...: "
+                   "> 0 a saddle, < 0 a centre.", rest, _inputs(der), _unpack_params(der), "_a2"),
+    ]
 
 
 def plant_module(der: Derivation) -> str:
@@ -279,6 +320,8 @@ def law_module(der: Derivation) -> str:
     declarations = [f"    {x.name!r}: Parameter({float(x.default)!r}, {fmi_unit(x.unit)!r}, {x.description!r}, "
                     f"{_interval(x)})," for x in p.parameters]
     gains = _gains(der)
+    zero = der.zero
+    shaping = not zero.refusal
     lines = [
         f'"""{p.name}: the plant-specific half of its laws (the runtime: controllers.regular_form).',
         "",
@@ -292,12 +335,14 @@ def law_module(der: Derivation) -> str:
         "from __future__ import annotations",
         "",
         "import math",
+        *(["", "import numpy"] if shaping else []),
         "",
         "from controllers.parameters import Interval, Parameter",
         *(["from controllers.regular_form import gauss_legendre"] if der.psi.closed is None else []),
         "",
         '__all__ = ["NAME", "DESCRIPTION", "COORDINATES", "STATE", "INPUT", "EQUILIBRIUM", "DOMAIN", "PARAMETERS", "GAINS",',
-        '           "REFERENCE", "STOP_TIME", "psi", "stage1", "stage2", "stage3", "linearisation"]',
+        '           "REFERENCE", "STOP_TIME", "ZERO_DYNAMICS", "SHAPING_REFUSAL", "psi", "stage1", "stage2", "stage3",',
+        '           "linearisation"' + (', "zero_dynamics", "zero_dynamics_rest"]' if shaping else "]"),
         "",
         f"NAME = {p.name!r}",
         f"DESCRIPTION = {p.description!r}",
@@ -315,6 +360,8 @@ def law_module(der: Derivation) -> str:
         "}",
         f"REFERENCE = {reference!r}",
         f"STOP_TIME = {float(p.stop_time)!r}",
+        f"ZERO_DYNAMICS = {zero.kind!r}  # of q_n with q_1 on x*(t): 'saddle', 'centre', or '' (shaping refused)",
+        f"SHAPING_REFUSAL = {zero.refusal!r}  # why ref_target = 0 is refused ('' where it is not)",
         "",
         "",
         *_psi_function(der),
@@ -330,6 +377,7 @@ def law_module(der: Derivation) -> str:
         "",
         "",
         *lin,
+        *_zero_dynamics_functions(der),
         "",
     ]
     return "\n".join(lines)

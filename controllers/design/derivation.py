@@ -66,6 +66,7 @@ from .errors import ClassError, DescriptionError
 from .intervals import sign_over
 from .lumping import lump
 from .progress import Progress
+from .zero_dynamics import ZeroDynamics, zero_dynamics
 
 __all__ = ["N_REQUIRED", "SIMPLIFY_LIMIT", "Psi", "Sliding", "Derivation", "derive"]
 
@@ -163,6 +164,7 @@ class Derivation:
     unsimplified: tuple[str, ...] = ()  # the objects kept unsimplified (over SIMPLIFY_LIMIT), for the report
     lumped: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()  # lumped parameters and their definitions, if any
     compact: "Derivation | None" = None  # the same objects in the lumped parameters, for the report
+    zero: ZeroDynamics | None = None  # q_n's zero dynamics with q_1 on x*(t), for reference shaping, or the refusal
 
     @property
     def state(self) -> tuple[sp.Symbol, ...]:
@@ -536,6 +538,8 @@ def _derive(given: PlantDescription, progress: Progress) -> Derivation:
         sliding = Sliding(y, xi, dxi, varpi, ups1, lam1, e, ups2, A, b, d, {DXI: dxi, DUPS1: lam1})
     with progress.step("singular set of the exact form: b + d = 0"):
         singular = _singular_set(plant, qd, sliding.expand(b + d))
+    with progress.step("zero dynamics with q_1 on x*(t) (reference shaping), checked against (3)"):
+        zero = zero_dynamics(plant, q, qd, u, F, G, ratio, fbar1, exact, _simplify)
 
     # Linearisation at the equilibrium (LQR), state (q_1, q_1', q_2, q_2').
     with progress.step("linearisation at the equilibrium (LQR)"):
@@ -545,7 +549,7 @@ def _derive(given: PlantDescription, progress: Progress) -> Derivation:
         Amat = sp.Matrix([[_simplify(sp.diff(fi, xj).subs(at)) for xj in X] for fi in f_state])
         Bmat = sp.Matrix([[_simplify(sp.diff(fi, u).subs(at))] for fi in f_state])
     der = Derivation(given, q, qd, u, M, rhs, F, G, ratio, psi, fbar1, fbarn, gbarn, f0, s0, v, phi_gain, phi_rest, w,
-                     sliding, singular, u_eq, Amat, Bmat, lumped=lumped)
+                     sliding, singular, u_eq, Amat, Bmat, lumped=lumped, zero=zero)
     return _unlumped(der, exact) if lumped else der
 
 
@@ -562,4 +566,5 @@ def _unlumped(der: Derivation, exact: dict) -> Derivation:
                    G=tuple(map(back, der.G)), ratio=back(der.ratio), psi=psi,
                    **{f: back(getattr(der, f)) for f in ("fbar1", "fbarn", "gbarn", "f0", "s0", "v", "phi_gain", "phi_rest",
                                                          "w", "u_eq", "A", "B")},
-                   sliding=sliding, singular_set=[back(x) for x in der.singular_set], compact=der)
+                   sliding=sliding, singular_set=[back(x) for x in der.singular_set], compact=der,
+                   zero=replace(der.zero, accel=back(der.zero.accel), a2=back(der.zero.a2)))

@@ -60,7 +60,6 @@ from ..errors import GainError
 from ..fixed_time import FixedTimeGains, ReachingGains
 from ..rbf import RBFSettings
 from ..reference import Reference, Shape
-from ..regular_form import DESIGN_STEP_SMOOTHNESS  # the designed laws' C4 step, tracked unshaped
 from .errors import ClassError, DescriptionError, DimensionError, closest
 from .expressions import FUNCTIONS, Quantity, parse_expression
 from .limits import check_description, check_name
@@ -387,7 +386,7 @@ def _reference(raw: Any) -> Reference:
         raise DescriptionError(f"reference.shape: unknown shape {shape!r}{closest(shape, shapes)}; valid: {', '.join(shapes)}")
     values = {k: _number(t[k], f"reference.{k}") for k in ("offset", "amplitude", "period", "start") if k in t}
     try:
-        return Reference(shape=shapes[shape], **values, smoothness=DESIGN_STEP_SMOOTHNESS)
+        return Reference(shape=shapes[shape], **values)
     except GainError as e:
         raise DescriptionError(f"reference: {e}") from None
 

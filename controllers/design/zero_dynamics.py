@@ -1,0 +1,105 @@
+"""The zero dynamics of q_n with q_1 held on a reference x*(t): what reference shaping needs of a plant.
+
+With ``ref_target = 0`` a designed law's reference x* is the actuated coordinate's, and the law
+tracks the y* on which the nominal q_1 follows x* exactly (:mod:`controllers.shaping`). That
+y* is x* - psi_1(z*), where z* is a bounded motion of the zero dynamics of the regular form
+(4)-(5): y = q_1 - psi_1(z), y'' = Fbar_1(q, q'), so holding q_1 on x*(t) asks
+
+    z'' = (x*'' - psi_1''(z) z'^2 - Fbar_1(x*, x*', z, z')) / psi_1'(z)              (Z)
+
+and its linearisation at the equilibrium is z'' = (z - z*) / a^2 - x*'' / psi_1'(z*) with
+
+    a^2 = -psi_1'(z*) / Phi_z,   Phi_z = dFbar_1/dz at rest, q_1 held.
+
+a^2 > 0: a saddle (the upright rod), whose bounded z* leans before x* moves (non-causal);
+a^2 < 0: a centre (the hanging load), whose periodic z* exists for a periodic x* off
+resonance. Shaping is refused (:attr:`ZeroDynamics.refusal`, in the report and in the law's
+message) where (Z) is not of that form: Fbar_1 depends on q_1 itself (the rest point of z then
+moves with x*, or does not exist: a spring on q_1, gravity on an actuated link), psi_1' = G_1/G_n
+vanishes or its sign is not proved on the range ((Z) divides by it), or Phi_z = 0 (a^2 infinite:
+z does not act on y at rest). n = 2 always here (the designer refuses more unactuated coordinates).
+
+(Z) is checked at design time against a second route, the plant's (3) itself
+(:func:`controllers.design.checks.check_zero_dynamics`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import sympy as sp
+
+from .checks import check_zero_dynamics, coordinate_span
+from .description import PlantDescription
+from .intervals import sign_over
+
+__all__ = ["Q1DD", "SADDLE", "CENTRE", "ZeroDynamics", "zero_dynamics"]
+
+Q1DD = sp.Symbol("_q1dd", real=True)  # x*'': the reference's acceleration, the one input of (Z) besides the state
+SADDLE, CENTRE = "saddle", "centre"
+
+
+@dataclass(frozen=True)
+class ZeroDynamics:
+    """(Z) of the module doc for one plant, or why shaping does not apply.
+
+    Attributes:
+        accel: z'' of (Z) in the state symbols (q_1, q_1' standing for x*, x*') and :data:`Q1DD`;
+            None when refused.
+        a2: a^2 in the parameters; None when refused.
+        kind: :data:`SADDLE` or :data:`CENTRE` (the sign of a^2 at the default parameters); "" when refused.
+        refusal: why shaping does not apply ("" when it does): the law's message for ref_target = 0.
+    """
+
+    accel: sp.Expr | None
+    a2: sp.Expr | None
+    kind: str
+    refusal: str
+
+
+def _refused(reason: str) -> ZeroDynamics:
+    return ZeroDynamics(None, None, "", reason)
+
+
+def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1: sp.Expr, exact: dict,
+                  simplify: Callable[[sp.Expr], sp.Expr] = sp.cancel) -> ZeroDynamics:
+    """(Z), a^2 and its kind for the plant, checked against (3); or the reason shaping is refused.
+
+    Args:
+        plant: the (possibly lumped) description.
+        q, qd, u: the coordinates', rates' and input's symbols.
+        F, G: form (3).
+        ratio: psi_1' = G_1/G_n.
+        fbar1: Fbar_1 of (5).
+        exact: lumped parameters -> their definitions (for the sign proofs at the defaults).
+        simplify: the derivation's simplification (bounded, :func:`.derivation._simplify`).
+    """
+    q1, z = q[0], q[-1]
+    (x_name, z_name) = (c.name for c in (plant.coordinates[0], plant.coordinates[-1]))
+    if sp.simplify(sp.diff(fbar1, q1)) != 0:
+        return _refused(f"Fbar_1 of the regular form depends on {x_name} itself, so the rest point of {z_name} "
+                        f"moves with the reference (or there is none: a spring on {x_name}, gravity on it), which "
+                        "reference shaping does not solve; use ref_target = 1 (the paper's output y)")
+    defaults = plant.parameter_defaults()
+    lumped = {s: v for s, v in defaults.items() if s not in exact}
+    span = coordinate_span(plant, len(q) - 1)
+    proof = sign_over(ratio.xreplace(exact), {z: span}, lumped)
+    if proof.sign not in (1, -1):
+        where = "; ".join(f"{s} near {v}" for s, v in proof.witness.items())
+        what = "vanishes" if proof.sign == 0 else "is not proved to keep its sign"
+        return _refused(f"psi_1' = G_1/G_n {what} on {z_name} in [{span[0]:g}, {span[1]:g}] ({where}), and the zero "
+                        f"dynamics divide by it (singular); use ref_target = 1 (the paper's output y)")
+    rest = {s: v for s, v in zip(q, plant.equilibrium)} | {s: 0 for s in qd}
+    phi_z = sp.diff(fbar1, z).subs(rest)
+    value = float(phi_z.xreplace(exact).subs(defaults)) if phi_z.free_symbols else float(phi_z)
+    if value == 0.0 or not math.isfinite(value):
+        return _refused(f"dFbar_1/d{z_name} is {value:g} at rest: {z_name} does not act on y there, the zero "
+                        f"dynamics have no linear part (a^2 infinite, singular); use ref_target = 1 (the paper's "
+                        "output y)")
+    a2 = sp.simplify(-ratio.subs(rest) / phi_z)
+    accel = simplify((Q1DD - sp.diff(ratio, z) * qd[-1] ** 2 - fbar1) / ratio)
+    check_zero_dynamics(plant, q, qd, u, F, G, accel, Q1DD)
+    kind = SADDLE if float(a2.xreplace(exact).subs(defaults)) > 0.0 else CENTRE
+    return ZeroDynamics(accel, a2, kind, "")
