@@ -34,8 +34,8 @@ __all__ = ["RUNTIME", "PLATFORMS", "host_platform", "build_twin", "build_model",
 RUNTIME = Path(__file__).parent / "runtime"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-_RUNTIME_FILES = ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_fmi2.c")
-_SOURCES = ("model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c")
+_RUNTIME_FILES = ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "ns_shaping.c")
+_SOURCES = ("model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "ns_shaping.c")
 
 PLATFORMS = {  # FMI 2 platform folder -> (zig target, library suffix)
     "linux64": ("x86_64-linux-gnu", ".so"),

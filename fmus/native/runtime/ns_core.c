@@ -131,43 +131,66 @@ static int plant_step(ns_instance *in, double t, double dt)
     return NS_OK;
 }
 
-/* ---- references: controllers/reference.py ---- */
+/* ---- references: ns_shaping.c (controllers/reference.py, controllers/shaping.py) ---- */
+
+#define STEP_SMOOTHNESS 6  /* controllers/reference.py: the smooth step is C6 */
 
 static void reference(const ns_instance *in, double t, double r[5])
 {
-    double offset = V(in, NS_Y_REF), a = V(in, NS_REF_AMPLITUDE), period = V(in, NS_REF_PERIOD);
-    int shape = (int)V(in, NS_REF_SHAPE);
-    double tau = t - V(in, NS_REF_START);
-    int order, i;
-    r[0] = offset; r[1] = r[2] = r[3] = r[4] = 0.0;
-    if (shape == 0 || tau <= 0.0) return;
-    if (shape == 1) {
-        double w = 2.0 * M_PI / period, s = sin(w * tau), c = cos(w * tau);
-        r[0] = offset + a * s;
-        r[1] = a * w * c;
-        r[2] = -a * pow(w, 2) * s;
-        r[3] = -a * pow(w, 3) * c;
-        r[4] = a * pow(w, 4) * s;
-        return;
+    if (in->shaped != NULL) ns_shaped_jet(in->shaped, &in->s.ref, t, r);
+    else ns_reference_jet(&in->s.ref, t, r);
+}
+
+/* ref_target 0: y* shaped so that q_1 follows x* (regular_form.law); 1, or a constant: the reference itself */
+static int wants_shaping(const ns_instance *in)
+{
+    const ns_reference *ref = &in->s.ref;
+    return in->m->role[NS_REF_TARGET] >= 0 && V(in, NS_REF_TARGET) == 0.0 && in->m->zero_dynamics != NULL
+           && ref->shape != 0 && ref->amplitude != 0.0;
+}
+
+static int shape(ns_instance *in)
+{
+    char error[NS_MESSAGE];
+    ns_shaped_free(in->shaped);
+    in->shaped = NULL;
+    if (!wants_shaping(in)) return NS_OK;
+    in->shaped = ns_shape(&in->s.ref, in->m->zero_dynamics, in->s.p, error, sizeof error);
+    if (in->shaped == NULL) {
+        ns_logf(in, NS_ERROR, "%s: %s", in->name, error);
+        return NS_ERROR;
     }
-    if (tau >= period) { r[0] = offset + a; return; }
-    {   /* the degree-9 smooth step, C4 at both ends */
-        static const double coeffs[5] = {126.0, -420.0, 540.0, -315.0, 70.0};
-        double s = tau / period;
-        for (order = 0; order <= 4; order++) {
-            double total = 0.0;
-            for (i = 0; i < 5; i++) {
-                int p = 5 + i, k;
-                if (p >= order) {
-                    double perm = 1.0;
-                    for (k = 0; k < order; k++) perm *= (double)(p - k);
-                    total += coeffs[i] * perm * pow(s, (double)(p - order));
-                }
-            }
-            r[order] = a * total / pow(period, (double)order);
-        }
-        r[0] += offset;
+    in->shaped_ref = in->s.ref;
+    memcpy(in->shaped_p, in->s.p, sizeof in->shaped_p);
+    return NS_OK;
+}
+
+static int reference_start(ns_instance *in)
+{
+    const ns_model *m = in->m;
+    ns_reference_init(&in->s.ref, (int)V(in, NS_REF_SHAPE), V(in, NS_Y_REF), V(in, NS_REF_AMPLITUDE),
+                      V(in, NS_REF_PERIOD), V(in, NS_REF_START), STEP_SMOOTHNESS);
+    if (m->role[NS_REF_TARGET] >= 0 && V(in, NS_REF_TARGET) == 0.0 && m->zero_dynamics == NULL
+        && m->shaping_refusal != NULL) {
+        ns_logf(in, NS_ERROR, "%s: %s", in->name, m->shaping_refusal);
+        return NS_ERROR;
     }
+    return shape(in);
+}
+
+int ns_restored(ns_instance *in)
+{
+    int ready = in->s.phase == NS_STEP || in->s.phase == NS_TERMINATED;
+    if (in->m->kind == NS_PLANT) return NS_OK;
+    if (ready && wants_shaping(in) && in->shaped != NULL && memcmp(&in->shaped_ref, &in->s.ref, sizeof in->s.ref) == 0
+        && memcmp(in->shaped_p, in->s.p, sizeof in->shaped_p) == 0)
+        return NS_OK;
+    if (!ready) {
+        ns_shaped_free(in->shaped);
+        in->shaped = NULL;
+        return NS_OK;
+    }
+    return shape(in);
 }
 
 /* ---- fixed-time functions: controllers/fixed_time.py ---- */
@@ -294,9 +317,16 @@ static void rbf_update(ns_instance *in, const double *h, double sliding, double 
 
 /* ---- the instance ---- */
 
+void ns_release(ns_instance *in)
+{
+    ns_shaped_free(in->shaped);
+    in->shaped = NULL;
+}
+
 void ns_reset(ns_instance *in)
 {
     int vr;
+    ns_release(in);
     memset(&in->s, 0, sizeof in->s);
     for (vr = 0; vr < in->m->n_vars; vr++) in->s.v[vr] = in->m->vars[vr].start;
     in->s.next_sample = -HUGE_VAL;
@@ -356,6 +386,7 @@ static int controller_start(ns_instance *in)
     const ns_model *m = in->m;
     int i;
     for (i = 0; i < m->n_params; i++) in->s.p[i] = in->s.v[m->param[i]];
+    if (reference_start(in) != NS_OK) return NS_ERROR;
     if (m->kind == NS_NSTSMC) {
         in->s.rbf_n = 0;
         if (V(in, NS_RBF_ON) != 0.0) {

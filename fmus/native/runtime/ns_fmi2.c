@@ -105,6 +105,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
+    if (c != NULL) ns_release((ns_instance *)c);
     free(c);
 }
 
@@ -274,7 +275,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
         return fmi2Error;
     }
     ((ns_instance *)c)->s = saved->s;
-    return fmi2OK;
+    return ns_restored((ns_instance *)c) == NS_OK ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)

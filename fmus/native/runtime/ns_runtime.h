@@ -73,8 +73,33 @@ enum ns_role {
     NS_Q_W0, NS_Q_W1, NS_Q_W2, NS_Q_W3, NS_R_U,
     NS_OUT_Y, NS_OUT_XI, NS_OUT_VARPI, NS_OUT_UPS1, NS_OUT_UPS2, NS_OUT_REACHING, NS_OUT_D, NS_OUT_E,
     NS_OUT_F_HAT, NS_OUT_G_HAT, NS_OUT_ERROR,
+    NS_REF_TARGET,
     NS_ROLES
 };
+
+/* A reference with its derivatives up to NS_ORDER (controllers/reference.py Reference): shape 0 constant,
+ * 1 sine, 2 the smooth step C^smoothness; step holds that polynomial's monomial coefficients. */
+#define NS_ORDER 4
+#define NS_MAX_SMOOTHNESS 12
+typedef struct {
+    int shape, smoothness;
+    double offset, amplitude, period, start;
+    double step[2 * NS_MAX_SMOOTHNESS + 2];
+} ns_reference;
+
+/* What shaping needs of a plant (controllers/regular_form.py zero_dynamics, from the generated
+ * zero_dynamics and zero_dynamics_rest), at the nominal parameters p: psi_1(z) of (4); z'' while q_1
+ * moves on x*(t), x = (x*, x*', z, z'), q1dd = x*''; a^2 (> 0 a saddle, < 0 a centre); and z at rest,
+ * from which the grid solves for w = z - z*. */
+typedef struct {
+    double (*psi)(const double *p, double z);
+    double (*accel)(const double *p, const double *x, double q1dd);
+    double (*a2)(const double *p);
+    double rest;
+} ns_zero_dynamics;
+
+/* y* shaped so that q1 follows x* (ns_shaping.c): allocated by ns_shape, released by ns_shaped_free */
+typedef struct ns_shaped ns_shaped;
 
 typedef struct ns_model {
     const char *name;          /* model identifier */
@@ -106,31 +131,11 @@ typedef struct ns_model {
     /* plant: an output computed from the input held over the step, y = feedthrough(p, u), written to
      * the NS_OUT_Y role at each step (NULL: the outputs are the states) */
     double (*feedthrough)(const double *p, double u);
+    /* controller: reference shaping for ref_target 0 (NS_REF_TARGET), the plant's zero dynamics, or NULL and
+     * the message that refuses it (NULL: no ref_target) */
+    const ns_zero_dynamics *zero_dynamics;
+    const char *shaping_refusal;
 } ns_model;
-
-/* A reference with its derivatives up to NS_ORDER (controllers/reference.py Reference): shape 0 constant,
- * 1 sine, 2 the smooth step C^smoothness; step holds that polynomial's monomial coefficients. */
-#define NS_ORDER 4
-#define NS_MAX_SMOOTHNESS 12
-typedef struct {
-    int shape, smoothness;
-    double offset, amplitude, period, start;
-    double step[2 * NS_MAX_SMOOTHNESS + 2];
-} ns_reference;
-
-/* What shaping needs of a plant (controllers/regular_form.py zero_dynamics, from the generated
- * zero_dynamics and zero_dynamics_rest), at the nominal parameters p: psi_1(z) of (4); z'' while q_1
- * moves on x*(t), x = (x*, x*', z, z'), q1dd = x*''; a^2 (> 0 a saddle, < 0 a centre); and z at rest,
- * from which the grid solves for w = z - z*. */
-typedef struct {
-    double (*psi)(const double *p, double z);
-    double (*accel)(const double *p, const double *x, double q1dd);
-    double (*a2)(const double *p);
-    double rest;
-} ns_zero_dynamics;
-
-/* y* shaped so that q1 follows x* (ns_shaping.c): allocated by ns_shape, released by ns_shaped_free */
-typedef struct ns_shaped ns_shaped;
 
 /* Everything an instance changes after instantiation: FMU state = one copy of this struct. */
 typedef struct {
@@ -147,6 +152,7 @@ typedef struct {
     double w_f[NS_RBF_MAX_WEIGHTS], w_g[NS_RBF_MAX_WEIGHTS];
     double gain[NS_MAX_STATES];/* LQR */
     double u_eq;
+    ns_reference ref;          /* the reference of the parameters (x* with ref_target 0, else y*) */
 } ns_state;
 
 typedef void (*ns_logger)(void *instance, int status, const char *category, const char *message);
@@ -158,6 +164,11 @@ typedef struct {
     void *host;                /* the FMI layer's own data (its callbacks) */
     int logging;
     ns_state s;
+    /* y* shaped from s.ref at the nominal parameters shaped_p (NULL: unshaped); outside ns_state: an FMU state
+     * restored with other parameters shapes again (ns_restored) */
+    ns_shaped *shaped;
+    ns_reference shaped_ref;
+    double shaped_p[NS_MAX_PARAMS];
 } ns_instance;
 
 /* Phases of the state machine (FMI 2 names; FMI 3 maps its own onto them). */
@@ -168,6 +179,8 @@ extern const ns_model NS_MODEL;
 /* core */
 void ns_init(ns_instance *in, const ns_model *m, const char *name, ns_logger log, void *host);
 void ns_reset(ns_instance *in);
+void ns_release(ns_instance *in);                    /* what the instance allocated: before it is freed */
+int ns_restored(ns_instance *in);                    /* after an FMU state is set: the reference it needs */
 int ns_exit_initialization(ns_instance *in);
 int ns_step(ns_instance *in, double t, double h);
 double ns_get(const ns_instance *in, int vr);
