@@ -35,6 +35,11 @@ RUNTIME = Path(designer.__file__).resolve().parent / "native" / "runtime"
 # cse and the build -fno-builtin-pow (fmus/native/build.py): every NSTSMC and SMC twin 0 (bit for bit, 10 s and
 # 40 s, gcc on linux64); the LQRs 1.7e-13 (cart) and 4.2e-15 (crane), their gains from two algorithms.
 AGREEMENT = 1e-9
+# With ref_target 0 and a moving x* the twin's y* is shaped by ns_shaping.c, whose FFT is not numpy's: the shaped
+# jets agree to round-off (tests/test_native_shaping.py), not bit for bit. Measured, native vs pythonfmu: at most
+# 3.2e-9 (the crane's NSTSMC on a sine); the Python law against itself with shaping's grid doubled (an equally
+# valid solution): 1.2e-8 to 3.9e-8 on the same sines. This bound is below that floor of the method itself.
+SHAPED_AGREEMENT = 1e-8
 STOP = 10.0  # [s]
 
 
@@ -94,22 +99,38 @@ def _agree(design, kind: str, start: dict) -> float:
     return worst
 
 
+SINE = {"controller.ref_shape": 1, "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0}
+STEP = {"controller.ref_shape": 2, "controller.ref_amplitude": 1.0, "controller.ref_period": 3.0}
 CART_CASES = {
     "nstsmc, RBF off": ("nstsmc", {}),
     "nstsmc, RBF on": ("nstsmc", {"controller.rbf_on": True}),
     "nstsmc, RBF on, force saturating at 20 N": ("nstsmc", {"controller.rbf_on": True, "controller.F_max": 20.0}),
-    "nstsmc, RBF on, sine reference": ("nstsmc", {"controller.rbf_on": True, "controller.ref_shape": 1,
-                                                  "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0}),
-    "smc, sine reference": ("smc", {"controller.ref_shape": 1, "controller.ref_amplitude": 0.3,
-                                    "controller.ref_period": 5.0}),
+    "nstsmc, RBF on, x* sine": ("nstsmc", {"controller.rbf_on": True, "controller.ref_target": 0, **SINE}),
+    "nstsmc, x* smooth step": ("nstsmc", {"controller.ref_target": 0, **STEP}),
+    "nstsmc, y* smooth step": ("nstsmc", {"controller.ref_target": 1, **STEP}),
+    "smc, x* sine": ("smc", {"controller.ref_target": 0, **SINE}),
+    "smc, x* smooth step": ("smc", {"controller.ref_target": 0, **STEP}),
     "lqr": ("lqr", {}),
 }
+
+
+def _tolerance(start: dict) -> float:
+    """SHAPED_AGREEMENT for a shaped y* (ref_target 0, a moving x*), else AGREEMENT."""
+    shaped = start.get("controller.ref_target") == 0 and start.get("controller.ref_shape", 0) != 0
+    return SHAPED_AGREEMENT if shaped else AGREEMENT
 
 
 @pytest.mark.parametrize("case", CART_CASES)
 def test_cart_twin_follows_the_pythonfmu_fmu(designs, case):
     kind, start = CART_CASES[case]
-    assert _agree(designs["cart_pendulum"], kind, start) <= AGREEMENT
+    assert _agree(designs["cart_pendulum"], kind, start) <= _tolerance(start)
+
+
+@pytest.mark.parametrize("kind", ["nstsmc", "smc"])
+def test_crane_twin_shapes_the_trolleys_sine_as_the_pythonfmu_fmu(designs, kind):
+    """The gantry crane's zero dynamics are a centre (the hanging load): shaped on a sine (its step: refused, below)."""
+    start = {"controller.ref_target": 0, **SINE}
+    assert _agree(designs["gantry_crane"], kind, start) <= _tolerance(start)
 
 
 def test_saturating_case_saturates(designs):
@@ -139,6 +160,7 @@ def test_model_descriptions_match_the_pythonfmu_twins(designs):
         python_md, python_vars = _variables(fmu)
         native_md, native_vars = _variables(twin)
         assert native_vars == python_vars
+        assert ("ref_target" in [v[0] for v in python_vars]) == (fmu.stem != "CartPendulum")
         assert native_md.guid != python_md.guid
         cs = native_md.coSimulation
         assert cs.modelIdentifier == python_md.coSimulation.modelIdentifier
@@ -147,7 +169,7 @@ def test_model_descriptions_match_the_pythonfmu_twins(designs):
         with zipfile.ZipFile(twin) as z:
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
             listed = [f.get("name") for f in root.find("CoSimulation/SourceFiles")]
-            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c"]
+            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "ns_shaping.c"]
             assert all(f"sources/{name}" in z.namelist() for name in listed)
 
 
@@ -245,6 +267,7 @@ BAD = {  # FMU, parameter, value -> what the Python FMU logs (controllers.parame
     ("CartPendulumNSTSMC", "m_nom", -0.23): "m_nom must be > 0, received -0.23",
     ("CartPendulumNSTSMC", "F_max", math.nan): "F_max must be >= 0, received nan",
     ("CartPendulumNSTSMC", "ref_shape", 3): "ref_shape must be in [0, 2], received 3",
+    ("CartPendulumNSTSMC", "ref_target", 2): "ref_target must be in [0, 1], received 2",
     ("CartPendulumNSTSMC", "rbf_g_low", 1.5): "rbf_g_low must be in (0, 1], received 1.5",
     ("CartPendulumSMC", "k", 0.0): "k must be > 0, received 0.0",
     ("CartPendulumLQR", "q_v", -1.0): "q_v must be >= 0, received -1.0",
@@ -312,6 +335,57 @@ def test_inputs_outside_the_domain_discard_the_step_as_the_python_fmu_does(desig
     native = _refused_step(d.folder / "native" / "CartPendulumNSTSMC.fmu", "ctl", tmp_path / "c", **{name: value})
     python = _refused_step(d.folder / "CartPendulumNSTSMC.fmu", "ctl", tmp_path / "py", **{name: value})
     assert native == python == [f"ctl: {name} = {value!r} at t = 0.5 s is outside the controller's domain {DOMAIN[case]}"]
+
+
+SHAPING_REFUSED = {  # example, FMU, what -> (parameters, words of the refusal: shaping.py, regular_form.zero_dynamics)
+    ("gantry_crane", "GantryCraneNSTSMC", "a centre's step"): (
+        {"ref_target": 0, "ref_shape": 2, "ref_amplitude": 1.0, "ref_period": 3.0}, "the zero dynamics are a centre"),
+    ("cart_pendulum", "CartPendulumSMC", "a lean too large"): (
+        {"ref_target": 0, "ref_shape": 1, "ref_amplitude": 3.0, "ref_period": 2.0}, "the chord iteration diverges"),
+    ("tora", "ToraNSTSMC", "refused by the designer"): ({"ref_target": 0}, "ref_target = 0 (the reference is"),
+}
+
+
+@pytest.mark.parametrize("case", SHAPING_REFUSED, ids=[c[2] for c in SHAPING_REFUSED])
+def test_shaping_refusals_are_the_python_fmus(designs, case, tmp_path):
+    """ref_target 0 where shaping cannot hold q_1 on x*: fmi2Error at exitInitializationMode, Python's message."""
+    example, fmu_name, _ = case
+    values, words = SHAPING_REFUSED[case]
+    d = designs[example]
+    messages = []
+    for fmu in (d.folder / "native" / f"{fmu_name}.fmu", d.folder / f"{fmu_name}.fmu"):
+        log = _Log()
+        f, variables = _open(fmu, "ctl", log, tmp_path / fmu.parent.name)
+        with pytest.raises(FMICallException, match=r"status 3 \(error\)"):
+            _initialise(f, variables, **values)
+        f.freeInstance()
+        messages.append([m for _, s, m in log.messages if s == 3])
+    assert messages[0] == messages[1] and len(messages[0]) == 1, messages
+    assert words in messages[0][0]
+
+
+def test_a_shaped_fmu_state_set_into_other_parameters_shapes_again(designs, tmp_path):
+    """An FMU state carries the reference's parameters, not its shaped series: set into an instance shaped for
+    another x*, the instance shapes again (ns_restored) and continues as the one the state came from."""
+    fmu = designs["cart_pendulum"].folder / "native" / "CartPendulumNSTSMC.fmu"
+    (a, av), (b, _) = (_open(fmu, name, None, tmp_path / name) for name in ("a", "b"))
+    _initialise(a, av, ref_target=0, ref_shape=1, ref_amplitude=0.3, ref_period=5.0)
+    _initialise(b, av, ref_target=0, ref_shape=2, ref_amplitude=1.0, ref_period=3.0)
+    states = [av[s].valueReference for s in ("x", "v", "theta", "omega")]
+
+    def steps(f, k0: int, n: int):
+        rows = []
+        for k in range(k0, k0 + n):
+            f.setReal(states, [0.01 * math.sin(1e-3 * k), 0.0, 0.0, 0.0])
+            f.doStep(k * 1e-3, 1e-3)
+            rows.append(f.getReal([av["F"].valueReference, av["xi1"].valueReference]))
+        return rows
+
+    steps(a, 0, 1000)
+    b.setFMUstate(b.deSerializeFMUstate(a.serializeFMUstate(a.getFMUstate())))
+    assert steps(b, 1000, 200) == steps(a, 1000, 200)
+    a.freeInstance()
+    b.freeInstance()
 
 
 def test_fmu_state_round_trips_bit_for_bit(designs, tmp_path):
