@@ -31,6 +31,7 @@
 #define KEEP 1e-17
 #define MAX_POINTS 65536
 #define POINTS_PER_CONSTANT 16.0
+#define ANCHOR 16  /* ns_shaped_jet: modes per libm cos and sin (the rest by rotation: a step's 1024 modes cost 64) */
 
 /* ---- references: controllers/reference.py ---- */
 
@@ -435,8 +436,20 @@ void ns_shaped_jet(const ns_shaped *s, const ns_reference *ref, double t, double
     int k, order;
     ns_reference_jet(ref, t, out);
     if (s->periodic ? t <= ref->start : !(t - s->first >= 0.0 && t - s->first < s->length)) return;
+    /* e^{i omega_k phase}: from libm every ANCHOR modes, rotated by e^{i omega_1 phase} in between (the
+     * argument omega_k phase itself carries an error of eps |omega_k phase|; the rotations add about eps each) */
+    double er = 1.0, ei = 0.0, rr = 1.0, ri = 0.0;
+    if (s->modes > 1) { rr = cos(s->omega[1] * phase); ri = sin(s->omega[1] * phase); }
     for (k = 0; k < s->modes; k++) {
-        double angle = s->omega[k] * phase, er = cos(angle), ei = sin(angle);
+        if (k % ANCHOR == 0) {
+            double angle = s->omega[k] * phase;
+            er = cos(angle);
+            ei = sin(angle);
+        } else {
+            double r = er * rr - ei * ri;
+            ei = er * ri + ei * rr;
+            er = r;
+        }
         for (order = 0; order <= NS_ORDER; order++) {
             const double *c = s->coef + 2 * ((size_t)order * (size_t)s->modes + (size_t)k);
             sum[order] += c[0] * er - c[1] * ei;
