@@ -343,7 +343,8 @@ def test_generated_nstsmc_with_rbf_gives_the_hand_written_force_under_saturation
     hand = cart_pendulum_law("nstsmc", F_max=f_max, ref_target=1, **ref)  # the paper's y*, as the designed law's
     run = simulate_closed_loop(hand.step, lambda o: o.F, dynamics, CartPendulumParams(), (0.5, 0.0, 0.3, 0.0),
                                step_size=STEP, n_steps=8000, max_substep=STEP)
-    ours = rf.law(laws, "nstsmc", F_max=f_max, **{("y_ref" if k == "x_ref" else k): v for k, v in ref.items()})
+    ours = rf.law(laws, "nstsmc", F_max=f_max, ref_target=1,
+                  **{("y_ref" if k == "x_ref" else k): v for k, v in ref.items()})
     assert ours.estimator is not None  # the designed cart's default: RBF on, as the hand-written one's
     outputs = [ours.step(t, s, STEP) for t, s in zip(run.time[:-1], run.states[:-1])]
     forces = np.array([o.u for o in outputs])

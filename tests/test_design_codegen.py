@@ -48,6 +48,9 @@ def statements(source):
     return found
 
 
+FUNCTIONS = ("math", "numpy")  # numpy: the zero dynamics, evaluated on a whole grid at once
+
+
 def is_arithmetic(node):
     """``name = expression`` of names, numbers, operators and math's functions: a sympy result, printed."""
     if not (isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name)):
@@ -55,10 +58,10 @@ def is_arithmetic(node):
     allowed = (ast.BinOp, ast.UnaryOp, ast.Name, ast.Constant, ast.Load, ast.operator, ast.unaryop)
     for sub in ast.walk(node.value):
         if isinstance(sub, ast.Call):
-            if not (isinstance(sub.func, ast.Attribute) and ast.unparse(sub.func.value) == "math"):
+            if not (isinstance(sub.func, ast.Attribute) and ast.unparse(sub.func.value) in FUNCTIONS):
                 return False
         elif not isinstance(sub, (*allowed, ast.Attribute)) or (isinstance(sub, ast.Attribute)
-                                                             and ast.unparse(sub.value) != "math"):
+                                                             and ast.unparse(sub.value) not in FUNCTIONS):
             return False
     return True
 
@@ -86,7 +89,7 @@ def test_a_generated_module_is_data_and_straight_line_functions(modules, kind):
             assert not isinstance(node, (ast.ClassDef, ast.If, ast.IfExp, ast.For, ast.While, ast.With, ast.Try,
                                          ast.Lambda, ast.ListComp, ast.GeneratorExp)), ast.unparse(node)
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
-                assert ast.unparse(node.func.value) == "math", ast.unparse(node)
+                assert ast.unparse(node.func.value) in FUNCTIONS, ast.unparse(node)
             elif isinstance(node, ast.Call):
                 assert ast.unparse(node.func) in ("Parameter", "Interval", "gauss_legendre"), ast.unparse(node)
 

@@ -149,9 +149,35 @@ def test_a_reference_that_asks_for_a_large_lean_is_refused_by_name():
         cart_pendulum_law("nstsmc", ref_shape=int(Shape.SMOOTH_STEP), ref_amplitude=3.0, ref_period=1.0)
 
 
-def test_stable_zero_dynamics_are_refused_by_name():
-    with pytest.raises(GainError, match=r"a\^2 of the zero dynamics must be > 0"):
-        ShapedReference(SINE, ZeroDynamics(ZERO.psi, ZERO.accel, -1.0))
+# A centre, linear: the hanging load of a crane with rope length L held on x*, L z'' = -g z - x*'' and
+# y = x + L z (psi = -L z), a^2 = -L/g < 0.
+CRANE_L, CRANE_G = 0.8, 9.81
+CENTRE = ZeroDynamics(psi=lambda z: -CRANE_L * z, accel=lambda z, dz, x, dx, ddx: -(CRANE_G * z + ddx) / CRANE_L,
+                      a2=-CRANE_L / CRANE_G)
+
+
+def test_a_centre_shapes_a_sine_by_its_periodic_solution():
+    # Linear, so exact at any amplitude: y* = x*/(1 + a^2 Omega^2), a gain above 1 below resonance.
+    omega = 2 * math.pi / SINE.period
+    shaped = shape_reference(Reference(0.0, Shape.SINE, 0.3, SINE.period), CENTRE)
+    t = np.linspace(0.01, 2 * SINE.period, 400)
+    y = np.array([shaped.derivatives(float(s))[0] for s in t])
+    gain = 1 / (1 + CENTRE.a2 * omega**2)
+    assert gain > 1.0
+    np.testing.assert_allclose(y, gain * 0.3 * np.sin(omega * t), rtol=0, atol=1e-12)
+
+
+def test_a_centre_refuses_a_step_and_a_resonant_sine_by_name():
+    with pytest.raises(GainError, match=r"the zero dynamics are a centre .* received ref_shape = 2"):
+        ShapedReference(STEP, CENTRE)
+    resonant = Reference(0.0, Shape.SINE, 0.1, 2 * math.pi * math.sqrt(CRANE_L / CRANE_G))
+    with pytest.raises(GainError, match=r"the sine resonates with the zero dynamics .* expected another ref_period"):
+        ShapedReference(resonant, CENTRE)
+
+
+def test_zero_dynamics_without_a_linear_part_are_refused_by_name():
+    with pytest.raises(GainError, match=r"a\^2 of the zero dynamics must be finite and != 0, received inf"):
+        ShapedReference(SINE, ZeroDynamics(ZERO.psi, ZERO.accel, math.inf))
 
 
 def test_the_smooth_step_is_c6():

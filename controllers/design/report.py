@@ -12,6 +12,7 @@ import sympy as sp
 
 from .derivation import DUPS1, DXI, P1, P2, PSI, R, SIMPLIFY_LIMIT, Derivation
 from .description import Lagrangian
+from .zero_dynamics import Q1DD
 
 __all__ = ["report", "regulation", "LONG"]
 
@@ -172,4 +173,27 @@ def report(der: Derivation) -> str:
             "$U = U^\\star - K e$:", "", f"$$A = {_tex(der.A, der)}, \\quad B = {_tex(der.B, der)}$$", "",
             r"Linear SMC with a boundary layer on the same chain: $\phi_1 = \lambda_1 s$, $\phi_2 = \lambda_2 s$, "
             r"$\dot\Upsilon_2 = -k\,\mathrm{sat}(\Upsilon_2/\delta) - q\Upsilon_2$.", ""]
-    return "\n".join(out)
+    return "\n".join(out + _zero_dynamics_lines(der, q1, qn))
+
+
+def _zero_dynamics_lines(der: Derivation, q1: str, qn: str) -> list[str]:
+    """Section 9: the zero dynamics that reference shaping (ref_target = 0) solves, or why it is refused."""
+    zero = der.zero
+    out = ["## 9. Zero dynamics: reference shaping (ref_target = 0)", "",
+           rf"With $q_1 = {q1}$ held on a reference $x^\star(t)$, $y = x^\star - \psi_1(z)$ and $\ddot y = \bar F_1$ "
+           r"leave $\ddot z = (\ddot x^\star - \psi_1''(z)\dot z^2 - \bar F_1)/\psi_1'(z)$; the law tracks "
+           r"$y^\star = x^\star - \psi_1(z^\star)$ on a bounded solution $z^\star$ of it (controllers/shaping.py).", ""]
+    if zero is None or zero.refusal:
+        reason = zero.refusal if zero is not None else "not derived"
+        return out + [f"**Refused** for this plant: {reason}. The controllers' `ref_target` defaults to 1 here, "
+                      "and 0 is refused with this reason.", ""]
+    kind = (r"a saddle ($a^2 > 0$): its bounded $z^\star$ is non-causal, it leans before $x^\star$ moves; every "
+            "reference shape" if zero.kind == "saddle" else
+            r"a centre ($a^2 < 0$): an undamped swing, whose periodic $z^\star$ under a sine is the target; a step "
+            "leaves a swing that no bounded target at rest removes, so it is refused with ref_target = 0")
+    accel = zero.accel.xreplace({Q1DD: sp.Symbol(r"\ddot x^{\star}")})
+    return out + [_eq(rf"\ddot {qn}", accel, der, "the generated zero_dynamics"), "",
+                  r"(the state's $q_1$, $\dot q_1$ standing for $x^\star$, $\dot x^\star$; checked against (3) with "
+                  r"$\ddot q_1 = \ddot x^\star$ at sample states). Its linearisation at rest: "
+                  r"$\ddot z = (z - z^\star)/a^2 - \ddot x^\star/\psi_1'(z^\star)$ with", "",
+                  _eq("a^2", zero.a2, der, "the generated zero_dynamics_rest"), "", f"so the zero dynamics are {kind}.", ""]

@@ -151,13 +151,13 @@ static void reference(const ns_instance *in, double t, double r[5])
         return;
     }
     if (tau >= period) { r[0] = offset + a; return; }
-    {   /* the degree-9 smooth step, C4 at both ends */
-        static const double coeffs[5] = {126.0, -420.0, 540.0, -315.0, 70.0};
+    {   /* the degree-13 smooth step, C6 at both ends (controllers/reference.py's STEP_SMOOTHNESS) */
+        static const double coeffs[7] = {1716.0, -9009.0, 20020.0, -24024.0, 16380.0, -6006.0, 924.0};
         double s = tau / period;
         for (order = 0; order <= 4; order++) {
             double total = 0.0;
-            for (i = 0; i < 5; i++) {
-                int p = 5 + i, k;
+            for (i = 0; i < 7; i++) {
+                int p = 7 + i, k;
                 if (p >= order) {
                     double perm = 1.0;
                     for (k = 0; k < order; k++) perm *= (double)(p - k);
