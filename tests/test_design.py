@@ -357,3 +357,20 @@ def test_generated_nstsmc_with_rbf_gives_the_hand_written_force_under_saturation
     np.testing.assert_allclose(ours.estimator.w_f, hand.estimator.w_f, rtol=AGREE, atol=AGREE)  # adapted alike, held alike
     if reference.shape == Shape.CONSTANT:
         assert np.max(np.abs(run.states[-1, [0, 2]])) < 1e-2  # settled
+
+
+ZERO_DYNAMICS_RTOL = 1e-14  # of the peak: the generated and the hand-written zero dynamics, the same formula rounded apart
+
+
+def test_the_generated_zero_dynamics_are_the_hand_written_carts(design):
+    # Issue 25: the designer's zero dynamics (q_1 held on x*), from its own psi_1 and Fbar_1, against
+    # the hand-written cart's (controllers/cart_pendulum/law.py), at 64 seeded states and x*''; a^2 = 4l/(3g).
+    _, der, _, laws = design
+    assert laws.ZERO_DYNAMICS == "saddle" and laws.SHAPING_REFUSAL == "" and der.zero.kind == "saddle"
+    ours, theirs = rf.zero_dynamics(laws, rf.model(laws)), CartPendulumModel().zero_dynamics()
+    rng = np.random.default_rng(5)
+    z, dz, x, dx, ddx = (rng.uniform(-lim, lim, 64) for lim in (1.2, 3.0, 2.0, 2.0, 5.0))
+    want = theirs.accel(z, dz, x, dx, ddx)
+    assert np.max(np.abs(ours.accel(z, dz, x, dx, ddx) - want)) <= ZERO_DYNAMICS_RTOL * np.max(np.abs(want))
+    np.testing.assert_allclose(ours.psi(z), theirs.psi(z), rtol=0, atol=ZERO_DYNAMICS_RTOL)
+    assert ours.a2 == pytest.approx(theirs.a2, rel=1e-15) and theirs.a2 == pytest.approx(4 * 0.36 / (3 * 9.81))

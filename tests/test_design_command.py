@@ -61,8 +61,18 @@ def relative_differences(a, b, names):
     return {name: float(np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))) for name in names}
 
 
-@pytest.mark.parametrize("case, starts", [("regulation from (0.5 m, 0.3 rad)", {"plant.x0": 0.5, "plant.theta0": 0.3}),
-                                          ("sine 0.3 m, 5 s from rest", {"plant.x0": 0.0, "plant.theta0": 0.0, **SINE})])
+PAPER = {"controller.ref_target": 1}  # the paper's y* (4): unshaped
+# ref_target = 0 (both defaults): y* is shaped on each side by controllers/shaping.py, from zero dynamics that
+# are equal but rounded differently (generated, and by hand); y*'''' is a Fourier series, whose round-off its
+# fourth derivative multiplies by omega^4 (the two y*'''' differ by 1.5e-8 of 0.17 on this sine). Measured: F
+# 2.4e-10 of its peak, inside what the tracking loop makes of a 1e-15 m nudge of x0 by itself (2.2e-9; in paper
+# mode 1.9e-9, designed vs hand-written 1.1e-13).
+
+
+@pytest.mark.parametrize("case, starts", [
+    ("regulation from (0.5 m, 0.3 rad)", {"plant.x0": 0.5, "plant.theta0": 0.3}),
+    ("sine 0.3 m, 5 s from rest, paper mode", {"plant.x0": 0.0, "plant.theta0": 0.0, **SINE, **PAPER}),
+    ("sine 0.3 m, 5 s from rest, shaped", {"plant.x0": 0.0, "plant.theta0": 0.0, **SINE})])
 def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones(built, cart_design, case, starts):
     for name in ("CartPendulum", "CartPendulumNSTSMC"):
         built(name)
@@ -71,10 +81,9 @@ def test_the_designed_cart_pendulum_fmus_close_the_loop_as_the_hand_written_ones
                                                                                      output_interval=STEP)
     theirs = load_system("cart_pendulum_nstsmc").with_settings(stop_time=CART_STOP, output_interval=STEP)
     with Simulator(ours, record) as designed, Simulator(theirs, record) as hand_written:
-        a = designed.run(starts)  # both at their defaults: the RBF estimator on
-        paper = {"controller.ref_target": 1}  # the designed law's y*: the paper's output, not shaped
-        b = hand_written.run({**starts, **paper})
-        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15, **paper})
+        a = designed.run(starts)  # both at their defaults but the reference: the RBF estimator on
+        b = hand_written.run(starts)
+        nudged = hand_written.run({**starts, "plant.x0": starts["plant.x0"] + 1e-15})
     worst = relative_differences(a, b, record)
     floor = relative_differences(nudged, b, ["controller.F"])["controller.F"]
     print(f"{case}: designed vs hand-written, max difference / peak: "
