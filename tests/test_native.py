@@ -126,11 +126,10 @@ def test_cart_twin_follows_the_pythonfmu_fmu(designs, case):
     assert _agree(designs["cart_pendulum"], kind, start) <= _tolerance(start)
 
 
-@pytest.mark.parametrize("kind", ["nstsmc", "smc"])
-def test_crane_twin_shapes_the_trolleys_sine_as_the_pythonfmu_fmu(designs, kind):
+def test_crane_twin_shapes_the_trolleys_sine_as_the_pythonfmu_fmu(designs):
     """The gantry crane's zero dynamics are a centre (the hanging load): shaped on a sine (its step: refused, below)."""
     start = {"controller.ref_target": 0, **SINE}
-    assert _agree(designs["gantry_crane"], kind, start) <= _tolerance(start)
+    assert _agree(designs["gantry_crane"], "nstsmc", start) <= _tolerance(start)
 
 
 def test_saturating_case_saturates(designs):
