@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+
 from .interval import Interval
 
 __all__ = ["Interval", "FINITE", "Domain", "outside", "domain_message"]
