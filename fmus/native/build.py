@@ -37,7 +37,7 @@ __all__ = ["RUNTIME", "PLATFORMS", "FMI_VERSIONS", "LAYOUTS", "host_platform", "
 
 RUNTIME = Path(__file__).parent / "runtime"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
-_CORE = ("ns_core.c", "ns_numeric.c", "ns_state.c")  # the version-independent runtime
+_CORE = ("ns_core.c", "ns_numeric.c", "ns_shaping.c", "ns_state.c")  # the version-independent runtime
 
 
 class Layout(NamedTuple):

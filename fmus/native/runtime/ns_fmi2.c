@@ -90,6 +90,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
+    if (c != NULL) ns_release((ns_instance *)c);
     free(c);
 }
 

@@ -202,6 +202,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 
 void fmi3FreeInstance(fmi3Instance c)
 {
+    if (c != NULL) ns_release((ns_instance *)c);
     free(c);
 }
 

@@ -149,7 +149,7 @@ int ns_state_set(ns_instance *in, const char *function, const void *state)
         return NS_ERROR;
     }
     in->s = ((const saved_state *)state)->s;
-    return NS_OK;
+    return ns_restored(in);  /* what the restored state needs beyond its bytes (the shaped reference) */
 }
 
 int ns_state_free(ns_instance *in, const char *function, void **state)
