@@ -28,10 +28,10 @@ from fmus import build
 from fmus.native.build import LAYOUTS
 from orchestrator.cli import main
 
-from test_native import AGREEMENT, BAD, CART_CASES, STOP, _python_message  # noqa: E402  (one table of cases)
+from test_native import BAD, CART_CASES, STOP, _python_message, _tolerance  # noqa: E402  (one table of cases)
 
-FMI3_CASES = ("nstsmc, RBF on, force saturating at 20 N", "smc, sine reference", "lqr")
-"""Of test_native's cart cases: the RBF estimator held at the limit, a sine reference, the other two laws."""
+FMI3_CASES = ("nstsmc, RBF on, force saturating at 20 N", "smc, x* sine", "lqr")
+"""Of test_native's cart cases: the RBF estimator held at the limit, a shaped sine reference, the other two laws."""
 _FMI2_TYPE = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
 
 
@@ -48,7 +48,8 @@ def _run(system: Path, start: dict, names=None) -> orc.Result:
 @pytest.mark.parametrize("case", FMI3_CASES)
 def test_fmi3_twin_is_the_fmi2_twin_bit_for_bit_and_follows_the_pythonfmu_fmu(cart, case):
     """Closed loop through orchestrate over 10 s: FMI 3.0 twin == FMI 2.0 twin exactly (one C, one compiler);
-    against the pythonfmu FMUs within AGREEMENT (1e-9) of each signal's peak, as the FMI 2.0 twin is."""
+    against the pythonfmu FMUs within test_native's bound of each signal's peak, as the FMI 2.0 twin is:
+    AGREEMENT (1e-9), SHAPED_AGREEMENT (1e-8) for the shaped x* sine."""
     kind, start = CART_CASES[case]
     two, three = cart
     name = two.systems[kind].name
@@ -61,7 +62,7 @@ def test_fmi3_twin_is_the_fmi2_twin_bit_for_bit_and_follows_the_pythonfmu_fmu(ca
         a, b, p = (np.asarray(r[signal]) for r in (fmi3_twin, fmi2_twin, python))
         assert np.array_equal(a, b), signal
         peak = np.max(np.abs(p))
-        assert np.max(np.abs(a - p)) <= AGREEMENT * peak, signal
+        assert np.max(np.abs(a - p)) <= _tolerance(start) * peak, signal
 
 
 def _variables(fmu: Path) -> list[tuple]:
