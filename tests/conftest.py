@@ -20,6 +20,36 @@ def built():
     return functools.cache(build.ensure_built)
 
 
+class _Designs(dict):
+    """Shipped design examples, designed with their native twins on first use (no check run):
+    ``designs[example]`` with FMI 2.0 twins, ``designs[example, "3.0"]`` the same design with FMI 3.0
+    twins (its ``native``, in a folder of their own)."""
+
+    def __init__(self, factory, designed):
+        super().__init__()
+        self._factory = factory
+        self._designed = designed
+
+    def __missing__(self, key):
+        from fmus import design as designer  # the designer (sympy): only for the tests that design
+
+        if isinstance(key, tuple):  # the FMI 2.0 design's derivation and pythonfmu FMUs, other twins
+            example, version = key
+            made = designer.native_twins(self[example], version, self._factory.mktemp(f"{example}-{version}"))
+        else:  # through `orchestrate design`, the design test_design_command and test_design_twolink read too
+            outcome = self._designed(key)
+            assert outcome.status == 0, outcome.err
+            made = outcome.made
+        self[key] = made
+        return made
+
+
+@pytest.fixture(scope="session")
+def designs(tmp_path_factory, designed):
+    """The design examples of the native twins' tests, once per session (tests/test_native*.py)."""
+    return _Designs(tmp_path_factory, designed)
+
+
 @pytest.fixture(params=["python", "compiled"])
 def engine(request, monkeypatch):
     """Each master loop in turn, for the tests of the failure paths: the default of every Simulator

@@ -4,7 +4,7 @@ test_native, test_design_command and test_design_twolink read the same designs (
 native twins, the command's lines and its check run); each costs a derivation, eight FMU builds
 and a check run, so it is made once and shared read-only. Under pytest-xdist the workers share
 it through the controller's temporary folder: the first to ask designs it under a lock, the
-others read what it left (its outcome pickled beside the folder).
+others read what it left (its outcome pickled beside the folder, without the derivation).
 """
 
 from __future__ import annotations
@@ -86,5 +86,7 @@ def designed_once(root: Path, example: str) -> Designed:
         if done.exists():
             return pickle.loads(done.read_bytes())
         made = _through_the_command(example, where)
-        done.write_bytes(pickle.dumps(made))
+        # The derivation (sympy, Design.derived) stays in this process: the others get the files.
+        kept = made if made.made is None else dataclasses.replace(made, made=dataclasses.replace(made.made, derived=None))
+        done.write_bytes(pickle.dumps(kept))
         return made
