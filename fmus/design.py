@@ -53,7 +53,7 @@ from fmus.build import build_script, replace_text
 from fmus.native.build import NativeBuildError, build_twin
 
 __all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design",
-           "build_native", "native_texts", "native_twins", "SHIPPED_NATIVE", "native_dist"]
+           "build_native", "native_texts", "native_twins", "SHIPPED_NATIVE", "native_dist", "Progress"]
 
 KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
 """FMU name suffix -> controller kind (None: the plant FMU)."""

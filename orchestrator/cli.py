@@ -34,15 +34,13 @@ import functools
 import logging
 import math
 import os
-import signal
 import sys
-import threading
 import time
 import tomllib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib.metadata import version
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from fmus import build
 
@@ -50,6 +48,7 @@ from .engine.result import Result, SimulationError
 from .engine.kernel import ENGINE_VARIABLE, ENGINES
 from .engine.layout import check_record
 from .engine.simulator import Simulator
+from .interrupts import Terminated, interruptible
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
 from .plan.metrics import tracking_metrics
@@ -183,7 +182,7 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
-    names = sorted({name for version in build.FMI_VERSIONS for name in build.available(fmi_version=version)})
+    names = sorted({name for fmi in build.FMI_VERSIONS for name in build.available(fmi_version=fmi)})
     for name in args.names:
         if name not in names:
             raise unknown_name("project FMU", name, names)
@@ -191,28 +190,27 @@ def _build(args: argparse.Namespace) -> int:
         raise ConfigError("--fmi-version and --platforms choose the native twins: expected --native with them "
                           "(the pythonfmu FMUs are built in both FMI versions, for this machine)")
     versions = (args.fmi_version,) if args.fmi_version else ("2.0", "3.0")
-    platforms = {version: _platforms(args.platforms, version) for version in versions} if args.native else {}
+    platforms = {fmi: _platforms(args.platforms, fmi) for fmi in versions} if args.native else {}
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
     if args.native:
         from fmus import design as designer  # the designer (sympy) and the C back-end: for --native only
 
-        for version in versions:
-            for path, why in designer.native_dist(platforms=platforms[version], fmi_version=version):
+        for fmi in versions:
+            for path, why in designer.native_dist(platforms=platforms[fmi], fmi_version=fmi):
                 print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
-    from controllers.design.progress import Progress
 
     platforms = _platforms(args.platforms, args.fmi_version)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
         made = designer.design(args.description, out, native=not args.no_native, platforms=platforms,
-                               fmi_version=args.fmi_version, progress=Progress(enabled=not args.quiet))
+                               fmi_version=args.fmi_version, progress=designer.Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
@@ -470,65 +468,6 @@ def _refuse_study_file(source: str) -> None:
                           f"(a built-in name, a system file or an .ssp): give its system file{also}")
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt, so that every cleanup runs alike."""
-
-
-_RECEIVED: list[int] = []
-"""The interrupts the running command received: one that library code swallowed still ends it as interrupted."""
-_LOST: list[KeyboardInterrupt] = []
-"""An interrupt that landed in a finaliser (``__del__``), where Python prints it and goes on, until it is raised again."""
-_AGAIN = 0.05  # [s] after the finaliser, the lost interrupt is raised again (from SIGALRM) where the command runs
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    _RECEIVED.append(signum)
-    raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
-
-
-def _lost(unraisable: Any) -> None:
-    if isinstance(unraisable.exc_value, KeyboardInterrupt):
-        _LOST.append(unraisable.exc_value)
-        signal.setitimer(signal.ITIMER_REAL, _AGAIN)
-    else:
-        sys.__unraisablehook__(unraisable)
-
-
-def _raise_lost(signum: int, frame: object) -> None:
-    if _LOST:
-        raise _LOST.pop()
-
-
-@contextlib.contextmanager
-def _interruptible() -> Iterator[None]:
-    """Within: Ctrl-C raises KeyboardInterrupt and SIGTERM :class:`Terminated`, and no interrupt is lost: one that
-    landed in a finaliser is raised again, one that library code swallowed is raised when the command ends.
-
-    The main thread only (elsewhere signals cannot be set); an ignored SIGINT (a shell's background job) stays
-    ignored.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    watched = [signal.SIGTERM] + ([signal.SIGINT] if signal.getsignal(signal.SIGINT) is signal.default_int_handler
-                                  else [])
-    previous = {signum: signal.signal(signum, _interrupt) for signum in watched}
-    previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _raise_lost)
-    hook, sys.unraisablehook = sys.unraisablehook, _lost
-    _RECEIVED.clear()
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        sys.unraisablehook = hook
-        _LOST.clear()
-        received, _RECEIVED[:] = list(_RECEIVED), []
-    if received:  # the command ended although it was interrupted: what it did is done, but it was asked to stop
-        raise Terminated if signal.SIGTERM in received else KeyboardInterrupt
-
-
 @contextlib.contextmanager
 def _kept(folder: Path, finish: str) -> Iterator[None]:
     """Say, when a sweep or a tuning is interrupted or cannot write, that its finished runs are kept and how to go on."""
@@ -554,7 +493,7 @@ def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argpars
     @functools.wraps(handler)
     def run(args: argparse.Namespace) -> int:
         try:
-            with _interruptible():
+            with interruptible():
                 return handler(args)
         except KeyboardInterrupt as exc:
             terminated = isinstance(exc, Terminated)
