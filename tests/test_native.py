@@ -98,10 +98,12 @@ CART_CASES = {
     "nstsmc, RBF off": ("nstsmc", {}),
     "nstsmc, RBF on": ("nstsmc", {"controller.rbf_on": True}),
     "nstsmc, RBF on, force saturating at 20 N": ("nstsmc", {"controller.rbf_on": True, "controller.F_max": 20.0}),
+    # ref_target 1, the paper's y*: the twins shape no reference yet (ns_shaping.c, s6-ref-native, adds ref_target 0)
     "nstsmc, RBF on, sine reference": ("nstsmc", {"controller.rbf_on": True, "controller.ref_shape": 1,
-                                                  "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0}),
+                                                  "controller.ref_amplitude": 0.3, "controller.ref_period": 5.0,
+                                                  "controller.ref_target": 1}),
     "smc, sine reference": ("smc", {"controller.ref_shape": 1, "controller.ref_amplitude": 0.3,
-                                    "controller.ref_period": 5.0}),
+                                    "controller.ref_period": 5.0, "controller.ref_target": 1}),
     "lqr": ("lqr", {}),
 }
 
