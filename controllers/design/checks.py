@@ -18,8 +18,8 @@ import sympy as sp
 from .description import PlantDescription
 from .errors import DerivationCheckError
 
-__all__ = ["CHECK_POINTS", "CHECK_TOLERANCE", "coordinate_span", "samples", "psi_fits", "strict", "check_numerically",
-           "check_zero_dynamics"]
+__all__ = ["CHECK_POINTS", "CHECK_TOLERANCE", "coordinate_span", "samples", "psi_fits", "strict", "sample_states",
+           "check_numerically", "check_zero_dynamics"]
 
 CHECK_POINTS = 64  # sample points of the numerical checks of psi_1 and of the regular form
 CHECK_TOLERANCE = 1e-9  # their relative tolerance
@@ -86,7 +86,7 @@ def strict():
         yield
 
 
-def _sample_states(plant: PlantDescription, count: int, seed: int = 1) -> dict[str, np.ndarray]:
+def sample_states(plant: PlantDescription, count: int, seed: int = 1) -> dict[str, np.ndarray]:
     """Seeded sample states over the operating region: coordinates in their ranges, rates and the input in [-1, 1]."""
     rng = np.random.default_rng(seed)
     out = {}
@@ -106,7 +106,7 @@ def check_numerically(plant: PlantDescription, q, qd, u, M, rhs, F, G, ratio, fb
     that is not equal, a branch of psi_1 was taken wrongly): DerivationCheckError.
     """
     defaults = plant.parameter_defaults()
-    values = _sample_states(plant, CHECK_POINTS)
+    values = sample_states(plant, CHECK_POINTS)
     args = [*q, *qd, u]
     point = [values[c.name] for c in plant.coordinates] + [values[c.rate] for c in plant.coordinates] + [values[plant.input.name]]
 
@@ -142,7 +142,7 @@ def check_zero_dynamics(plant: PlantDescription, q, qd, u, F, G, accel: sp.Expr,
     at the seeded sample states with x*'' in [-1, 1], to CHECK_TOLERANCE (DerivationCheckError).
     """
     defaults = plant.parameter_defaults()
-    values = _sample_states(plant, CHECK_POINTS, seed=2)
+    values = sample_states(plant, CHECK_POINTS, seed=2)
     ddx = np.random.default_rng(3).uniform(-1.0, 1.0, CHECK_POINTS)
     args = [*q, *qd, u, q1dd]
     point = [values[c.name] for c in plant.coordinates] + [values[c.rate] for c in plant.coordinates] + [

@@ -29,9 +29,10 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
 import sympy as sp
 
-from .checks import check_zero_dynamics, coordinate_span
+from .checks import CHECK_POINTS, check_zero_dynamics, coordinate_span, sample_states
 from .description import PlantDescription
 from .intervals import sign_over
 
@@ -63,6 +64,18 @@ def _refused(reason: str) -> ZeroDynamics:
     return ZeroDynamics(None, None, "", reason)
 
 
+def _depends(e: sp.Expr, plant: PlantDescription, q, qd, exact: dict) -> bool:
+    """Whether ``e`` is not identically 0: structurally, else at seeded states of the operating region (numbers,
+    not a simplification: the two-link arms' Fbar_1 has about a thousand operations)."""
+    if e == 0:
+        return False
+    defaults = plant.parameter_defaults()
+    values = sample_states(plant, CHECK_POINTS, seed=4)
+    point = [values[c.name] for c in plant.coordinates] + [values[c.rate] for c in plant.coordinates]
+    f = sp.lambdify([*q, *qd], e.xreplace(exact).subs(defaults), "numpy")
+    return bool(np.any(np.abs(np.asarray(f(*point), dtype=float)) > 1e-12))
+
+
 def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1: sp.Expr, exact: dict,
                   simplify: Callable[[sp.Expr], sp.Expr] = sp.cancel) -> ZeroDynamics:
     """(Z), a^2 and its kind for the plant, checked against (3); or the reason shaping is refused.
@@ -78,7 +91,7 @@ def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1
     """
     q1, z = q[0], q[-1]
     (x_name, z_name) = (c.name for c in (plant.coordinates[0], plant.coordinates[-1]))
-    if sp.simplify(sp.diff(fbar1, q1)) != 0:
+    if _depends(sp.diff(fbar1, q1), plant, q, qd, exact):
         return _refused(f"Fbar_1 of the regular form depends on {x_name} itself, so the rest point of {z_name} "
                         f"moves with the reference (or there is none: a spring on {x_name}, gravity on it), which "
                         "reference shaping does not solve; use ref_target = 1 (the paper's output y)")
