@@ -30,6 +30,12 @@ series of -psi(z*): the law gets y*'''' as smooth as x* allows.
 
 A sine starts at ``start`` with a jump in velocity; its shaped y* is the periodic solution from
 there on, so the first seconds are a transient, as they are for y* itself.
+
+Stable, undamped zero dynamics (a^2 < 0, a centre: the gantry crane's hanging load) are solved
+the same way for a sine, whose periodic solution is unique off resonance (L's symbol
+omega^2 - 1/|a^2| vanishes there: refused); a step is refused (:func:`refusal`): held on it, the
+actuated coordinate would leave the swing the move excites, for good, so no bounded z* is at
+rest after it.
 """
 
 from __future__ import annotations

@@ -153,6 +153,11 @@ def test_the_tora_tracks_a_step_of_its_centre_of_mass_and_passes_the_check(capsy
                                               r"controller: theta = 1\.4\d* at t = 0\.\d+ s is outside the "
                                               r"controller's domain \[-1\.4, 1\.4\]"):
         run_nstsmc(tmp_path / "tora", "tora", sine, record)
+    # ref_target 0 (the cart x follows x*) is refused for the TORA, naming why: the spring on x moves the rotor's
+    # rest point with x* (controllers/design/zero_dynamics.py); its default is 1, the paper's y.
+    with pytest.raises(SimulationError, match=r"ref_target = 0 \(the reference is x's\): Fbar_1 of the regular form "
+                                              r"depends on x itself"):
+        run_nstsmc(tmp_path / "tora", "tora", {"controller.ref_target": 0}, record)
 
 
 def test_the_inertia_wheel_pendulum_stays_up_and_tracks_a_sine(capsys, tmp_path):
