@@ -2,14 +2,16 @@
 
 A plant made by ``controllers.design`` brings only what is plant-specific, as a generated
 module of straight-line functions and data (docs/designer.md, "What is generated"): ``psi``,
-``stage1``, ``stage2``, ``stage3``, ``linearisation``, the parameter declarations
+``stage1``, ``stage2``, ``stage3``, ``linearisation``, the zero dynamics ``zero_dynamics`` and
+``zero_dynamics_rest`` (or ``SHAPING_REFUSAL``: why there are none), the parameter declarations
 ``PARAMETERS`` and the default gains ``GAINS``. Everything else is here, once: the order in
 which the stages are called, the fixed-time functions between them (:mod:`controllers.fixed_time`),
 the reaching law, the solution for z'' and the input, saturation, the RBF estimator with
 conditional integration (its weights held while the input saturates, as the hand-written
 cart-pendulum law does), the linear SMC, the LQR, the parameter tables with their checks and
-the quadrature of psi where it has no closed form. The native C runtime mirrors these
-functions one for one.
+the quadrature of psi where it has no closed form, and ``ref_target``: with 0 the reference is
+q_1's x*, and the law gets the y* of :mod:`controllers.shaping` on which the nominal q_1
+follows it. The native C runtime mirrors these functions one for one.
 
 Sliding chain, for a plant module ``laws`` with parameters ``params`` (its nominal model):
 
