@@ -1,7 +1,7 @@
 /* The native FMUs' runtime: one hand-written core shared by every plant and controller FMU.
  *
- * The core knows no FMI version: ns_fmi2.c (and ns_fmi3.c) wrap it in the entry points of
- * one version. What is plant-specific (the expressions from the sympy derivation and the
+ * The core knows no FMI version: ns_fmi2.c and ns_fmi3.c (with ns_fmi3_absent.c) wrap it in
+ * the entry points of one version, over what both check alike (ns_state.c). What is plant-specific (the expressions from the sympy derivation and the
  * variable tables from the Python declarations) comes in as one const ns_model, written by
  * fmus/native/ccode.py into model.c. Every value lives in the instance (ns_instance); the
  * core allocates nothing after instantiation. C99, no dependency but libc and libm.
@@ -152,6 +152,7 @@ typedef struct {
     double w_f[NS_RBF_MAX_WEIGHTS], w_g[NS_RBF_MAX_WEIGHTS];
     double gain[NS_MAX_STATES];/* LQR */
     double u_eq;
+    double time;               /* the last communication point (FMI 3.0's independent variable) */
     ns_reference ref;          /* the reference of the parameters (x* with ref_target 0, else y*) */
 } ns_state;
 
@@ -173,6 +174,12 @@ typedef struct {
 
 /* Phases of the state machine (FMI 2 names; FMI 3 maps its own onto them). */
 enum ns_phase { NS_INSTANTIATED, NS_INITIALIZATION, NS_STEP, NS_TERMINATED, NS_FAILED };
+/* The phases a call is allowed in, as bits of 1 << enum ns_phase (ns_allowed). */
+#define NS_IN(p) (1 << (p))
+#define NS_ANY_PHASE (NS_IN(NS_INSTANTIATED) | NS_IN(NS_INITIALIZATION) | NS_IN(NS_STEP) | NS_IN(NS_TERMINATED) \
+                      | NS_IN(NS_FAILED))
+#define NS_GETTABLE (NS_IN(NS_INITIALIZATION) | NS_IN(NS_STEP) | NS_IN(NS_TERMINATED) | NS_IN(NS_FAILED))
+#define NS_SETTABLE (NS_IN(NS_INSTANTIATED) | NS_IN(NS_INITIALIZATION) | NS_IN(NS_STEP))
 
 extern const ns_model NS_MODEL;
 
@@ -191,6 +198,54 @@ void ns_repr(double value, char *out, size_t size);  /* Python's repr of a float
 /* K of u = -K x for (A, B, Q = diag(q), R = r), n states; 0 when no stabilising solution is found */
 int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int n, double *gain);
 
+/* what both FMI layers check and keep alike (ns_state.c); function: the FMI call, for the messages */
+int ns_allowed(ns_instance *in, const char *function, int phases);  /* 1: allowed; 0: logged (or in is NULL) */
+void ns_unsupported(ns_instance *in, const char *function, const char *why);  /* logs why */
+int ns_check_arrays(ns_instance *in, const char *function, size_t n, const void *vr, const void *values);  /* 1: ok */
+int ns_check_type(ns_instance *in, const char *function, int vr, int type, const char *const names[3]);
+/* the calls that change the phase, each checked against it */
+int ns_set_logging(ns_instance *in, const char *function, int on);
+int ns_enter_initialization(ns_instance *in, const char *function);
+int ns_end_initialization(ns_instance *in, const char *function);  /* the checks (ns_exit_initialization) */
+int ns_terminate(ns_instance *in, const char *function);
+int ns_reset_call(ns_instance *in, const char *function);
+int ns_do_step(ns_instance *in, const char *function, double t, double h);  /* h > 0, then ns_step */
+int ns_state_get(ns_instance *in, const char *function, void **state);  /* allocates *state if NULL */
+int ns_state_set(ns_instance *in, const char *function, const void *state);
+int ns_state_free(ns_instance *in, const char *function, void **state);
+int ns_state_size(ns_instance *in, const char *function, const void *state, size_t *size);  /* serialised */
+int ns_state_serialize(ns_instance *in, const char *function, const void *state, unsigned char *bytes, size_t size);
+int ns_state_deserialize(ns_instance *in, const char *function, const unsigned char *bytes, size_t size,
+                         void **state);
+
+/* The six FMU state entry points of one FMI version over the functions above: FMI 2.0's and 3.0's
+ * differ only in their names and types (status_of: the version's status from an enum ns_status). */
+#define NS_FMU_STATE_FUNCTIONS(Status, Instance, State, Byte, status_of, get, set, free_, size, serialize, deserialize) \
+    Status get(Instance c, State *state)                                                                          \
+    {                                                                                                             \
+        return status_of(ns_state_get((ns_instance *)c, #get, state));                                            \
+    }                                                                                                             \
+    Status set(Instance c, State state)                                                                           \
+    {                                                                                                             \
+        return status_of(ns_state_set((ns_instance *)c, #set, state));                                            \
+    }                                                                                                             \
+    Status free_(Instance c, State *state)                                                                        \
+    {                                                                                                             \
+        return status_of(ns_state_free((ns_instance *)c, #free_, state));                                         \
+    }                                                                                                             \
+    Status size(Instance c, State state, size_t *n)                                                               \
+    {                                                                                                             \
+        return status_of(ns_state_size((ns_instance *)c, #size, state, n));                                       \
+    }                                                                                                             \
+    Status serialize(Instance c, State state, Byte bytes[], size_t n)                                             \
+    {                                                                                                             \
+        return status_of(ns_state_serialize((ns_instance *)c, #serialize, state, (unsigned char *)bytes, n));     \
+    }                                                                                                             \
+    Status deserialize(Instance c, const Byte bytes[], size_t n, State *state)                                    \
+    {                                                                                                             \
+        return status_of(ns_state_deserialize((ns_instance *)c, #deserialize, (const unsigned char *)bytes, n,    \
+                                              state));                                                            \
+    }
 /* references and their shaping (ns_shaping.c) */
 int ns_reference_init(ns_reference *r, int shape, double offset, double amplitude, double period, double start,
                       int smoothness);  /* NS_ERROR: smoothness outside NS_ORDER .. NS_MAX_SMOOTHNESS */
