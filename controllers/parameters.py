@@ -18,8 +18,8 @@ from .errors import GainError, closest, require
 from .fixed_time import FixedTimeGains, ReachingGains
 from .rbf import RBFSettings
 
-__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "REFERENCE_SHAPES", "G_LOW", "BINARY",
-           "Parameter",
+__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES", "G_LOW",
+           "BINARY", "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
            "reaching_gains", "rbf_parameters", "rbf_settings"]
 
@@ -84,6 +84,9 @@ ANY = Interval()
 POSITIVE = Interval(low=0.0)
 NON_NEGATIVE = Interval(low=0.0, low_open=False)
 AT_LEAST_ONE = Interval(low=1.0, low_open=False)
+RBF_NODES = Interval(1.0, 16.0, low_open=False, high_open=False)
+"""An RBF estimator's ``rbf_nodes`` per input: the native twins hold the weights in fixed storage
+(no allocation in doStep; fmus/native/runtime/ns_runtime.h NS_RBF_MAX_NODES), 256 centres on two inputs."""
 REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
 """The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
 G_LOW = Interval(0.0, 1.0, high_open=False)
@@ -213,7 +216,7 @@ def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, st
     d = defaults
     return {
         "rbf_on": Parameter(True, "", on),
-        "rbf_nodes": Parameter(d.nodes, "1", nodes, AT_LEAST_ONE),
+        "rbf_nodes": Parameter(d.nodes, "1", nodes, RBF_NODES),
         **{name: Parameter(*row, POSITIVE) for name, row in spans.items()},
         "rbf_width": Parameter(d.width, "1", "Gaussian width b_j in span units (30)", POSITIVE),
         "rbf_gamma_f": Parameter(d.gamma_f, "1", "adaptation rate of W_F (39)", NON_NEGATIVE),

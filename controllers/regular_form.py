@@ -32,8 +32,9 @@ import numpy as np
 from .blocks import lqr_gain, saturate
 from .errors import require
 from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
-from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value,
-                         fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters, resolve, table_of)
+from .parameters import (AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, RBF_NODES, REFERENCE_SHAPES, Parameter,
+                         check_value, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
+                         resolve, table_of)
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
 
@@ -263,7 +264,7 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
     rbf = gains["rbf"]
     rbf_rows = {
         "rbf_on": Parameter(rbf["on"], "", "RBF estimator of Fbar_n, Gbar_n (29) (off: nominal model only)"),
-        "rbf_nodes": Parameter(rbf["nodes"], "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all", AT_LEAST_ONE),
+        "rbf_nodes": Parameter(rbf["nodes"], "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all", RBF_NODES),
         f"rbf_span_{z}": Parameter(rbf["spans"][0], z_unit, f"RBF centres span [-span, span] in {z}", POSITIVE),
         f"rbf_span_{zd}": Parameter(rbf["spans"][1], per_second(z_unit), f"RBF centres span [-span, span] in {zd}",
                                     POSITIVE),

@@ -220,7 +220,8 @@ DESIGNED_REFUSALS = [  # (system, start value, the declared range as the orchest
     ("nstsmc", {"controller.F_max": -1.0}, r"\[0\.0, inf\)"),
     ("nstsmc", {"controller.ref_shape": 3}, r"\[0, 2\]"),
     ("nstsmc", {"controller.ref_period": 0.0}, r"\(0\.0, inf\)"),
-    ("nstsmc", {"controller.rbf_nodes": 0}, r"\[1, inf\)"),
+    ("nstsmc", {"controller.rbf_nodes": 0}, r"\[1, 16\]"),
+    ("nstsmc", {"controller.rbf_nodes": 17}, r"\[1, 16\]"),  # the twins' RBF storage, declared for both
     ("nstsmc", {"controller.rbf_g_low": 1.5}, r"\(0\.0, 1\.0\]"),
     ("smc", {"controller.boundary": 0.0}, r"\(0\.0, inf\)"),
     ("lqr", {"controller.r_F": 0.0}, r"\(0\.0, inf\)"),

@@ -103,6 +103,8 @@ CASES = {
                         r"gains\.rbf: unknown key 'span' \(did you mean 'spans'"),
     "RBF nodes not an integer": (EXAMPLE.replace("[gains.rbf]\n", "[gains.rbf]\nnodes = 2.5\n"), DescriptionError,
                                  r"gains\.rbf\.nodes: expected an integer, received 2\.5"),
+    "RBF nodes beyond the FMUs' range": (EXAMPLE.replace("[gains.rbf]\n", "[gains.rbf]\nnodes = 17\n"), DescriptionError,
+                                         r"gains\.rbf: rbf_nodes must be in \[1, 16\], received 17"),
     "gain out of range": (EXAMPLE + "\n[gains.nstsmc]\neta1 = 1.5\n", DescriptionError,
                           r"gains\.nstsmc: eta1 must be in \(0, 1\), received 1\.5"),
     # class conditions

@@ -66,12 +66,10 @@ ARMS = {"pendubot": (pendubot_textbook, "Pendubot", ("theta1", "theta2", "theta3
 
 
 @pytest.fixture(scope="module", params=list(ARMS))
-def arm(request, tmp_path_factory):
-    """(name, description, design folder) of one arm, designed once through the command."""
+def arm(request, designs):
+    """(name, description, design folder) of one arm, designed once per session (conftest: test_native shares it)."""
     name = request.param
-    out = tmp_path_factory.mktemp(name) / "design"
-    assert cli.main(["design", str(EXAMPLES / f"{name}.toml"), "--out", str(out), "--quiet"]) == 0
-    return name, load(EXAMPLES / f"{name}.toml"), out
+    return name, load(EXAMPLES / f"{name}.toml"), designs[name].folder
 
 
 def test_the_generated_plant_is_the_textbooks(arm):

@@ -38,24 +38,6 @@ AGREEMENT = 1e-9
 STOP = 10.0  # [s]
 
 
-class _Designs(dict):
-    """Every shipped design example, designed with its native twins on first use (no check run)."""
-
-    def __init__(self, factory):
-        super().__init__()
-        self._factory = factory
-
-    def __missing__(self, example: str):
-        made = designer.design(EXAMPLES / f"{example}.toml", self._factory.mktemp(example))
-        self[example] = made
-        return made
-
-
-@pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    return _Designs(tmp_path_factory)
-
-
 def _run(system: Path, start: dict) -> orc.Result:
     return orc.simulate(system, start, ["plant.*", "controller.*"], stop_time=STOP)
 
@@ -120,7 +102,7 @@ def test_saturating_case_saturates(designs):
     assert np.count_nonzero(force == 20.0) >= 10
 
 
-@pytest.mark.parametrize("example", ["gantry_crane", "tora", "inertia_wheel_pendulum"])
+@pytest.mark.parametrize("example", ["gantry_crane", "tora", "inertia_wheel_pendulum", "pendubot", "acrobot"])
 @pytest.mark.parametrize("kind", ["nstsmc", "smc", "lqr"])
 def test_every_example_twin_follows_its_pythonfmu_fmu(designs, example, kind):
     assert _agree(designs[example], kind, {}) <= AGREEMENT
@@ -182,6 +164,14 @@ def test_roles_are_the_runtime_enum():
     header = (RUNTIME / "ns_runtime.h").read_text()
     body = header[header.index("enum ns_role {"):header.index("NS_ROLES\n};")]
     assert tuple(re.findall(r"NS_[A-Z0-9_]+", body)[:]) == ROLES
+
+
+def test_the_rbf_storage_is_the_declared_range_of_rbf_nodes():
+    """The twins' fixed RBF storage holds exactly the declared max of rbf_nodes (the generated check refuses more)."""
+    from controllers.parameters import RBF_NODES
+
+    header = (RUNTIME / "ns_runtime.h").read_text()
+    assert int(re.search(r"#define NS_RBF_MAX_NODES (\d+)", header).group(1)) == RBF_NODES.bounds(integer=True)[1]
 
 
 # ---- one process, many instances, bad values ----
@@ -393,25 +383,52 @@ def test_sources_rebuild_with_cc_and_a_c_host_closes_the_loop(designs, host, tmp
 _EXPORTS = ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate", "fmi2SerializeFMUstate")
 
 
+def _elf_exports(data: bytes) -> set[str]:
+    """The global functions an ELF shared library defines (its dynamic symbol table)."""
+    import io
+
+    from elftools.elf.elffile import ELFFile
+
+    symbols = ELFFile(io.BytesIO(data)).get_section_by_name(".dynsym")
+    return {s.name for s in symbols.iter_symbols() if s["st_info"]["bind"] == "STB_GLOBAL"
+            and s["st_info"]["type"] == "STT_FUNC" and s["st_shndx"] != "SHN_UNDEF"}
+
+
+def _pe_exports(data: bytes) -> set[str]:
+    """The names in an x86-64 DLL's export directory (lief)."""
+    import lief
+
+    dll = lief.PE.parse(list(data))
+    assert dll is not None and dll.header.machine == lief.PE.Header.MACHINE_TYPES.AMD64
+    assert dll.header.has_characteristic(lief.PE.Header.CHARACTERISTICS.DLL) and dll.has_exports
+    return {entry.name for entry in dll.get_export().entries}
+
+
+def _macho_exports(data: bytes) -> set[str]:
+    """The names in an x86-64 dylib's export trie (LC_DYLD_INFO or LC_DYLD_EXPORTS_TRIE; lief), without the C underscore."""
+    import lief
+
+    dylib = lief.MachO.parse(list(data)).at(0)
+    assert dylib.header.file_type == lief.MachO.Header.FILE_TYPE.DYLIB
+    assert dylib.header.cpu_type == lief.MachO.Header.CPU_TYPE.X86_64
+    trie = dylib.dyld_info if dylib.has_dyld_info else dylib.dyld_exports_trie
+    names = {export.symbol.name for export in trie.exports}
+    return {name[1:] for name in names if name.startswith("_")}
+
+
 @pytest.mark.benchmark
 def test_cross_compiled_binaries_are_libraries_exporting_the_fmi_functions(tmp_path):
+    """The win64 DLL and the darwin64 dylib export, in their formats' export tables, the FMI functions
+    the linux64 library exports (at least those a host cannot do without)."""
     made = designer.design(EXAMPLES / "cart_pendulum.toml", tmp_path / "cart", platforms=("win64", "darwin64"))
     for twin in made.native:
         with zipfile.ZipFile(twin) as z:
-            dll = z.read(f"binaries/win64/{twin.stem}.dll")
-            dylib = z.read(f"binaries/darwin64/{twin.stem}.dylib")
-        # PE: the MZ stub points at "PE\0\0", a DLL (IMAGE_FILE_DLL) for x86-64; names in its export table
-        pe = int.from_bytes(dll[0x3C:0x40], "little")
-        assert dll[:2] == b"MZ" and dll[pe:pe + 4] == b"PE\0\0"
-        assert int.from_bytes(dll[pe + 4:pe + 6], "little") == 0x8664
-        assert int.from_bytes(dll[pe + 22:pe + 24], "little") & 0x2000
-        # Mach-O 64-bit x86-64 dylib (MH_DYLIB = 6); exported C names carry a leading underscore
-        assert int.from_bytes(dylib[:4], "little") == 0xFEEDFACF
-        assert int.from_bytes(dylib[4:8], "little") == 0x01000007
-        assert int.from_bytes(dylib[12:16], "little") == 6
-        for name in _EXPORTS:
-            assert name.encode() + b"\0" in dll, name
-            assert b"_" + name.encode() + b"\0" in dylib, name
+            linux = {n for n in _elf_exports(z.read(f"binaries/linux64/{twin.stem}.so")) if n.startswith("fmi2")}
+            dll = _pe_exports(z.read(f"binaries/win64/{twin.stem}.dll"))
+            dylib = _macho_exports(z.read(f"binaries/darwin64/{twin.stem}.dylib"))
+        assert set(_EXPORTS) <= linux
+        assert {n for n in dll if n.startswith("fmi2")} == linux, twin.name
+        assert {n for n in dylib if n.startswith("fmi2")} == linux, twin.name
 
 
 def test_messages_print_floats_as_python_repr(tmp_path):
@@ -434,6 +451,90 @@ def test_messages_print_floats_as_python_repr(tmp_path):
                if math.isfinite(v)]
     printed = subprocess.run([str(exe), *map(repr, values)], capture_output=True, text=True, check=True).stdout.split()
     assert printed == [repr(v) for v in values]
+
+
+GAIN_AGREEMENT = 1e-12  # of max |K|: each route's LQR gain vs the Riccati solution to 50 digits (measured <= 6.5e-14)
+
+
+@pytest.fixture(scope="module")
+def lqr_harness(tmp_path_factory):
+    """A program: n, A (row-major), B, diag Q, r on the command line -> ns_lqr_gain's K, or "refused"."""
+    folder = tmp_path_factory.mktemp("lqr")
+    main = folder / "main.c"
+    main.write_text('#include <stdio.h>\n#include <stdlib.h>\n#include "ns_runtime.h"\nconst ns_model NS_MODEL;\n'
+                    "int main(int argc, char **argv) { double v[96], k[8]; int i, n = atoi(argv[1]); "
+                    "for (i = 2; i < argc; i++) v[i - 2] = strtod(argv[i], NULL); "
+                    'if (!ns_lqr_gain(v, v + n * n, v + n * n + n, v[n * n + 2 * n], n, k)) { printf("refused\\n"); '
+                    'return 0; } for (i = 0; i < n; i++) printf("%.17g\\n", k[i]); return 0; }\n')
+    exe = folder / "lqr"
+    subprocess.run([shutil.which("cc") or shutil.which("gcc"), "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{RUNTIME}",
+                    "-o", str(exe), str(main), str(RUNTIME / "ns_numeric.c"), "-lm"], check=True, capture_output=True)
+
+    def gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float) -> np.ndarray | None:
+        values = (*a.ravel(), *b.ravel(), *q, r)
+        out = subprocess.run([str(exe), str(len(q)), *(repr(float(v)) for v in values)], capture_output=True, text=True,
+                             check=True).stdout.split()
+        return None if out == ["refused"] else np.array([float(v) for v in out])
+    return gain
+
+
+def _riccati_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, start: np.ndarray) -> np.ndarray:
+    """K from Newton's steps on the Riccati equation in 50-digit arithmetic (mpmath), from P = ``start``."""
+    import mpmath
+
+    n = len(q)
+    with mpmath.workdps(50):
+        A, B, Q, p = mpmath.matrix(a.tolist()), mpmath.matrix(b.reshape(n, 1).tolist()), mpmath.diag(q.tolist()), \
+            mpmath.matrix(start.tolist())
+        for _ in range(8):  # quadratic from a start good to 1e-8: far past 50 digits
+            k = (B.T * p) / r
+            closed = A - B * k
+            lyapunov = mpmath.zeros(n * n, n * n)  # closed' X + X closed = -(Q + r k'k), X row-major
+            for i in range(n):
+                for j in range(n):
+                    for m in range(n):
+                        lyapunov[i * n + j, m * n + j] += closed[m, i]
+                        lyapunov[i * n + j, i * n + m] += closed[m, j]
+            rhs = -(Q + r * k.T * k)
+            x = mpmath.lu_solve(lyapunov, mpmath.matrix([rhs[i, j] for i in range(n) for j in range(n)]))
+            p = mpmath.matrix([[x[i * n + j] for j in range(n)] for i in range(n)])
+        return np.array([float(v) for v in (B.T * p) / r])
+
+
+@pytest.mark.parametrize("example", ["cart_pendulum", "gantry_crane", "tora", "inertia_wheel_pendulum", "pendubot",
+                                     "acrobot"])
+def test_the_c_and_python_lqr_gains_are_the_riccati_solution(designs, lqr_harness, example):
+    """On each example's linearisation with its default weights, ns_lqr_gain (sign function, QR, Newton) and
+    controllers.blocks.lqr_gain (eigenvectors, Newton) give the 50-digit Riccati solution's gain to round-off."""
+    from scipy.linalg import solve_continuous_are
+
+    from controllers import regular_form as rf
+    from controllers.design import import_generated
+
+    made = designs[example]
+    laws = import_generated(next((made.folder / "src" / "controllers" / "designed").glob("*/law.py")))
+    p = rf.resolve(rf.tables(laws), "lqr", {})
+    a, b, _ = laws.linearisation(rf.model(laws, **{name: p[f"{name}_nom"] for name in laws.PARAMETERS}))
+    a, b = np.array(a, dtype=float).reshape(4, 4), np.array(b, dtype=float).reshape(4, 1)
+    q = np.array([p[f"q_{name}"] for c in laws.COORDINATES for name in c[:2]])
+    r = p[f"r_{laws.INPUT[0]}"]
+    exact = _riccati_gain(a, b, q, r, solve_continuous_are(a, b, np.diag(q), np.array([[r]])))
+    python = rf.law(laws, "lqr").gain
+    native = lqr_harness(a, b, q, r)
+    scale = np.max(np.abs(exact))
+    assert np.max(np.abs(np.array(python) - exact)) <= GAIN_AGREEMENT * scale
+    assert np.max(np.abs(native - exact)) <= GAIN_AGREEMENT * scale
+
+
+def test_both_lqr_gains_refuse_a_nearly_uncontrollable_pair(lqr_harness):
+    """An unstable mode the input barely reaches (b = 1e-9): no gain from either route, not a wrong one."""
+    from controllers.blocks import lqr_gain
+
+    a, b = np.array([[0.0, 1.0], [2.0, 0.0]]), np.array([[0.0], [1e-9]])
+    with pytest.raises(ValueError, match=r"LQR: Newton's steps on the Riccati equation diverge \(is \(A, B\) "
+                                         r"stabilisable and Q >= 0\?\)"):
+        lqr_gain(a, b, np.eye(2), np.eye(1))
+    assert lqr_harness(a, b, np.ones(2), 1.0) is None
 
 
 @pytest.mark.parametrize("fmu_name", ["CartPendulum", "CartPendulumNSTSMC", "CartPendulumSMC", "CartPendulumLQR"])

@@ -358,14 +358,7 @@ static int controller_start(ns_instance *in)
     for (i = 0; i < m->n_params; i++) in->s.p[i] = in->s.v[m->param[i]];
     if (m->kind == NS_NSTSMC) {
         in->s.rbf_n = 0;
-        if (V(in, NS_RBF_ON) != 0.0) {
-            if (V(in, NS_RBF_NODES) > NS_RBF_MAX_NODES) {
-                ns_logf(in, NS_ERROR, "%s: rbf_nodes must be <= %d in the native FMU, received %d", in->name,
-                        NS_RBF_MAX_NODES, (int)V(in, NS_RBF_NODES));
-                return NS_ERROR;
-            }
-            rbf_start(in);
-        }
+        if (V(in, NS_RBF_ON) != 0.0) rbf_start(in);  /* rbf_nodes checked: its declared max is NS_RBF_MAX_NODES */
     }
     if (m->kind == NS_LQR) {
         double q[NS_MAX_STATES], a[NS_MAX_STATES * NS_MAX_STATES], b[NS_MAX_STATES], r = V(in, NS_R_U);

@@ -61,69 +61,65 @@ scientific:
     }
 }
 
-/* ---- the LQR gain: K = R^-1 B' P, P from the matrix sign function of the Hamiltonian ---- */
-/* (controllers/cart_pendulum/law.py lqr_gain takes P from numpy's eigenvectors; the sign
- * function gives the same stabilising solution with Gauss-Jordan inversions only.) */
+/* ---- the LQR gain: K = R^-1 B' P, P the stabilising solution of the Riccati equation ---- */
+/* P from the matrix sign function of the Hamiltonian (Gauss-Jordan inversions only), its
+ * overdetermined system solved by Householder QR (normal equations would square its condition
+ * number: 3.5e4 for the pendubot's, 5.1e5 for the acrobot's, whose gains then came out 3e-9 and
+ * 1e-6 off), then refined by Newton steps on the Riccati residual to round-off: the Python gain
+ * (controllers/blocks.py lqr_gain) ends with the same steps, so both routes meet at the solution. */
 
-static int invert(double *a, int n, double *out)  /* n <= 2 NS_MAX_STATES; a is destroyed */
+/* a x = rhs for `columns` right-hand sides, in place (x in rhs), Gauss-Jordan with partial pivoting; a is destroyed. */
+static int gauss_jordan(double *a, int n, double *rhs, int columns)
 {
     int i, j, k;
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) out[i * n + j] = i == j ? 1.0 : 0.0;
     for (k = 0; k < n; k++) {
         int pivot = k;
         double best = fabs(a[k * n + k]), f;
         for (i = k + 1; i < n; i++)
             if (fabs(a[i * n + k]) > best) { best = fabs(a[i * n + k]); pivot = i; }
         if (!(best > 0.0)) return 0;
-        if (pivot != k)
-            for (j = 0; j < n; j++) {
-                double t = a[k * n + j]; a[k * n + j] = a[pivot * n + j]; a[pivot * n + j] = t;
-                t = out[k * n + j]; out[k * n + j] = out[pivot * n + j]; out[pivot * n + j] = t;
+        if (pivot != k) {
+            for (j = 0; j < n; j++) { double t = a[k * n + j]; a[k * n + j] = a[pivot * n + j]; a[pivot * n + j] = t; }
+            for (j = 0; j < columns; j++) {
+                double t = rhs[k * columns + j]; rhs[k * columns + j] = rhs[pivot * columns + j]; rhs[pivot * columns + j] = t;
             }
+        }
         f = 1.0 / a[k * n + k];
-        for (j = 0; j < n; j++) { a[k * n + j] *= f; out[k * n + j] *= f; }
+        for (j = 0; j < n; j++) a[k * n + j] *= f;
+        for (j = 0; j < columns; j++) rhs[k * columns + j] *= f;
         for (i = 0; i < n; i++)
             if (i != k && a[i * n + k] != 0.0) {
                 double g = a[i * n + k];
-                for (j = 0; j < n; j++) { a[i * n + j] -= g * a[k * n + j]; out[i * n + j] -= g * out[k * n + j]; }
+                for (j = 0; j < n; j++) a[i * n + j] -= g * a[k * n + j];
+                for (j = 0; j < columns; j++) rhs[i * columns + j] -= g * rhs[k * columns + j];
             }
     }
     return 1;
 }
 
-int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int n, double *gain)
+/* sign(H) of the 2n x 2n Hamiltonian z, in place: Newton's iteration with |det Z|^(-1/N) scaling. */
+static int matrix_sign(double *z, int N)
 {
     enum { N2 = 2 * NS_MAX_STATES };
-    double z[N2 * N2], zi[N2 * N2], work[N2 * N2], m[NS_MAX_STATES * NS_MAX_STATES * 4], rhs[2 * NS_MAX_STATES * NS_MAX_STATES];
-    double normal[NS_MAX_STATES * NS_MAX_STATES], inverse[NS_MAX_STATES * NS_MAX_STATES], p[NS_MAX_STATES * NS_MAX_STATES];
-    int N = 2 * n, i, j, k, it;
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            z[i * N + j] = a[i * n + j];
-            z[i * N + n + j] = -b[i] * b[j] / r;
-            z[(n + i) * N + j] = i == j ? -q[i] : 0.0;
-            z[(n + i) * N + n + j] = -a[j * n + i];
-        }
+    double work[N2 * N2], zi[N2 * N2], lu[N2 * N2];
+    int i, j, k, it;
     for (it = 0; it < 100; it++) {
         double scale, change = 0.0, size = 0.0, det = 1.0;
-        memcpy(work, z, sizeof(double) * (size_t)(N * N));
-        {   /* |det Z|^(1/N) scaling: the iteration converges in a few steps from any spectrum */
-            double lu[N2 * N2];
-            memcpy(lu, z, sizeof(double) * (size_t)(N * N));
-            for (k = 0; k < N; k++) {
-                int pivot = k;
-                for (i = k + 1; i < N; i++) if (fabs(lu[i * N + k]) > fabs(lu[pivot * N + k])) pivot = i;
-                if (lu[pivot * N + k] == 0.0) return 0;
-                if (pivot != k) for (j = 0; j < N; j++) { double t = lu[k * N + j]; lu[k * N + j] = lu[pivot * N + j]; lu[pivot * N + j] = t; }
-                det *= fabs(lu[k * N + k]);
-                for (i = k + 1; i < N; i++) {
-                    double f = lu[i * N + k] / lu[k * N + k];
-                    for (j = k; j < N; j++) lu[i * N + j] -= f * lu[k * N + j];
-                }
+        memcpy(lu, z, sizeof(double) * (size_t)(N * N));
+        for (k = 0; k < N; k++) {
+            int pivot = k;
+            for (i = k + 1; i < N; i++) if (fabs(lu[i * N + k]) > fabs(lu[pivot * N + k])) pivot = i;
+            if (lu[pivot * N + k] == 0.0) return 0;
+            if (pivot != k) for (j = 0; j < N; j++) { double t = lu[k * N + j]; lu[k * N + j] = lu[pivot * N + j]; lu[pivot * N + j] = t; }
+            det *= fabs(lu[k * N + k]);
+            for (i = k + 1; i < N; i++) {
+                double f = lu[i * N + k] / lu[k * N + k];
+                for (j = k; j < N; j++) lu[i * N + j] -= f * lu[k * N + j];
             }
         }
-        if (!invert(work, N, zi)) return 0;
+        memcpy(work, z, sizeof(double) * (size_t)(N * N));
+        for (i = 0; i < N * N; i++) zi[i] = i % (N + 1) == 0 ? 1.0 : 0.0;
+        if (!gauss_jordan(work, N, zi, N)) return 0;
         scale = pow(det, -1.0 / N);
         for (i = 0; i < N * N; i++) {
             double next = 0.5 * (scale * z[i] + zi[i] / scale);
@@ -131,35 +127,118 @@ int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int
             size += fabs(next);
             z[i] = next;
         }
-        if (change <= 1e-14 * size) break;
+        if (change <= 1e-14 * size) return 1;
     }
-    /* sign(H) = W: [W12; W22 + I] P = -[W11 + I; W21], least squares (normal equations) */
+    return 0;
+}
+
+/* The least-squares solution x (cols x cols) of m x = rhs, m rows x cols, by Householder QR; m and rhs are destroyed. */
+static int least_squares(double *m, double *rhs, int rows, int cols, double *x)
+{
+    int i, j, k;
+    for (k = 0; k < cols; k++) {
+        double norm = 0.0, alpha, vv = 0.0;
+        for (i = k; i < rows; i++) norm += m[i * cols + k] * m[i * cols + k];
+        norm = sqrt(norm);
+        if (!(norm > 0.0)) return 0;
+        alpha = m[k * cols + k] > 0.0 ? -norm : norm;  /* v = column - alpha e_k, no cancellation */
+        m[k * cols + k] -= alpha;
+        for (i = k; i < rows; i++) vv += m[i * cols + k] * m[i * cols + k];
+        for (j = k + 1; j < cols; j++) {  /* reflect the remaining columns, then the right-hand sides */
+            double s = 0.0;
+            for (i = k; i < rows; i++) s += m[i * cols + k] * m[i * cols + j];
+            s *= 2.0 / vv;
+            for (i = k; i < rows; i++) m[i * cols + j] -= s * m[i * cols + k];
+        }
+        for (j = 0; j < cols; j++) {
+            double s = 0.0;
+            for (i = k; i < rows; i++) s += m[i * cols + k] * rhs[i * cols + j];
+            s *= 2.0 / vv;
+            for (i = k; i < rows; i++) rhs[i * cols + j] -= s * m[i * cols + k];
+        }
+        m[k * cols + k] = alpha;  /* R's diagonal; above it, R's row k */
+    }
+    for (j = 0; j < cols; j++)
+        for (k = cols - 1; k >= 0; k--) {
+            double s = rhs[k * cols + j];
+            for (i = k + 1; i < cols; i++) s -= m[k * cols + i] * x[i * cols + j];
+            x[k * cols + j] = s / m[k * cols + k];
+        }
+    return 1;
+}
+
+/* Newton's steps on the Riccati residual: (A - B K)' X + X (A - B K) = -(A'P + P A - r K'K + Q), P += X,
+ * with the Lyapunov equation in P's n (n + 1) / 2 independent entries; until the step is round-off. */
+static int refine(const double *a, const double *b, const double *q, double r, int n, double *p)
+{
+    enum { PACKED = NS_MAX_STATES * (NS_MAX_STATES + 1) / 2 };
+    double lyapunov[PACKED * PACKED], step[PACKED], closed[NS_MAX_STATES * NS_MAX_STATES];
+    double k[NS_MAX_STATES], previous = HUGE_VAL;
+    int unknowns = n * (n + 1) / 2, index[NS_MAX_STATES * NS_MAX_STATES], i, j, l, it;
+    for (i = 0, l = 0; i < n; i++)
+        for (j = i; j < n; j++, l++) index[i * n + j] = index[j * n + i] = l;
+    for (it = 0; it < 20; it++) {
+        double change = 0.0, size = 0.0;
+        for (j = 0; j < n; j++) {
+            double s = 0.0;
+            for (i = 0; i < n; i++) s += b[i] * p[i * n + j];
+            k[j] = s / r;
+        }
+        for (i = 0; i < n; i++)
+            for (j = 0; j < n; j++) closed[i * n + j] = a[i * n + j] - b[i] * k[j];
+        memset(lyapunov, 0, sizeof lyapunov);
+        for (i = 0; i < n; i++)
+            for (j = i; j < n; j++) {
+                int row = index[i * n + j];
+                double s = q[i] * (i == j) - r * k[i] * k[j];
+                for (l = 0; l < n; l++) {
+                    s += a[l * n + i] * p[l * n + j] + p[i * n + l] * a[l * n + j];
+                    lyapunov[row * unknowns + index[l * n + j]] += closed[l * n + i];
+                    lyapunov[row * unknowns + index[i * n + l]] += closed[l * n + j];
+                }
+                step[row] = -s;
+            }
+        if (!gauss_jordan(lyapunov, unknowns, step, 1)) return 0;
+        for (i = 0; i < n; i++)
+            for (j = i; j < n; j++) {
+                p[i * n + j] += step[index[i * n + j]];
+                p[j * n + i] = p[i * n + j];
+                change = fmax(change, fabs(step[index[i * n + j]]));
+            }
+        for (i = 0; i < n * n; i++) size = fmax(size, fabs(p[i]));
+        if (!(change <= size)) return 0;  /* diverging or not finite: no stabilising start */
+        if (change <= 1e-15 * size || change > 0.5 * previous) return 1;  /* converged, or at round-off */
+        previous = change;
+    }
+    return 1;
+}
+
+int ns_lqr_gain(const double *a, const double *b, const double *q, double r, int n, double *gain)
+{
+    enum { N2 = 2 * NS_MAX_STATES };
+    double z[N2 * N2], m[N2 * NS_MAX_STATES], rhs[N2 * NS_MAX_STATES], p[NS_MAX_STATES * NS_MAX_STATES];
+    int N = 2 * n, i, j;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) {
+            z[i * N + j] = a[i * n + j];
+            z[i * N + n + j] = -b[i] * b[j] / r;
+            z[(n + i) * N + j] = i == j ? -q[i] : 0.0;
+            z[(n + i) * N + n + j] = -a[j * n + i];
+        }
+    if (!matrix_sign(z, N)) return 0;
+    /* sign(H) = W: [W12; W22 + I] P = -[W11 + I; W21] */
     for (i = 0; i < N; i++)
         for (j = 0; j < n; j++) {
             m[i * n + j] = i < n ? z[i * N + n + j] : z[i * N + n + j] + (i - n == j ? 1.0 : 0.0);
             rhs[i * n + j] = -(i < n ? z[i * N + j] + (i == j ? 1.0 : 0.0) : z[i * N + j]);
         }
+    if (!least_squares(m, rhs, N, n, p)) return 0;
     for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            double s = 0.0;
-            for (k = 0; k < N; k++) s += m[k * n + i] * m[k * n + j];
-            normal[i * n + j] = s;
-        }
-    if (!invert(normal, n, inverse)) return 0;
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            double s = 0.0;
-            int l;
-            for (l = 0; l < n; l++) {
-                double t = 0.0;
-                for (k = 0; k < N; k++) t += m[k * n + l] * rhs[k * n + j];
-                s += inverse[i * n + l] * t;
-            }
-            p[i * n + j] = s;
-        }
+        for (j = i + 1; j < n; j++) p[i * n + j] = p[j * n + i] = 0.5 * (p[i * n + j] + p[j * n + i]);
+    if (!refine(a, b, q, r, n, p)) return 0;
     for (j = 0; j < n; j++) {
         double s = 0.0;
-        for (i = 0; i < n; i++) s += b[i] * 0.5 * (p[i * n + j] + p[j * n + i]);
+        for (i = 0; i < n; i++) s += b[i] * p[i * n + j];
         gain[j] = s / r;
         if (!isfinite(gain[j])) return 0;
     }

@@ -14,7 +14,7 @@
 #define NS_MAX_VARS 160       /* value references 0 .. n_vars - 1 */
 #define NS_MAX_STATES 8
 #define NS_MAX_PARAMS 24
-#define NS_RBF_MAX_NODES 16   /* rbf_nodes per input; nodes^2 weights per vector */
+#define NS_RBF_MAX_NODES 16   /* rbf_nodes per input, its declared max (controllers/parameters.py RBF_NODES) */
 #define NS_RBF_MAX_WEIGHTS (NS_RBF_MAX_NODES * NS_RBF_MAX_NODES)
 #define NS_MESSAGE 1024
 
