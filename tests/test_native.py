@@ -33,7 +33,9 @@ EXAMPLES = Path(designer.__file__).resolve().parents[1] / "controllers" / "desig
 RUNTIME = Path(designer.__file__).resolve().parent / "native" / "runtime"
 # of each signal's peak over the run (issue 23). Measured after the C stages took the Python laws' per-stage
 # cse and the build -fno-builtin-pow (fmus/native/build.py): every NSTSMC and SMC twin 0 (bit for bit, 10 s and
-# 40 s, gcc on linux64); the LQRs 1.7e-13 (cart) and 4.2e-15 (crane), their gains from two algorithms.
+# 40 s, gcc on linux64); the LQRs, since both gains end in Newton's steps to the Riccati solution (ns_numeric.c),
+# 6.3e-16 (cart), 6.4e-16 (crane), 1.5e-13 (pendubot; 4.0e-9 before), 2.3e-13 (acrobot), 5.5e-15 (TORA) and
+# 1.2e-14 (inertia wheel), the last three from HELD's starts.
 AGREEMENT = 1e-9
 STOP = 10.0  # [s]
 
@@ -52,10 +54,12 @@ def _outcome(system: Path, start: dict) -> tuple[orc.Result, float | None]:
         return err.result, err.time
 
 
-def _agree(design, kind: str, start: dict) -> float:
-    """Worst |native - pythonfmu| over the run, relative to each signal's peak; both fail at one step or neither."""
+def _agree(design, kind: str, start: dict, holds: bool = False) -> float:
+    """Worst |native - pythonfmu| over the run, relative to each signal's peak; both fail at one step or neither
+    (``holds``: neither)."""
     python, failed = _outcome(design.systems[kind], start)
     native, native_failed = _outcome(design.folder / "native" / design.systems[kind].name, start)
+    assert not holds or failed is None, f"the loop failed at t = {failed} s"
     if failed is not None:
         # A loop that diverges (the TORA's default SMC and LQR gains do, within 0.2 s) amplifies
         # any round-off exponentially: both must fail, the twin no later (it checks its domain at
@@ -106,6 +110,22 @@ def test_saturating_case_saturates(designs):
 @pytest.mark.parametrize("kind", ["nstsmc", "smc", "lqr"])
 def test_every_example_twin_follows_its_pythonfmu_fmu(designs, example, kind):
     assert _agree(designs[example], kind, {}) <= AGREEMENT
+
+
+# With their default gains the SMC and the LQR lose several plants from the files' initial states, and
+# both FMUs fail at one step (above): the pendubot's SMC, the acrobot's SMC and LQR (from 0.05 rad), the
+# inertia wheel's SMC; the TORA's and the inertia wheel's default LQRs are unstable sampled at 1 ms
+# (closed-loop poles to 3.3e4 rad/s on the wheel). Nearer the upright, or with a heavier input weight,
+# they hold the plant for the 10 s and the values are compared too. (The TORA's SMC fails from any start tried.)
+HELD = {"pendubot smc": {"plant.q10": 0.02}, "acrobot smc": {"plant.q10": 0.005}, "acrobot lqr": {"plant.q10": 0.005},
+        "inertia_wheel_pendulum smc": {"plant.theta0": 0.05}, "inertia_wheel_pendulum lqr": {"controller.r_tau": 1e3},
+        "tora lqr": {"controller.r_tau": 10.0}}
+
+
+@pytest.mark.parametrize("case", HELD)
+def test_the_twins_follow_their_pythonfmu_fmus_where_the_laws_hold(designs, case):
+    example, kind = case.split()
+    assert _agree(designs[example], kind, HELD[case], holds=True) <= AGREEMENT
 
 
 def _variables(fmu: Path):
@@ -453,7 +473,9 @@ def test_messages_print_floats_as_python_repr(tmp_path):
     assert printed == [repr(v) for v in values]
 
 
-GAIN_AGREEMENT = 1e-12  # of max |K|: each route's LQR gain vs the Riccati solution to 50 digits (measured <= 6.5e-14)
+# of max |K|: each route's LQR gain vs the Riccati solution to 50 digits; measured at most 7.1e-14 on the arms,
+# 6.8e-13 on the inertia wheel pendulum (its P's condition number 1.2e9), before: the C gain 3.3e-9 and 9.5e-7 off on the arms
+GAIN_AGREEMENT = 1e-11
 
 
 @pytest.fixture(scope="module")
@@ -486,6 +508,7 @@ def _riccati_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, start: 
     with mpmath.workdps(50):
         A, B, Q, p = mpmath.matrix(a.tolist()), mpmath.matrix(b.reshape(n, 1).tolist()), mpmath.diag(q.tolist()), \
             mpmath.matrix(start.tolist())
+        r = mpmath.mpf(float(r))
         for _ in range(8):  # quadratic from a start good to 1e-8: far past 50 digits
             k = (B.T * p) / r
             closed = A - B * k
