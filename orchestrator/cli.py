@@ -34,21 +34,21 @@ import functools
 import logging
 import math
 import os
-import signal
 import sys
-import threading
 import time
 import tomllib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib.metadata import version
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from fmus import build
 
 from .engine.result import Result, SimulationError
 from .engine.kernel import ENGINE_VARIABLE, ENGINES
+from .engine.layout import check_record
 from .engine.simulator import Simulator
+from .interrupts import Terminated, interruptible
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
 from .plan.metrics import tracking_metrics
@@ -81,7 +81,12 @@ def _parser() -> argparse.ArgumentParser:
     build_command.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     build_command.add_argument("--native", action="store_true",
                                help="also build the native twins (C FMUs) of the cart-pendulum's design and their "
-                                    "system files into fmus/dist/native/ (docs/fmu-hosts.md)")
+                                    "system files, FMI 2.0 into fmus/dist/native/, FMI 3.0 into "
+                                    "fmus/dist/fmi3/native/ (docs/fmu-hosts.md)")
+    build_command.add_argument("--fmi-version", choices=("2.0", "3.0"), metavar="VERSION",
+                               help="with --native: build the twins of this FMI version only, 2.0 or 3.0 (default: "
+                                    "both, as the pythonfmu FMUs)")
+    _platforms_option(build_command, "with --native: ")
     build_command.set_defaults(handler=_build)
 
     design = commands.add_parser("design", help="derive the paper's design for a plant description file (or a "
@@ -93,9 +98,10 @@ def _parser() -> argparse.ArgumentParser:
     design.add_argument("--quiet", action="store_true", help="no progress lines (each step and its time) on stderr")
     design.add_argument("--no-native", action="store_true",
                         help="skip the native twins (C FMUs in DIR/native/, docs/fmu-hosts.md)")
-    design.add_argument("--platforms", metavar="LIST", default="",
-                        help="cross-compile the native twins for these FMI 2 platforms too: all, or a list of "
-                             "linux64,win64,darwin64 (zig, the ziglang package)")
+    design.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0", metavar="VERSION",
+                        help="the native twins' FMI version, 2.0 or 3.0 (default 2.0); the pythonfmu FMUs of a "
+                             "design are FMI 2.0 (pythonfmu 0.7) either way")
+    _platforms_option(design, "")
     design.set_defaults(handler=_design)
 
     run = commands.add_parser("run", help="run a system once and print the final values")
@@ -150,6 +156,14 @@ def _sweep_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _platforms_option(parser: argparse.ArgumentParser, prefix: str) -> None:
+    parser.add_argument("--platforms", metavar="LIST", default="",
+                        help=f"{prefix}cross-compile the native twins for these platforms too (zig, the ziglang "
+                             f"package): all (FMI 3.0's include aarch64-darwin), or a list: FMI 2.0 "
+                             f"linux64,win64,darwin64; FMI 3.0 x86_64-linux,x86_64-windows,x86_64-darwin,"
+                             f"aarch64-darwin (the FMI 2.0 names stand for the x86_64 ones)")
+
+
 def _engine_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--engine", choices=ENGINES, metavar="LOOP",
                         help="the master loop: python, compiled (the C kernel), or auto (default: compiled where "
@@ -168,30 +182,35 @@ def _session_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
-    names = sorted({name for version in build.FMI_VERSIONS for name in build.available(fmi_version=version)})
+    names = sorted({name for fmi in build.FMI_VERSIONS for name in build.available(fmi_version=fmi)})
     for name in args.names:
         if name not in names:
             raise unknown_name("project FMU", name, names)
+    if not args.native and (args.fmi_version or args.platforms):
+        raise ConfigError("--fmi-version and --platforms choose the native twins: expected --native with them "
+                          "(the pythonfmu FMUs are built in both FMI versions, for this machine)")
+    versions = (args.fmi_version,) if args.fmi_version else ("2.0", "3.0")
+    platforms = {fmi: _platforms(args.platforms, fmi) for fmi in versions} if args.native else {}
     for path, why in build.update(args.names):
         print(f"built: {path} ({why})" if why else f"up to date: {path}")
     if args.native:
         from fmus import design as designer  # the designer (sympy) and the C back-end: for --native only
 
-        for path, why in designer.native_dist():
-            print(f"built: {path} ({why})" if why else f"up to date: {path}")
+        for fmi in versions:
+            for path, why in designer.native_dist(platforms=platforms[fmi], fmi_version=fmi):
+                print(f"built: {path} ({why})" if why else f"up to date: {path}")
     return 0
 
 
 def _design(args: argparse.Namespace) -> int:
     from fmus import design as designer  # the designer (sympy): loaded for this command only
-    from controllers.design.progress import Progress
 
-    platforms = _platforms(args.platforms)
+    platforms = _platforms(args.platforms, args.fmi_version)
     try:
         out = designer.default_folder(args.description) if args.out is None else args.out
         check_folder_target(out, "--out", "give --out DIR")  # before the derivation: a bad folder must not cost it
         made = designer.design(args.description, out, native=not args.no_native, platforms=platforms,
-                                 progress=Progress(enabled=not args.quiet))
+                               fmi_version=args.fmi_version, progress=designer.Progress(enabled=not args.quiet))
     except designer.DesignError as exc:  # a refused description: nothing was written
         raise ConfigError(str(exc)) from None
     except designer.NativeBuildError as exc:  # the pythonfmu FMUs are built; a C compiler failed or is missing
@@ -203,16 +222,18 @@ def _design(args: argparse.Namespace) -> int:
     return _check_design(made, designer.SETTLED_FOR)
 
 
-def _platforms(text: str) -> tuple[str, ...]:
-    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of FMI 2 platforms."""
-    known = ("linux64", "win64", "darwin64")
+def _platforms(text: str, fmi_version: str = "2.0") -> tuple[str, ...]:
+    """``--platforms``: "" (this machine's only), "all", or a comma-separated list of the version's platforms."""
+    from fmus.native.build import LAYOUTS, platform_name
+
+    known = tuple(LAYOUTS[fmi_version].platforms)
     if text.strip() == "all":
         return known
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     for name in names:
-        if name not in known:
-            raise unknown_name("platform", name, known)
-    return names
+        if platform_name(name, fmi_version) not in known:
+            raise unknown_name(f"FMI {fmi_version} platform", name, known)
+    return tuple(platform_name(name, fmi_version) for name in names)
 
 
 def _check_design(made, window: float) -> int:
@@ -279,8 +300,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
+    check_record(system, models := models_of(system), args.record)  # the system was checked on loading
     start = time.perf_counter()
-    with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
+    with Simulator(system, args.record, models=models) as simulator:
         try:
             result = simulator.run(overrides)
         except SimulationError as exc:
@@ -427,7 +449,7 @@ def _export_fmu(args: argparse.Namespace) -> int:
     _refuse_study_file(args.system)
     system = load_system(args.system)
     check_distinct([args.out], _inputs(args.system, system), "OUT.fmu")
-    print(export_fmu(system, args.out))
+    print(export_fmu(system, args.out, models=models_of(system)))  # checked on loading
     return 0
 
 
@@ -444,65 +466,6 @@ def _refuse_study_file(source: str) -> None:
         also = "" if "tune" in data else f", or export the sweep's runs with orchestrate export-ssp {source} OUT.ssp"
         raise ConfigError(f"{source} is a {'tune' if 'tune' in data else 'sweep'} file; export-fmu takes one system "
                           f"(a built-in name, a system file or an .ssp): give its system file{also}")
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt, so that every cleanup runs alike."""
-
-
-_RECEIVED: list[int] = []
-"""The interrupts the running command received: one that library code swallowed still ends it as interrupted."""
-_LOST: list[KeyboardInterrupt] = []
-"""An interrupt that landed in a finaliser (``__del__``), where Python prints it and goes on, until it is raised again."""
-_AGAIN = 0.05  # [s] after the finaliser, the lost interrupt is raised again (from SIGALRM) where the command runs
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    _RECEIVED.append(signum)
-    raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
-
-
-def _lost(unraisable: Any) -> None:
-    if isinstance(unraisable.exc_value, KeyboardInterrupt):
-        _LOST.append(unraisable.exc_value)
-        signal.setitimer(signal.ITIMER_REAL, _AGAIN)
-    else:
-        sys.__unraisablehook__(unraisable)
-
-
-def _raise_lost(signum: int, frame: object) -> None:
-    if _LOST:
-        raise _LOST.pop()
-
-
-@contextlib.contextmanager
-def _interruptible() -> Iterator[None]:
-    """Within: Ctrl-C raises KeyboardInterrupt and SIGTERM :class:`Terminated`, and no interrupt is lost: one that
-    landed in a finaliser is raised again, one that library code swallowed is raised when the command ends.
-
-    The main thread only (elsewhere signals cannot be set); an ignored SIGINT (a shell's background job) stays
-    ignored.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    watched = [signal.SIGTERM] + ([signal.SIGINT] if signal.getsignal(signal.SIGINT) is signal.default_int_handler
-                                  else [])
-    previous = {signum: signal.signal(signum, _interrupt) for signum in watched}
-    previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _raise_lost)
-    hook, sys.unraisablehook = sys.unraisablehook, _lost
-    _RECEIVED.clear()
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        sys.unraisablehook = hook
-        _LOST.clear()
-        received, _RECEIVED[:] = list(_RECEIVED), []
-    if received:  # the command ended although it was interrupted: what it did is done, but it was asked to stop
-        raise Terminated if signal.SIGTERM in received else KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -530,7 +493,7 @@ def _reported(handler: Callable[[argparse.Namespace], int]) -> Callable[[argpars
     @functools.wraps(handler)
     def run(args: argparse.Namespace) -> int:
         try:
-            with _interruptible():
+            with interruptible():
                 return handler(args)
         except KeyboardInterrupt as exc:
             terminated = isinstance(exc, Terminated)

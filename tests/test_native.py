@@ -170,7 +170,7 @@ def test_model_descriptions_match_the_pythonfmu_twins(designs):
         with zipfile.ZipFile(twin) as z:
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
             listed = [f.get("name") for f in root.find("CoSimulation/SourceFiles")]
-            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "ns_shaping.c"]
+            assert listed == ["model.c", "ns_core.c", "ns_numeric.c", "ns_shaping.c", "ns_state.c", "ns_fmi2.c"]
             assert all(f"sources/{name}" in z.namelist() for name in listed)
 
 
@@ -670,7 +670,8 @@ def test_a_hand_written_model_is_packed_as_the_twins_are(designs, tmp_path):
     twin = zipfile.ZipFile(designs["cart_pendulum"].native[0])
     gain, integrator = (build_model(PAIR / name, tmp_path) for name in ("NativeGain", "NativeIntegrator"))
     with zipfile.ZipFile(gain) as z:
-        for name in ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_fmi2.c", "fmi2Functions.h"):
+        for name in ("ns_runtime.h", "ns_core.c", "ns_numeric.c", "ns_shaping.c", "ns_state.c", "ns_fmi2.c",
+                     "fmi2Functions.h"):
             assert z.read(f"sources/{name}") == twin.read(f"sources/{name}"), name
     assert read_model_description(str(gain)).coSimulation.canGetAndSetFMUstate
     results = {}
