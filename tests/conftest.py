@@ -1,8 +1,6 @@
-"""Shared fixtures: the project FMUs, brought up to date once per session into fmus/dist; the designs
-of the shipped design examples, each made once per session."""
+"""Shared fixtures: the project FMUs, brought up to date once per session into fmus/dist."""
 
 import functools
-from pathlib import Path
 
 import pytest
 
@@ -60,25 +58,3 @@ def engine(request, monkeypatch):
         pytest.skip(kernel.describe("auto"))
     monkeypatch.setenv(kernel.ENGINE_VARIABLE, request.param)
     return request.param
-
-
-class _Designs(dict):
-    """Every shipped design example by name, designed with its native twins on first use (no check run)."""
-
-    def __init__(self, factory):
-        super().__init__()
-        self._factory = factory
-
-    def __missing__(self, example: str):
-        from fmus import design as designer
-
-        examples = Path(designer.__file__).resolve().parents[1] / "controllers" / "design" / "examples"
-        made = designer.design(examples / f"{example}.toml", self._factory.mktemp(example))
-        self[example] = made
-        return made
-
-
-@pytest.fixture(scope="session")
-def designs(tmp_path_factory):
-    """Example name -> its fmus.design.Design: the two-link arms cost minutes to design, so tests share them."""
-    return _Designs(tmp_path_factory)
