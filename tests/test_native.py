@@ -497,13 +497,14 @@ def _pe_exports(data: bytes) -> set[str]:
     return {entry.name for entry in dll.get_export().entries}
 
 
-def _macho_exports(data: bytes) -> set[str]:
-    """The names in an x86-64 dylib's export trie (LC_DYLD_INFO or LC_DYLD_EXPORTS_TRIE; lief), without the C underscore."""
+def _macho_exports(data: bytes, cpu: str = "X86_64") -> set[str]:
+    """The names in a dylib's export trie (LC_DYLD_INFO or LC_DYLD_EXPORTS_TRIE; lief), without the C underscore;
+    ``cpu``: lief's CPU_TYPE name (X86_64, ARM64)."""
     import lief
 
     dylib = lief.MachO.parse(list(data)).at(0)
     assert dylib.header.file_type == lief.MachO.Header.FILE_TYPE.DYLIB
-    assert dylib.header.cpu_type == lief.MachO.Header.CPU_TYPE.X86_64
+    assert dylib.header.cpu_type == getattr(lief.MachO.Header.CPU_TYPE, cpu)
     trie = dylib.dyld_info if dylib.has_dyld_info else dylib.dyld_exports_trie
     names = {export.symbol.name for export in trie.exports}
     return {name[1:] for name in names if name.startswith("_")}

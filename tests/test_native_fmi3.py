@@ -28,7 +28,8 @@ from fmus import build
 from fmus.native.build import LAYOUTS
 from orchestrator.cli import main
 
-from test_native import BAD, CART_CASES, STOP, _python_message, _tolerance  # noqa: E402  (one table of cases)
+from test_native import (BAD, CART_CASES, STOP, _elf_exports, _macho_exports, _pe_exports,  # noqa: E402  (one table
+                         _python_message, _tolerance)  # of cases, one reader of each binary format)
 
 FMI3_CASES = ("nstsmc, RBF on, force saturating at 20 N", "smc, x* sine", "lqr")
 """Of test_native's cart cases: the RBF estimator held at the limit, a shaped sine reference, the other two laws."""
@@ -308,20 +309,14 @@ def test_cross_compiled_fmi3_binaries_are_libraries_exporting_the_fmi3_functions
 
     made = designer.design(build.ROOT / "controllers" / "design" / "examples" / "cart_pendulum.toml",
                            tmp_path / "cart", fmi_version="3.0", platforms=tuple(LAYOUTS["3.0"].platforms))
-    for twin in made.native:
+    for twin in made.native:  # the export tables (test_native's readers: lief) hold the linux library's fmi3 functions
         with zipfile.ZipFile(twin) as z:
-            dll = z.read(f"binaries/x86_64-windows/{twin.stem}.dll")
-            dylibs = {cpu: z.read(f"binaries/{folder}/{twin.stem}.dylib")
-                      for cpu, folder in ((0x01000007, "x86_64-darwin"), (0x0100000C, "aarch64-darwin"))}
-        pe = int.from_bytes(dll[0x3C:0x40], "little")  # PE: "PE\0\0", x86-64, IMAGE_FILE_DLL
-        assert dll[:2] == b"MZ" and dll[pe:pe + 4] == b"PE\0\0"
-        assert int.from_bytes(dll[pe + 4:pe + 6], "little") == 0x8664
-        assert int.from_bytes(dll[pe + 22:pe + 24], "little") & 0x2000
-        for cpu, dylib in dylibs.items():  # Mach-O 64-bit dylib (MH_DYLIB = 6) of x86-64 and arm64
-            assert int.from_bytes(dylib[:4], "little") == 0xFEEDFACF
-            assert int.from_bytes(dylib[4:8], "little") == cpu
-            assert int.from_bytes(dylib[12:16], "little") == 6
-        for name in _EXPORTS:
-            assert name.encode() + b"\0" in dll, name
-            assert all(b"_" + name.encode() + b"\0" in dylib for dylib in dylibs.values()), name
+            linux = {n for n in _elf_exports(z.read(f"binaries/x86_64-linux/{twin.stem}.so")) if n.startswith("fmi3")}
+            dll = _pe_exports(z.read(f"binaries/x86_64-windows/{twin.stem}.dll"))
+            dylibs = {cpu: _macho_exports(z.read(f"binaries/{folder}/{twin.stem}.dylib"), cpu)
+                      for cpu, folder in (("X86_64", "x86_64-darwin"), ("ARM64", "aarch64-darwin"))}
+        assert set(_EXPORTS) <= linux
+        assert {n for n in dll if n.startswith("fmi3")} == linux, twin.name
+        for cpu, names in dylibs.items():
+            assert {n for n in names if n.startswith("fmi3")} == linux, (twin.name, cpu)
 
