@@ -2,7 +2,7 @@
 
 The in-process route (:mod:`fmus.inprocess`) runs the law's ``step`` and the plant's RK4 with
 the same sampled-data timing and no FMI at all, so the difference is what FMI costs. A
-third route splits it: the FMU classes of the FMU scripts (``fmus/<plant>/fmi2/``)
+third route splits it: the FMU classes (:func:`fmus.build.fmu_class`)
 instantiated as plain Python objects and driven with the calls the engine makes through FMI
 (set_real, do_step, get_real of every recorded Real output), without the FMI C layer (ctypes, pythonfmu's C++
 wrapper) and the engine. All routes must end in the same state (checked before timing).
@@ -12,27 +12,18 @@ wrapper) and the engine. All routes must end in the same state (checked before t
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Sequence
 
 import numpy as np
 
 from common import LOOPS, PURE, closed_loop, in_process, interleaved, options, print_table, ratio
-from fmus.build import script
+from fmus.build import fmu_class
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.model import System
 
 __all__ = ["AdapterLoop", "main"]
 
 _AGREE = 1e-9  # relative: the routes do the same arithmetic (tests: round-off only)
-
-
-def _fmu_class(name: str) -> type:
-    """The slave class of the project FMU ``name``, imported from its script."""
-    spec = importlib.util.spec_from_file_location(name, script(name))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return getattr(module, name)
 
 
 class AdapterLoop:
@@ -44,7 +35,7 @@ class AdapterLoop:
 
     def __init__(self, system: System) -> None:
         self.system = system
-        self._classes = {c.name: _fmu_class(c.fmu.stem) for c in system.components}
+        self._classes = {c.name: fmu_class(c.fmu.stem) for c in system.components}
 
     def run(self) -> dict[str, float]:
         """One run from the start values; return the final recorded Reals (``instance.variable``)."""

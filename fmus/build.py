@@ -1,10 +1,12 @@
-"""Build FMUs: ``fmus/<plant>/fmi2/<Name>.py`` (class ``<Name>``) -> ``fmus/dist/<Name>.fmu``.
+"""Build FMUs: a declaration ``<Name>`` in ``fmus/<plant>/declared.py`` -> ``fmus/dist/<Name>.fmu``.
 
-FMI 2.0 FMUs are built with pythonfmu from every plant's ``fmi2/`` folder; FMI 3.0 FMUs with
-pythonfmu3 from its ``fmi3/`` folder into ``fmus/dist/fmi3/`` (same names, same adapters, a
-different :class:`fmus.slave.Kit`). FMUs that belong to no plant (a sensor, say) have their
-scripts in ``fmus/sources/`` (3.0: ``fmus/sources3/``). The builder discovers them all; there
-is no registry, and two scripts of one name are an error. The model description is completed so
+Every project FMU is declared once, beside its plant (:class:`fmus.declared.FmuDeclaration`
+in ``fmus/<plant>/declared.py``; FMUs of no plant, a sensor say, in ``fmus/sources/declared.py``);
+its script is rendered from the one template ``fmus/templates/fmu.py`` (:mod:`fmus.builder.scripts`).
+FMI 2.0 FMUs are built with pythonfmu, FMI 3.0 ones, for the declarations that list 3.0, with
+pythonfmu3 into ``fmus/dist/fmi3/`` (same names, same adapters, a different
+:class:`fmus.slave.Kit`). The builder discovers them all; there is no other registry, and two
+declarations of one name are an error. The model description is completed so
 that ``fmpy validate`` reports nothing: UnitDefinitions for every unit used (units come from
 :class:`fmus.slave.Kit`), ModelStructure/InitialUnknowns (FMI 2.0); the DefaultExperiment is
 the slave class's ``default_experiment``. Project FMUs must give every variable a description
@@ -14,15 +16,15 @@ save and restore the whole instance).
 This module discovers, keys, locks and assembles; its parts, one job each, are in
 :mod:`fmus.builder`: the private names (:mod:`fmus.builder.private`), the model description and
 the zip (:mod:`fmus.builder.archive`), the changes to pythonfmu's binary
-(:mod:`fmus.builder.binary`).
+(:mod:`fmus.builder.binary`), the scripts (:mod:`fmus.builder.scripts`).
 
 Private code. pythonfmu's binary puts the FMU's ``resources/`` first on the host's sys.path and
 imports the module named in ``resources/slavemodule.txt``; Python keeps every module once per
 process. So each FMU carries its Python under names of its own (:func:`private_names`, both
 from the build key): the script as ``<Name>_<tag>`` and our packages ``controllers/``,
-``fmus/`` (without ``dist/``, the scripts and caches) and the pythonfmu (3.0: pythonfmu3)
+``fmus/`` (without ``dist/``, the template and caches) and the pythonfmu (3.0: pythonfmu3)
 package as ``_nstsmc_<tag>.controllers``, ``.fmus``, ``.pythonfmu``, every absolute import of
-them rewritten (:func:`private_imports`). What no FMU imports stays out: the FMU scripts, the
+them rewritten (:func:`private_imports`). What no FMU imports stays out: the scripts' template, the
 built FMUs, the plant designer (``controllers/design`` and ``fmus/design.py``, sympy) and the analysis code
 (``controllers/settling.py``: scipy, matplotlib; ``fmus/inprocess.py``: the in-process loop).
 The resources hold nothing else a host could import by name. Any number of FMUs, two builds of
@@ -72,6 +74,7 @@ import shutil
 import sys
 import zipfile
 from pathlib import Path
+from types import ModuleType
 from typing import Any, Iterator, NamedTuple, Sequence
 
 import pythonfmu
@@ -80,9 +83,10 @@ import pythonfmu3
 from fmus.builder import binary
 from fmus.builder.archive import archive, complete_model_description, generation_time
 from fmus.builder.private import PACKAGES, import_state_restored, private_imports, private_names, with_preamble
+from fmus.builder.scripts import Declaration, declarations, render
 
-__all__ = ["ROOT", "DIST", "FMI_VERSIONS", "KEY_SUFFIX", "available", "script", "dist", "build", "build_all",
-           "build_script", "ensure_built", "update", "replace_text", "temporary_folder", "private_names",
+__all__ = ["ROOT", "DIST", "FMI_VERSIONS", "KEY_SUFFIX", "available", "declaration", "script", "fmu_class", "dist",
+           "build", "build_all", "build_script", "ensure_built", "update", "replace_text", "temporary_folder", "private_names",
            "private_imports", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,21 +106,20 @@ class _Flavour(NamedTuple):
     """How one FMI version is built."""
 
     package: Any  # pythonfmu or pythonfmu3
-    scripts: str  # folder of each plant's folder fmus/<plant>/ with the scripts
-    sources: str  # folder of fmus/ with the scripts of FMUs that belong to no plant
+    scripts: str  # the folder of a design's FMU scripts (fmus/designed/<plant>/fmi2/), which does not travel
     dist: str  # folder of fmus/dist/ with the FMUs ("" for dist itself)
     linux_binaries: str  # folder of binaries/ with the Linux library
     state_option: str  # the CoSimulation attribute that declares get/set FMU state
 
 
 _FLAVOURS = {
-    "2.0": _Flavour(pythonfmu, "fmi2", "sources", "", "linux64", "canGetAndSetFMUstate"),
-    "3.0": _Flavour(pythonfmu3, "fmi3", "sources3", "fmi3", "x86_64-linux", "canGetAndSetFMUState"),
+    "2.0": _Flavour(pythonfmu, "fmi2", "", "linux64", "canGetAndSetFMUstate"),
+    "3.0": _Flavour(pythonfmu3, "fmi3", "fmi3", "x86_64-linux", "canGetAndSetFMUState"),
 }
-# What of ours does not travel. Folders: the built FMUs, the FMU scripts (each FMU carries its
-# own as its module), the plant designer (sympy). Files: the analysis code, which needs scipy,
+# What of ours does not travel. Folders: the built FMUs, the scripts' template (each FMU carries
+# its own script as its module), the plant designer (sympy). Files: the analysis code, which needs scipy,
 # matplotlib or the whole loop, and the designer's FMU half (sympy), which no FMU imports.
-_LEFT_OUT_OF_FMUS = frozenset({"fmus/dist", *(f"fmus/{f.sources}" for f in _FLAVOURS.values()), "controllers/design",
+_LEFT_OUT_OF_FMUS = frozenset({"fmus/dist", "controllers/design",
                                "controllers/settling.py", "fmus/inprocess.py", "fmus/design.py", "fmus/templates",
                                "fmus/native"})  # the native twins' C back-end (sympy, C sources)
 _SCRIPT_FOLDERS = frozenset(f.scripts for f in _FLAVOURS.values())
@@ -131,32 +134,12 @@ def _flavour(fmi_version: str) -> _Flavour:
 
 def _travels(rel: str) -> bool:
     """Whether the file or folder ``rel`` (relative to the root, ``/``-separated) travels inside FMUs."""
-    parts = rel.split("/")
-    # fmus/<plant>/fmi2, fmus/<plant>/fmi3: a plant's FMU scripts.
-    script_folder = len(parts) == 3 and parts[0] == "fmus" and parts[2] in _SCRIPT_FOLDERS
-    return rel not in _LEFT_OUT_OF_FMUS and not script_folder and "__pycache__" not in parts
+    return rel not in _LEFT_OUT_OF_FMUS and "__pycache__" not in rel.split("/")
 
 
-def _scripts(root: Path, fmi_version: str) -> dict[str, Path]:
-    """Name -> script of every project FMU of ``fmi_version``, in name order.
-
-    The scripts are ``fmus/<plant>/fmi2/<Name>.py`` (3.0: ``fmi3``), and, for FMUs that belong
-    to no plant, ``fmus/sources/<Name>.py`` (3.0: ``sources3``); files starting with ``_`` are not FMUs.
-
-    Raises:
-        ValueError: two scripts of one name.
-    """
-    flavour = _flavour(fmi_version)
-    top = root / "fmus"
-    found: dict[str, Path] = {}
-    for path in [*top.glob(f"{flavour.sources}/*.py"), *top.glob(f"*/{flavour.scripts}/*.py")]:
-        if path.name.startswith("_") or path.parent.parent == top / "dist":
-            continue
-        if path.stem in found:
-            raise ValueError(f"FMU {path.stem} (FMI {fmi_version}): expected one script, received "
-                             f"{found[path.stem].relative_to(root)} and {path.relative_to(root)}; rename one")
-        found[path.stem] = path
-    return dict(sorted(found.items()))
+def _declarations(root: Path, fmi_version: str) -> dict[str, Declaration]:
+    _flavour(fmi_version)
+    return declarations(root, fmi_version)
 
 
 def dist(root: Path = ROOT, fmi_version: str = "2.0") -> Path:
@@ -165,18 +148,16 @@ def dist(root: Path = ROOT, fmi_version: str = "2.0") -> Path:
 
 
 def available(root: Path = ROOT, fmi_version: str = "2.0") -> list[str]:
-    """Names of the project FMUs: the stem of every script :mod:`fmus.build` discovers, sorted.
-
-    The scripts are ``fmus/<plant>/fmi2/*.py`` and ``fmus/sources/*.py`` (3.0: ``fmi3``, ``sources3``).
+    """Names of the project FMUs of ``fmi_version``: every ``fmus/*/declared.py``'s that lists it, sorted.
 
     Args:
         root: project root.
         fmi_version: ``"2.0"`` or ``"3.0"``.
 
     Raises:
-        ValueError: two scripts of one name.
+        ValueError: two declarations of one name.
     """
-    return list(_scripts(root, fmi_version))
+    return list(_declarations(root, fmi_version))
 
 
 def _overlay_files(overlay: Path, project: set[str]) -> list[tuple[str, Path]]:
@@ -240,8 +221,8 @@ class _Inputs(NamedTuple):
         return f"{shown} changed since its last build"
 
 
-def _inputs(script: Path, root: Path, flavour: _Flavour, options: str, overlay: Path | None = None) -> _Inputs:
-    """Read what goes into the FMU of ``script``: our packages (and an overlay's), the pythonfmu package, the options."""
+def _inputs(stem: str, data: bytes, root: Path, flavour: _Flavour, options: str, overlay: Path | None = None) -> _Inputs:
+    """Read what goes into the FMU of the script ``stem`` (``data``): our packages (and an overlay's), pythonfmu, the options."""
     package = flavour.package
     # pythonfmu's Python files travel too (its builder copies the same ones), privately.
     own = sorted(Path(package.__file__).parent.glob("*.py"))
@@ -250,12 +231,11 @@ def _inputs(script: Path, root: Path, flavour: _Flavour, options: str, overlay: 
         ours += _overlay_files(overlay, {rel for rel, _ in ours})
     files = [(rel, path.read_bytes()) for rel, path in ours]
     files += [(f"{package.__name__}/{path.name}", path.read_bytes()) for path in own]
-    data = script.read_bytes()
     # fmus/build.py and fmus/builder/ travel too: a change to the build itself changes the key.
     header = f"{package.__name__} {package.__version__} {options}"
     digest = hashlib.sha256(f"{header}\n".encode())
     record: dict[str, Any] = {"header": header, "files": {}}
-    for rel, content in [(f"script/{script.name}", data), *files]:
+    for rel, content in [(f"script/{stem}.py", data), *files]:
         digest.update(f"{rel}\0{len(content)}\0".encode())
         digest.update(content)
         record["files"][rel] = hashlib.sha256(content).hexdigest()
@@ -362,17 +342,18 @@ def build_script(script_path: str | Path, dest: str | Path, *, root: Path = ROOT
             ``fmi_version``; a malformed ``SOURCE_DATE_EPOCH``; an overlay file the project has too.
         RuntimeError: ``link_python`` without patchelf or without a shared libpython.
     """
-    return _build(Path(script_path).resolve(), Path(dest), root, strict, fmi_version, link_python, handles_state,
+    path = Path(script_path).resolve()
+    return _build(path.stem, path.read_bytes(), Path(dest), root, strict, fmi_version, link_python, handles_state,
                   None if overlay is None else Path(overlay).resolve())[0]
 
 
-def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str, link_python: bool,
+def _build(stem: str, data: bytes, dest: Path, root: Path, strict: bool, fmi_version: str, link_python: bool,
            handles_state: bool, overlay: Path | None = None) -> tuple[Path, _Inputs]:
-    """Build as :func:`build_script` does; return the FMU's path and what it was built from."""
+    """Build as :func:`build_script` does the script ``stem`` (``data``); return the FMU's path and what it was built from."""
     flavour = _flavour(fmi_version)
     link = link_python and sys.platform.startswith("linux")
-    inputs = _inputs(script, root, flavour, _options(link_python, strict, handles_state), overlay)
-    module, namespace = private_names(script.stem, inputs.key)
+    inputs = _inputs(stem, data, root, flavour, _options(link_python, strict, handles_state), overlay)
+    module, namespace = private_names(stem, inputs.key)
     when = generation_time()
     dest.mkdir(parents=True, exist_ok=True)
     _sweep_orphans(dest)
@@ -385,12 +366,12 @@ def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str,
             target.write_bytes(private_imports(data.decode("utf-8"), namespace, rel).encode("utf-8")
                               if rel.endswith(".py") else data)
         (private / "__init__.py").write_text(
-            f'"""Private copy of the packages of the FMU {script.stem}, made by fmus.build."""\n'
+            f'"""Private copy of the packages of the FMU {stem}, made by fmus.build."""\n'
             f"BUILD_KEY = {inputs.key!r}\n",
             encoding="utf-8")
         staged = staging / f"{module}.py"
         source = with_preamble(inputs.script.decode("utf-8"))
-        staged.write_text(private_imports(source, namespace, script.name), encoding="utf-8")
+        staged.write_text(private_imports(source, namespace, f"{stem}.py"), encoding="utf-8")
         options = {flavour.state_option: True} if handles_state else {}
         with import_state_restored(module, namespace, flavour.package):
             raw = flavour.package.FmuBuilder.build_FMU(staged, dest=work / "raw", project_files=[private], **options)
@@ -413,8 +394,8 @@ def _build(script: Path, dest: Path, root: Path, strict: bool, fmi_version: str,
     return final, inputs
 
 
-def script(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> Path:
-    """The script of the project FMU ``name``, e.g. ``fmus/cart_pendulum/fmi2/CartPendulum.py``.
+def declaration(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> Declaration:
+    """The declaration of the project FMU ``name``: its file (``fmus/cart_pendulum/declared.py``), module and data.
 
     Args:
         name: one of :func:`available`.
@@ -424,11 +405,33 @@ def script(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> Path:
     Raises:
         ValueError: an unknown name, with the names there are.
     """
-    scripts = _scripts(root, fmi_version)
-    if name not in scripts:
+    found = _declarations(root, fmi_version)
+    if name not in found:
         of = "" if fmi_version == "2.0" else f" (FMI {fmi_version})"
-        raise ValueError(f"FMU name{of}: expected one of {list(scripts)}, received {name!r}")
-    return scripts[name]
+        raise ValueError(f"FMU name{of}: expected one of {list(found)}, received {name!r}")
+    return found[name]
+
+
+def script(name: str, *, root: Path = ROOT, fmi_version: str = "2.0") -> str:
+    """The script of the project FMU ``name``, as it travels inside the FMU (before its private imports).
+
+    Rendered from its :func:`declaration` and the template (:func:`fmus.builder.scripts.render`).
+
+    Raises:
+        ValueError: an unknown name, with the names there are.
+    """
+    return render(declaration(name, root=root, fmi_version=fmi_version), fmi_version, root)
+
+
+def fmu_class(name: str, *, fmi_version: str = "2.0") -> type:
+    """The FMU class of the project FMU ``name``, from its :func:`script` run here (a module of its own).
+
+    For Python that drives the class as a plain object (tests, benchmarks): the methods the
+    FMU's C layer calls are the same.
+    """
+    module = ModuleType(name)
+    exec(compile(script(name, fmi_version=fmi_version), f"<script of {name}>", "exec"), module.__dict__)  # noqa: S102
+    return getattr(module, name)
 
 
 @contextlib.contextmanager
@@ -440,10 +443,10 @@ def _locked(dest: Path, name: str) -> Iterator[None]:
         yield
 
 
-def _build_and_record(name: str, script: Path, dest: Path, root: Path, fmi_version: str, link_python: bool) -> Path:
-    path, inputs = _build(script, dest, root, True, fmi_version, link_python, True)
+def _build_and_record(name: str, source: str, dest: Path, root: Path, fmi_version: str, link_python: bool) -> Path:
+    path, inputs = _build(name, source.encode("utf-8"), dest, root, True, fmi_version, link_python, True)
     if path.name != f"{name}.fmu":
-        raise ValueError(f"{script}: expected the class {name}, found the model {path.stem}")
+        raise ValueError(f"FMU {name}: expected the class {name}, found the model {path.stem}")
     # The key of the files as built: a source edited meanwhile forces a rebuild later. The
     # record beside it says which files a later rebuild is for.
     replace_text(dest / f"{name}.fmu.inputs.json", json.dumps(inputs.record, indent=1, sort_keys=True))
@@ -498,7 +501,7 @@ def _ensure(name: str, root: Path, fmi_version: str) -> tuple[Path, str | None]:
     source = script(name, root=root, fmi_version=fmi_version)
     dest = dist(root, fmi_version)
     fmu = dest / f"{name}.fmu"
-    inputs = _inputs(source, root, _flavour(fmi_version), _options(True, True, True))
+    inputs = _inputs(name, source.encode("utf-8"), root, _flavour(fmi_version), _options(True, True, True))
     if _out_of_date(fmu, inputs) is None:
         return fmu, None
     with _locked(dest, name):

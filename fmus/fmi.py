@@ -48,13 +48,14 @@ import ctypes
 import sys
 from typing import Any, Mapping
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 
+from fmus import declared
 from fmus.pythonfmu_layout import LOGGER_LAYOUT
 from fmus.slave import HOST_CHANNEL, Kit, PlantAdapter, Status, Var, check_finite, guard, ranged
 
 __all__ = ["FMI2", "LOGGER_LAYOUT", "Var", "real", "integer", "boolean", "guard", "check_finite", "PlantAdapter",
-           "errors_reach_host"]
+           "errors_reach_host", "Declared"]
 
 _STRING_SIZE = 32  # sizeof(std::string), libstdc++ on 64 bits
 _ERROR_CATEGORY = b"logStatusError"  # pythonfmu's category for error messages
@@ -127,3 +128,13 @@ FMI2 = Kit(ranged(_UnitReal, "Real"), ranged(Integer, "Integer"), Boolean, Fmi2C
 real = FMI2.real
 integer = FMI2.integer
 boolean = FMI2.boolean
+
+
+class Declared(declared.Declared):
+    """The FMI 2.0 behaviour of a project FMU class (:class:`fmus.declared.Declared`): ``class X(Declared, Fmi2Slave)``."""
+
+    kit = FMI2
+    experiment = DefaultExperiment
+
+    def _before_adapter(self, options: Mapping[str, Any]) -> None:
+        errors_reach_host(self, options)

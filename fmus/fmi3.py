@@ -13,13 +13,14 @@ UnitDefinitions. FMI 3.0 also requires one independent variable: :func:`independ
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
-from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Initial, Fmi3Variability, Float64, Int32
+from pythonfmu3 import Boolean, DefaultExperiment, Fmi3Causality, Fmi3Initial, Fmi3Variability, Float64, Int32
 
+from fmus import declared
 from fmus.slave import Kit, ranged
 
-__all__ = ["FMI3", "independent_time"]
+__all__ = ["FMI3", "independent_time", "Declared"]
 
 FMI3 = Kit(ranged(Float64), ranged(Int32), Boolean, Fmi3Causality, Fmi3Variability, Fmi3Initial, ("get_float64", "set_float64"))
 """The FMI 3.0 variable registration (pythonfmu3)."""
@@ -35,3 +36,25 @@ def independent_time(slave: Any) -> None:
     slave.register_variable(Float64("time", unit="s", causality=Fmi3Causality.independent,
                                     variability=Fmi3Variability.continuous,
                                     description="independent variable: time of the last communication point"))
+
+
+class Declared(declared.Declared):
+    """The FMI 3.0 behaviour of a project FMU class (:class:`fmus.declared.Declared`): ``class X(Declared, Fmi3Slave)``.
+
+    The independent variable ``time`` comes first (:func:`independent_time`), as FMI 3.0 wants it.
+    """
+
+    kit = FMI3
+    experiment = DefaultExperiment
+
+    def _before_adapter(self, options: Mapping[str, Any]) -> None:
+        independent_time(self)
+
+    def setup_experiment(self, start_time: float) -> None:
+        self.time = start_time
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        done = super().do_step(current_time, step_size)
+        if done:
+            self.time = current_time + step_size
+        return done

@@ -2,8 +2,8 @@
 tests/test_plant_layout.py).
 
 Every import counts: at the top of a module, inside functions (the late imports) and under
-``if TYPE_CHECKING:``. FMU scripts (``fmus/*/fmi2``, ``fmi3``, ``fmus/sources*``) are not modules
-anyone imports by name, and ``fmus/dist`` holds build output: both are left out.
+``if TYPE_CHECKING:``. FMU scripts (the template ``fmus/templates/``, a design's ``fmi2/``) are
+not modules anyone imports by name, and ``fmus/dist`` holds build output: both are left out.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SCRIPT_FOLDERS = ("fmi2", "fmi3", "sources", "sources3")
+SCRIPT_FOLDERS = ("fmi2", "fmi3", "templates")
 
 __all__ = ["ROOT", "import_graph", "find_cycle"]
 

@@ -110,11 +110,11 @@ def test_our_packages_travel_inside_privately_without_build_products(built):
     # Nothing the host could import by a public name: only the script module and the namespace.
     assert {n.split("/")[1] for n in names if n.startswith("resources/")} == {f"{module}.py", ns, "slavemodule.txt"}
     assert not [n for n in names if "__pycache__" in n or n.startswith((f"resources/{ns}/fmus/dist",
-                                                                          f"resources/{ns}/fmus/cart_pendulum/fmi2",
+                                                                          f"resources/{ns}/fmus/templates",
                                                                           f"resources/{ns}/controllers/design"))]
     assert not [n for n in names if n.endswith(".py")
                 and re.search(rb"^\s*(import|from) sympy\b", archive_bytes(built("CartPendulum"), n), re.M)]
-    assert f"from {ns}.pythonfmu import DefaultExperiment, Fmi2Slave" in script
+    assert f"from {ns}.pythonfmu import Fmi2Slave" in script and f"from {ns}.fmus.fmi import Declared" in script
     assert f"from {ns}.fmus import embedding" in script
 
 
@@ -139,7 +139,7 @@ def test_ensure_built_rebuilds_only_when_a_travelling_file_changes(tmp_path):
     fmu = build.ensure_built("CartPendulum", root=root)
     first = identity(fmu)
     assert identity(build.ensure_built("CartPendulum", root=root)) == first  # nothing changed: same file
-    (root / "fmus" / "quadcopter" / "fmi2" / "Quadcopter.py").write_text("# another FMU's source\n", encoding="utf-8")
+    (root / "fmus" / "templates" / "notes.txt").write_text("beside the template: does not travel\n")
     (root / "fmus" / "dist" / "notes.txt").write_text("build products do not count\n")
     (root / "controllers" / "design" / "__init__.py").write_text("# the designer does not travel\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) == first
@@ -152,8 +152,8 @@ def test_ensure_built_rebuilds_only_when_a_travelling_file_changes(tmp_path):
     (root / "controllers" / "__init__.py").write_text("# edited controllers\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) != second
     third = identity(fmu)
-    source = root / "fmus" / "cart_pendulum" / "fmi2" / "CartPendulum.py"
-    source.write_text(source.read_text() + "\n# edited source\n")
+    source = root / "fmus" / "templates" / "fmu.py"  # the script rendered from it changes
+    source.write_text(source.read_text() + "\n# edited template\n")
     assert identity(build.ensure_built("CartPendulum", root=root)) != third
 
 

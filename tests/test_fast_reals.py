@@ -1,24 +1,19 @@
 """The fast Real get/set of the project FMUs (fmus.slave.Kit.fast_reals) agree with pythonfmu's own.
 
-The slaves are the FMU classes of the FMU scripts (fmus/<plant>/fmi2/) as plain Python objects:
-the methods the FMU's C layer calls are the same.
+The slaves are the FMU classes of the FMU scripts (rendered from their declarations,
+fmus/<plant>/declared.py) as plain Python objects: the methods the FMU's C layer calls are the same.
 """
 
 from __future__ import annotations
 
-import importlib.util
-
 import pytest
 from pythonfmu import Integer
 
-from fmus.build import available, script
+from fmus.build import available, fmu_class
 
 
 def slave_of(name: str):
-    spec = importlib.util.spec_from_file_location(name, script(name))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return getattr(module, name)(instance_name=name)
+    return fmu_class(name)(instance_name=name)
 
 
 def reals(slave, *causalities: str) -> list[int]:

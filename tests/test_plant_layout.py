@@ -1,8 +1,8 @@
 """The shape of fmus/ and controllers/: one folder per plant, arrows that point one way, lean FMUs.
 
 - ``controllers`` never imports ``fmus`` (import circles: tests/test_layers.py).
-- Every project FMU's script sits in a plant's ``fmi2/`` or ``fmi3/`` folder next to that
-  plant's physics and adapters, or in ``fmus/sources*/`` (FMUs of no plant).
+- Every project FMU is declared in a plant's ``declared.py`` next to that plant's physics and
+  adapters, or in ``fmus/sources/declared.py`` (FMUs of no plant).
 - What FMUs do not need stays out of them (fmus/build.py): the analysis modules
   ``controllers/settling.py`` (scipy, matplotlib) and ``fmus/inprocess.py``, and nothing carried
   imports scipy or matplotlib; the FMU still runs without them.
@@ -38,14 +38,13 @@ def test_controllers_never_import_fmus():
 
 
 @pytest.mark.parametrize("version", build.FMI_VERSIONS)
-def test_every_fmu_script_lives_in_a_plant_folder_or_the_shared_sources(version):
+def test_every_fmu_is_declared_in_a_plant_folder_or_the_shared_sources(version):
     for name in build.available(fmi_version=version):
-        script = build.script(name, fmi_version=version).relative_to(build.ROOT)
-        folder = script.parent
-        if folder.name.startswith("sources"):
+        declared = build.declaration(name, fmi_version=version).path.relative_to(build.ROOT)
+        assert declared.name == "declared.py" and declared.parent.parent == Path("fmus")
+        if declared.parent.name == "sources":
             continue
-        assert folder.name == {"2.0": "fmi2", "3.0": "fmi3"}[version]
-        plant = build.ROOT / folder.parent
+        plant = build.ROOT / declared.parent
         assert {"physics.py", "plant.py", "controller.py", "__init__.py"} <= {p.name for p in plant.glob("*.py")}
 
 
@@ -54,13 +53,19 @@ def test_an_unknown_fmu_name_lists_the_known_ones():
         build.script("Cart")
 
 
-def test_two_scripts_of_one_name_are_refused(tmp_path):
-    for folder in ("fmus/sources", "fmus/cart_pendulum/fmi2"):
-        (tmp_path / folder).mkdir(parents=True)
-        (tmp_path / folder / "Twin.py").write_text("# a script\n")
-    with pytest.raises(ValueError, match=r"FMU Twin \(FMI 2.0\): expected one script, received .*Twin.py and "
-                                         r".*Twin.py; rename one"):
+def test_two_declarations_of_one_name_are_refused(tmp_path):
+    for folder in ("sources", "cart_pendulum"):
+        (tmp_path / "fmus" / folder).mkdir(parents=True)
+        (tmp_path / "fmus" / folder / "declared.py").write_text(TWIN)
+    with pytest.raises(ValueError, match=r"FMU Twin \(FMI 2.0\): expected one declaration, received "
+                                         r"fmus/cart_pendulum/declared.py and fmus/sources/declared.py; rename one"):
         build.available(tmp_path)
+
+
+TWIN = '''from fmus.declared import FmuDeclaration, catalogue
+from fmus.sensor_adapter import SensorAdapter
+FMUS = catalogue(FmuDeclaration("Twin", "a twin", "A twin.", SensorAdapter))
+'''
 
 
 @pytest.mark.parametrize("version", build.FMI_VERSIONS)
@@ -81,7 +86,7 @@ def test_fmus_carry_no_analysis_code_and_still_run(version):
 
 
 def test_every_built_in_system_ships_with_the_plant_whose_fmus_it_connects():
-    scripts = {name: build.script(name).relative_to(build.ROOT).parts[1] for name in build.available()}
+    scripts = {name: build.declaration(name).path.relative_to(build.ROOT).parts[1] for name in build.available()}
     files = builtin_files()
     assert {"cart_pendulum_nstsmc", "quadcopter_fosmc"} <= set(files)
     for name, file in files.items():

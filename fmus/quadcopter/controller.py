@@ -15,17 +15,15 @@ the last sample, held.
 from __future__ import annotations
 
 from functools import partial
-from typing import Sequence
-
-from pythonfmu import Fmi2Slave
+from typing import Any, Sequence
 
 from controllers.quadcopter import FlightLaw, FlightOutput
 from controllers.quadcopter.params import domain, parameters, quadcopter_law
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.quadcopter.plant import STATES
-from fmus.fmi import FMI2, Var, integer
+from fmus.slave import Kit, Var
 
-__all__ = ["COMMON_OUTPUTS", "QuadcopterAdapter"]
+__all__ = ["COMMON_OUTPUTS", "NSTSMC_OUTPUTS", "FOSMC_OUTPUTS", "QuadcopterAdapter"]
 
 
 COMMON_OUTPUTS: tuple[Output, ...] = (
@@ -40,6 +38,43 @@ COMMON_OUTPUTS: tuple[Output, ...] = (
 )
 
 
+_CHANNELS = (("z", "m/s2"), ("phi", "rad/s2"), ("theta", "rad/s2"), ("psi", "rad/s2"))
+
+
+def _axis(a: str, i: int) -> list[Output]:
+    """Diagnostics of the x (i = 0) or y (i = 1) chain of the NSTSMC."""
+    return [
+        (Var(f"varpi_{a}", "m/s", f"{a} manifold varpi (62)"), lambda o: o.horizontal[i].varpi),
+        (Var(f"ups1_{a}", "m/s2", f"{a} attractor Upsilon_1 (64)"), lambda o: o.horizontal[i].ups1),
+        (Var(f"ups2_{a}", "m/s3", f"{a} attractor Upsilon_2 (65), driven by (66)"), lambda o: o.horizontal[i].ups2),
+    ]
+
+
+NSTSMC_OUTPUTS: tuple[Output, ...] = (
+    (Var("s_z", "m/s", "z sliding variable Upsilon_z (58)"), lambda o: o.s_z),
+    (Var("s_psi", "rad/s", "psi sliding variable Upsilon_psi (58)"), lambda o: o.s_psi),
+    *_axis("x", 0),
+    *_axis("y", 1),
+    *((Var(f"f_hat_{c}", unit, f"estimate of the drift of {c}'' (RBF-corrected, or nominal) (29)"),
+       lambda o, i=i: o.f_hat[i]) for i, (c, unit) in enumerate(_CHANNELS)),
+    *((Var(f"g_hat_{c}", "1", f"estimate of the input gain of {c}'' over its nominal value (29)"),
+       lambda o, i=i: o.g_hat[i]) for i, (c, _) in enumerate(_CHANNELS)),
+)
+"""The NSTSMC's own diagnostics (:mod:`controllers.quadcopter.nstsmc`)."""
+
+FOSMC_OUTPUTS: tuple[Output, ...] = (
+    (Var("s_z", "m/s", "z surface s = e' + lambda D^(alpha-1) e"), lambda o: o.s_z),
+    (Var("s_psi", "rad/s", "psi surface"), lambda o: o.s_psi),
+    (Var("s_x", "m/s", "x surface (outer loop)"), lambda o: o.horizontal.s_x),
+    (Var("s_y", "m/s", "y surface (outer loop)"), lambda o: o.horizontal.s_y),
+    (Var("s_phi", "rad/s", "roll surface (inner loop)"), lambda o: o.horizontal.s_phi),
+    (Var("s_theta", "rad/s", "pitch surface (inner loop)"), lambda o: o.horizontal.s_theta),
+    (Var("phi_cmd", "rad", "roll command of the outer y loop"), lambda o: o.horizontal.phi_cmd),
+    (Var("theta_cmd", "rad", "pitch command of the outer x loop"), lambda o: o.horizontal.theta_cmd),
+)
+"""The fractional-order SMC's own diagnostics (:mod:`controllers.quadcopter.fosmc`)."""
+
+
 def _hold(law: FlightLaw, out: FlightOutput, t: float) -> FlightOutput:
     """Between samples the speeds are held, the reference outputs follow the reference to t."""
     return out._replace(ref_next=law.reference.sample(t))
@@ -50,16 +85,18 @@ class QuadcopterAdapter:
 
     Args:
         slave: the FMU object, in its ``__init__``.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``).
         kind: ``"nstsmc"`` or ``"fosmc"``.
-        outputs: the law's own diagnostics, registered after :data:`COMMON_OUTPUTS`.
+        outputs: the law's own diagnostics, registered after :data:`COMMON_OUTPUTS`
+            (:data:`NSTSMC_OUTPUTS`, :data:`FOSMC_OUTPUTS`).
     """
 
-    def __init__(self, slave: Fmi2Slave, kind: str, outputs: Sequence[Output]) -> None:
+    def __init__(self, slave: Any, kit: Kit, kind: str, outputs: Sequence[Output]) -> None:
         self._slave = slave
         self._adapter = ControllerAdapter(slave, partial(quadcopter_law, kind), parameters(kind), STATES,
-                                          (*COMMON_OUTPUTS, *outputs), FMI2, hold=_hold, domain=domain(kind))
-        integer(slave, "n_limited", "output", 0, "rotors held at w_min or w_max in the last step (0: no limit active)")
-        integer(slave, "limit_steps", "output", 0, "steps so far in which a rotor limit was active")
+                                          (*COMMON_OUTPUTS, *outputs), kit, hold=_hold, domain=domain(kind))
+        kit.integer(slave, "n_limited", "output", 0, "rotors held at w_min or w_max in the last step (0: no limit active)")
+        kit.integer(slave, "limit_steps", "output", 0, "steps so far in which a rotor limit was active")
 
     def initialize(self) -> None:
         """Build the law from the parameters (``exit_initialization_mode``)."""

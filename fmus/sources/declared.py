@@ -1,0 +1,19 @@
+"""The FMUs of no plant, declared once: :mod:`fmus.build` renders each one's script from them.
+
+The Sensor: four channels u_i in, their measurements y_i out; the chain: :mod:`fmus.sensor`.
+"""
+
+from __future__ import annotations
+
+from fmus.declared import FmuDeclaration, catalogue
+from fmus.sensor_adapter import SensorAdapter
+
+__all__ = ["FMUS"]
+
+FMUS = catalogue(
+    FmuDeclaration("Sensor",
+                   "Measurement chain per channel: seeded Gaussian noise, quantiser, first-order low-pass, delay",
+                   "Per-channel Gaussian noise (seeded), quantisation, a first-order low-pass, a delay of whole steps.",
+                   SensorAdapter),
+)
+"""Name -> declaration of every FMU of no plant."""
