@@ -10,10 +10,8 @@ controller sample only every T_s, a whole number of communication steps, and hol
 in between, so a sampling-time study needs no change of the host's step; the law is then
 stepped with dt = T_s.
 
-Each FMU script declares ``class Name(Fmi2Slave):`` (FMI 3.0: ``Fmi3Slave``) itself and
-delegates to an adapter: pythonfmu 0.7 locates the FMU class by that line, and a subclass of a
-shared Fmi2Slave base fails on its second instantiation in a process
-(tests/test_fmu_lifecycle.py). The adapter works on either FMI version (:class:`fmus.slave.Kit`)
+Each FMU class (:class:`fmus.declared.Declared`, rendered from its declaration) delegates to
+an adapter built as ``adapter(slave, kit, *arguments)``. The adapter works on either FMI version (:class:`fmus.slave.Kit`)
 and keeps the FMU state whole, the law's memories included (:func:`fmus.slave.keep_state`).
 """
 

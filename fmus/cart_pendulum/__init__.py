@@ -3,10 +3,11 @@
 - :mod:`.physics`: the pure dynamics ``f(t, x, u, params)`` and its frozen parameters;
 - :mod:`.plant`: the plant FMU's interface; :mod:`.controller`: what its controller FMUs share
   (the laws themselves are in :mod:`controllers.cart_pendulum`);
-- ``fmi2/<Name>.py``, ``fmi3/<Name>.py``: one thin pythonfmu (pythonfmu3) class per FMU,
-  found by :mod:`fmus.build`; they are FMU scripts, not modules of this package.
+- :mod:`.declared`: its FMUs, declared once; :mod:`fmus.build` renders each one's script
+  from them (``fmus/templates/fmu.py``).
 
-Submodules are imported on demand: the plant FMU never imports the controllers.
+Submodules are imported on demand: the plant FMU never imports the controllers (:mod:`.declared`
+imports a controller's adapter when a controller FMU is instantiated).
 """
 
-__all__ = ["controller", "physics", "plant"]
+__all__ = ["controller", "declared", "physics", "plant"]

@@ -36,14 +36,15 @@ LQR_OUTPUTS: tuple[Output, ...] = (
 )
 
 
-def cart_controller(slave: Any, kit: Kit, kind: str, outputs: tuple[Output, ...]) -> ControllerAdapter:
+def cart_controller(slave: Any, kit: Kit, kind: str) -> ControllerAdapter:
     """The adapter of the cart-pendulum controller ``kind`` (a kind of :mod:`controllers.cart_pendulum.params`).
 
     Args:
         slave: the FMU object, in its ``__init__``.
         kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
-        kind: the controller kind, e.g. ``"nstsmc"``.
-        outputs: :data:`SLIDING_OUTPUTS` or :data:`LQR_OUTPUTS`.
+        kind: the controller kind, e.g. ``"nstsmc"``: its outputs are :data:`LQR_OUTPUTS` for
+            ``"lqr"``, else :data:`SLIDING_OUTPUTS`.
     """
+    outputs = LQR_OUTPUTS if kind == "lqr" else SLIDING_OUTPUTS
     return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit,
                              domain=domain(kind))

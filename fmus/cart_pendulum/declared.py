@@ -8,18 +8,25 @@ The plant (paper (42)) and its four controllers; the plant and the NSTSMC are bu
 
 from __future__ import annotations
 
-from fmus.cart_pendulum.controller import LQR_OUTPUTS, SLIDING_OUTPUTS, cart_controller
+from typing import Any
+
 from fmus.cart_pendulum.plant import cart_plant
 from fmus.declared import FmuDeclaration, catalogue
+from fmus.slave import Kit
 
 __all__ = ["FMUS"]
 
 _SAMPLED = "x, v, theta, omega sampled in do_step, F held over the step"
 
 
+def _adapter(slave: Any, kit: Kit, kind: str) -> Any:
+    """:func:`fmus.cart_pendulum.controller.cart_controller`, imported here: the plant FMU never loads the laws."""
+    from fmus.cart_pendulum.controller import cart_controller
+    return cart_controller(slave, kit, kind)
+
+
 def _controller(name: str, kind: str, description: str, fmi_versions: tuple[str, ...] = ("2.0",)) -> FmuDeclaration:
-    outputs = LQR_OUTPUTS if kind == "lqr" else SLIDING_OUTPUTS
-    return FmuDeclaration(name, description, f"{description}; {_SAMPLED}.", cart_controller, (kind, outputs),
+    return FmuDeclaration(name, description, f"{description}; {_SAMPLED}.", _adapter, (kind,),
                           fmi_versions=fmi_versions)
 
 

@@ -23,7 +23,7 @@ from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.quadcopter.plant import STATES
 from fmus.slave import Kit, Var
 
-__all__ = ["COMMON_OUTPUTS", "NSTSMC_OUTPUTS", "FOSMC_OUTPUTS", "QuadcopterAdapter"]
+__all__ = ["COMMON_OUTPUTS", "NSTSMC_OUTPUTS", "FOSMC_OUTPUTS", "QuadcopterAdapter", "quadcopter_controller"]
 
 
 COMMON_OUTPUTS: tuple[Output, ...] = (
@@ -110,3 +110,8 @@ class QuadcopterAdapter:
         self._slave.n_limited = limited
         self._slave.limit_steps += limited > 0
         return True
+
+
+def quadcopter_controller(slave: Any, kit: Kit, kind: str) -> QuadcopterAdapter:
+    """The adapter of the quadcopter controller ``kind``, ``"nstsmc"`` or ``"fosmc"``, with its own diagnostics."""
+    return QuadcopterAdapter(slave, kit, kind, {"nstsmc": NSTSMC_OUTPUTS, "fosmc": FOSMC_OUTPUTS}[kind])

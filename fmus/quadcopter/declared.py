@@ -11,11 +11,20 @@ memory FMU state that advances in do_step and starts empty again on reset
 
 from __future__ import annotations
 
+from typing import Any
+
 from fmus.declared import FmuDeclaration, catalogue
-from fmus.quadcopter.controller import FOSMC_OUTPUTS, NSTSMC_OUTPUTS, QuadcopterAdapter
 from fmus.quadcopter.plant import quadcopter_plant
+from fmus.slave import Kit
 
 __all__ = ["FMUS"]
+
+
+def _controller(slave: Any, kit: Kit, kind: str) -> Any:
+    """:func:`fmus.quadcopter.controller.quadcopter_controller`, imported here: the plant FMU never loads the laws."""
+    from fmus.quadcopter.controller import quadcopter_controller
+    return quadcopter_controller(slave, kit, kind)
+
 
 FMUS = catalogue(
     FmuDeclaration("Quadcopter",
@@ -26,10 +35,10 @@ FMUS = catalogue(
     FmuDeclaration("QuadcopterFOSMC",
                    "Quadcopter fractional-order SMC (Grunwald-Letnikov memory); rotor speeds out, sampled in do_step",
                    "Fractional-order SMC on z and psi, and x-theta, y-phi cascades; same mixing as the NSTSMC.",
-                   QuadcopterAdapter, ("fosmc", FOSMC_OUTPUTS), stop_time=20.0),
+                   _controller, ("fosmc",), stop_time=20.0),
     FmuDeclaration("QuadcopterNSTSMC",
                    "Quadcopter fixed-time NSTSMC with RBF estimators; rotor speeds out, sampled in do_step",
                    "Fixed-time NSTSMC: z and psi (58)-(61), x-theta and y-phi with nested attractors (62)-(68).",
-                   QuadcopterAdapter, ("nstsmc", NSTSMC_OUTPUTS), stop_time=20.0),
+                   _controller, ("nstsmc",), stop_time=20.0),
 )
 """Name -> declaration of every quadcopter FMU."""
