@@ -9,7 +9,7 @@ pythonfmu3 into ``fmus/dist/fmi3/`` (same names, same adapters, a different
 declarations of one name are an error. The model description is completed so
 that ``fmpy validate`` reports nothing: UnitDefinitions for every unit used (units come from
 :class:`fmus.slave.Kit`), ModelStructure/InitialUnknowns (FMI 2.0); the DefaultExperiment is
-the slave class's ``default_experiment``. Project FMUs must give every variable a description
+the declaration's (the slave's ``default_experiment``). Project FMUs must give every variable a description
 and every Real a unit, or the build fails, and declare canGetAndSetFMUstate (their adapters
 save and restore the whole instance).
 

@@ -8,7 +8,7 @@ in the project's per-plant layout under ``DIR/src/`` and builds its four FMUs in
     DIR/sweep.toml  DIR/tune.toml                                  examples (relative FMU paths)
     DIR/<plant>_derivation.md                                      the derivation report
     DIR/src/controllers/designed/<plant>/  law.py (generated: declarations, gains, straight-line stages)
-    DIR/src/fmus/designed/<plant>/         physics.py (generated: dynamics), fmi2/<Name>.py (the template's copies)
+    DIR/src/fmus/designed/<plant>/         physics.py (generated: dynamics), declared.py (its FMUs), fmi2/<Name>.py (their scripts)
 
 Why ``designed/`` between the package and the plant: the generated packages travel beside the
 project's (``src/`` is the builder's overlay, :func:`fmus.build.build_script`), and a designed
@@ -19,14 +19,14 @@ description, private code per FMU, the plant's physical parameters and initial s
 plant FMU, the gains and the nominal model on the controller FMUs, all checked when
 initialization ends. What is generated is plant-specific only (docs/designer.md, "What is
 generated"); the law's machinery is :mod:`controllers.regular_form`, the FMUs' adapters
-:mod:`fmus.designed_adapter`, and every FMU script a copy of :data:`TEMPLATE` with its names
-filled in. sympy stays here: the generated modules are plain Python.
+:mod:`fmus.designed_adapter`, the FMUs' declarations a copy of :data:`TEMPLATE` with the plant's
+names, and every FMU script the project FMUs' template rendered from them (:mod:`fmus.builder.scripts`). sympy stays here: the generated modules are plain Python.
 
 Everything is derived and generated before the first file is written, so a refused description
 (:class:`DesignError`) writes nothing. This module is left out of every FMU (fmus/build.py).
 
 One module: it writes the files of a design folder that are not code (systems, sweep, tune
-file) beside the generated modules and the template's copies, and their names (a state, an
+file) beside the generated modules and the FMU scripts, and their names (a state, an
 output, a parameter, a file) are the ones the others use.
 """
 
@@ -49,16 +49,17 @@ from controllers.design.progress import Progress
 from controllers.parameters import Parameter
 from fmus import designed_adapter
 from fmus.build import build_script, replace_text
+from fmus.builder.scripts import Declaration, render
 from fmus.native.build import NativeBuildError, build_twin
 
 __all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design",
            "build_native", "native_texts", "SHIPPED_NATIVE", "native_dist"]
 
-KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
+KINDS = designed_adapter.KINDS
 """FMU name suffix -> controller kind (None: the plant FMU)."""
 STEP = designed_adapter.STEP  # [s] communication step of the generated systems, as the hand-written ones
 TEMPLATE = Path(__file__).resolve().parent / "templates" / "designed.py"
-"""The one FMU script every designed FMU is made from (names filled in by :func:`_script`)."""
+"""The declarations of a designed plant's FMUs (names filled in by :func:`_declared`)."""
 BAND_FRACTION = 1e-2  # settled: within 1 % of the signal's scale (_bands) ...
 SETTLED_FOR = 1.0  # [s] ... over the run's last second: the check, and the metrics' hold in sweep.toml and tune.toml
 _TUNED = ("alpha1", "beta1", "alpha2", "beta2", "alpha_bar", "beta_bar")  # the NSTSMC gains tune.toml searches
@@ -149,19 +150,25 @@ def _unique(names: list[str], fmu: str) -> None:
         seen.add(name)
 
 
-def _script(p: _Plant, suffix: str, kind: str | None) -> str:
-    """The template (:data:`TEMPLATE`) with this FMU's names: a copy of one tested source file, not generated code."""
+def _declared(p: _Plant) -> str:
+    """The FMUs' declarations (:data:`TEMPLATE`) with this plant's names: a copy of one tested source file."""
     text = TEMPLATE.read_text(encoding="utf-8")
-    for old, new in (("class Plant(Fmi2Slave):", f"class {p.name}{suffix}(Fmi2Slave):"),
-                     ('__all__ = ["Plant"]', f'__all__ = ["{p.name}{suffix}"]'),
+    for old, new in (("the designed plant designed_plant,", f"the designed plant {p.name},"),
                      ("controllers.designed.designed_plant import", f"controllers.designed.{p.snake} import"),
                      ("fmus.designed.designed_plant import", f"fmus.designed.{p.snake} import"),
-                     ('KIND = ""', f"KIND = {kind or ''!r}"),
                      ("STOP_TIME = 15.0", f"STOP_TIME = {p.plant.stop_time!r}")):
         if text.count(old) != 1:
             raise AssertionError(f"{TEMPLATE}: expected {old!r} once")
         text = text.replace(old, new)
     return text
+
+
+def _scripts(p: _Plant, laws: ModuleType, physics: str) -> dict[str, str]:
+    """FMU name -> its script: the project FMUs' template rendered from the plant's declarations."""
+    module = f"fmus.designed.{p.snake}.declared"
+    declared = designed_adapter.declarations(laws, _laws(physics, f"{p.snake}_physics").dynamics, p.plant.stop_time)
+    return {name: render(Declaration(Path(*module.split(".")).with_suffix(".py"), module, d), "2.0")
+            for name, d in declared.items()}
 
 
 def _laws(text: str, name: str) -> ModuleType:
@@ -314,15 +321,17 @@ def _texts(p: _Plant, folder: str) -> dict[str, str]:
     _unique([p.u.name, *(s[0] for s in p.states), *(x.name for x in p.plant.parameters),
              *(f"{s[0]}0" for s in p.states), "max_substep"], p.name)
     src_c, src_f = f"src/controllers/designed/{p.snake}", f"src/fmus/designed/{p.snake}"
+    physics = plant_module(p.der)
     generated = f"generated by fmus.design (orchestrate design) from {p.source}"
     return {
         "src/controllers/designed/__init__.py": '"""Laws of plants made by ``orchestrate design``: one package per plant."""\n',
         f"{src_c}/__init__.py": f'"""{p.name}: the plant-specific half of its laws (law.py); {generated}."""\n',
         f"{src_c}/law.py": law_text,
         "src/fmus/designed/__init__.py": '"""Plant FMUs made by ``orchestrate design``: one package per plant."""\n',
-        f"{src_f}/__init__.py": f'"""{p.name} on the FMU side: physics.py, fmi2/ (the template\'s copies); {generated}."""\n',
-        f"{src_f}/physics.py": plant_module(p.der),
-        **{f"{src_f}/fmi2/{p.name}{suffix}.py": _script(p, suffix, kind) for suffix, kind in KINDS.items()},
+        f"{src_f}/__init__.py": f'"""{p.name} on the FMU side: physics.py, declared.py, fmi2/ (their scripts); {generated}."""\n',
+        f"{src_f}/physics.py": physics,
+        f"{src_f}/declared.py": _declared(p),
+        **{f"{src_f}/fmi2/{name}.py": text for name, text in _scripts(p, laws, physics).items()},
         **{f"{p.snake}_{kind}.toml": _system(p, kind) for kind in ("nstsmc", "smc", "lqr")},
         "sweep.toml": _sweep(p, folder),
         "tune.toml": _tune(p, folder, tables),

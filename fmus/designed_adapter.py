@@ -5,22 +5,26 @@ its ``COORDINATES``, ``INPUT``, ``PARAMETERS``) and its generated ``dynamics``. 
 is a :class:`fmus.slave.PlantAdapter` (the description's parameters, each with its declared
 range as min/max, checked when initialization ends); the controller FMUs are
 :class:`fmus.controller_adapter.ControllerAdapter` s around :func:`controllers.regular_form.law`,
-whose table gives every parameter its unit, range and default. The FMU scripts come from one
-template, ``fmus/templates/designed.py``, with the names filled in (:mod:`fmus.design`).
+whose table gives every parameter its unit, range and default. The four FMUs are declared by
+:func:`declarations` (in the design's ``fmus/designed/<plant>/declared.py``, a copy of
+``fmus/templates/designed.py``), and their scripts rendered from the project FMUs' one template
+(:mod:`fmus.builder.scripts`).
 """
 
 from __future__ import annotations
 
 from functools import partial
 from types import ModuleType
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 from controllers import regular_form
 from controllers.domain import Interval
 from fmus.controller_adapter import ControllerAdapter, Output
+from fmus.declared import FmuDeclaration, catalogue
 from fmus.slave import Kit, PlantAdapter, Var
 
-__all__ = ["STEP", "states", "sliding_outputs", "lqr_outputs", "plant", "controller"]
+__all__ = ["STEP", "KINDS", "AUTHOR", "states", "sliding_outputs", "lqr_outputs", "plant", "controller",
+           "declarations"]
 
 STEP = 1e-3  # [s] the designed plants' RK4 substep and their systems' communication step, as the hand-written ones
 
@@ -97,3 +101,33 @@ def controller(slave: Any, kit: Kit, laws: ModuleType, kind: str) -> ControllerA
     domain = {name: Interval(low, high, closed=True) for name, (low, high) in laws.DOMAIN.items()}
     return ControllerAdapter(slave, partial(regular_form.law, laws, kind), regular_form.parameters(laws, kind),
                              states(laws), outputs, kit, domain=domain)
+
+
+KINDS = {"": None, "NSTSMC": "nstsmc", "SMC": "smc", "LQR": "lqr"}
+"""FMU name suffix -> controller kind (None: the plant FMU)."""
+AUTHOR = "nstsmc-cosim (orchestrate design)"
+"""The model description's author of the designed FMUs."""
+_WHAT = {None: "the plant (3) from the description",
+         "nstsmc": "fixed-time non-singular terminal SMC (8)-(18) on the regular form (4)-(5)",
+         "smc": "linear SMC with a boundary layer on the regular form (4)-(5)",
+         "lqr": "LQR on the linearisation at the equilibrium"}
+_SAMPLED = "the plant's state sampled in do_step, the input held over the step"
+
+
+def declarations(laws: ModuleType, dynamics: Callable, stop_time: float) -> Mapping[str, FmuDeclaration]:
+    """The four FMUs of a designed plant: the plant, then its NSTSMC, SMC and LQR controllers (:data:`KINDS`).
+
+    Args:
+        laws: the plant's generated laws module (its ``NAME`` names the FMUs).
+        dynamics: the plant's generated ``dynamics(t, state, u, params)``.
+        stop_time: the description's stop time [s], every FMU's default experiment (step :data:`STEP`).
+    """
+    def one(suffix: str, kind: str | None) -> FmuDeclaration:
+        what = _WHAT[kind]
+        summary = (f"{laws.NAME}'s plant: its input in, its state out, RK4 substeps of at most {STEP} s." if kind is None
+                   else f"{what[0].upper()}{what[1:]}; {_SAMPLED}.")
+        return FmuDeclaration(f"{laws.NAME}{suffix}", f"{laws.NAME}: {what}", summary,
+                              plant if kind is None else controller, (laws, dynamics) if kind is None else (laws, kind),
+                              stop_time=stop_time, step_size=STEP, author=AUTHOR)
+
+    return catalogue(*(one(suffix, kind) for suffix, kind in KINDS.items()))

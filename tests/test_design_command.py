@@ -205,7 +205,7 @@ def test_no_fmu_carries_sympy_or_the_designer(cart_design):
 def test_an_overlay_may_not_replace_a_project_file(tmp_path):
     (tmp_path / "overlay" / "fmus").mkdir(parents=True)
     (tmp_path / "overlay" / "fmus" / "slave.py").write_text("")
-    script = EXAMPLES.parents[2] / "fmus" / "cart_pendulum" / "fmi2" / "CartPendulum.py"
+    script = EXAMPLES.parents[2] / "fmus" / "templates" / "fmu.py"  # a working FMU script
     with pytest.raises(ValueError, match=r"overlay .*: fmus/slave.py would replace the project's own fmus/slave.py"):
         build_script(script, tmp_path / "dist", overlay=tmp_path / "overlay")
 

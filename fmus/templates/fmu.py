@@ -1,7 +1,7 @@
 """CartPendulum (FMI 2.0): Cart-pendulum (42) with viscous friction and a matched force disturbance A sin(2 pi f t).
 
-This script is rendered by fmus.build from fmus/templates/fmu.py and the FMU's declaration, which
-holds its description, adapter and default experiment: FMUS["CartPendulum"] of fmus.cart_pendulum.declared.
+This script is fmus/templates/fmu.py rendered from the FMU's declaration (fmus.builder.scripts),
+which holds its description, adapter and default experiment: FMUS["CartPendulum"] of fmus.cart_pendulum.declared.
 What every project FMU class does, and why it is a class: fmus.declared.Declared.
 """
 
