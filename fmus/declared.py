@@ -18,9 +18,9 @@ and tried with probe FMUs):
   dict that it never took; what keeps the dict alive is the reference each function of the
   script's classes holds, since pythonfmu never frees the class objects of that extra run.
   So the script's class must define a function of its own: the template's ``__init__``. A
-  subclass without one crashed at its first instantiation (the dict freed under the module);
-  with one the dict's reference count stays level over any number of instantiations
-  (tests/test_fmu_lifecycle.py).
+  probe subclass without one segfaulted in its first instantiate-free cycle (the dict freed
+  under the module); with one, the dict's reference count stayed at 3 over 8 cycles
+  (tests/test_fmu_lifecycle.py checks that it never falls).
 
 Nothing here imports pythonfmu or pythonfmu3: an FMU carries only one of them.
 """
