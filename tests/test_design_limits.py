@@ -160,7 +160,7 @@ def test_a_design_never_overwrites_its_own_description(tmp_path: Path, capsys: p
 
 @pytest.mark.parametrize("name, message", [
     ("Import", r"^name: 'Import' makes the generated Import\.py invalid Python \(invalid syntax\)"),
-    ("FMI2", r"^name: 'FMI2' makes the generated FMI2\.py define 'FMI2', a name it imports"),
+    ("Declared", r"^name: 'Declared' makes the generated Declared\.py define 'Declared', a name it imports"),
 ])
 def test_a_name_that_breaks_a_generated_module_is_refused_before_writing(name: str, message: str,
                                                                          tmp_path: Path) -> None:

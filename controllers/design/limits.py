@@ -132,7 +132,7 @@ def check_description(plant: Any) -> None:  # a description.PlantDescription; no
 
 def check_generated(texts: dict[str, str], name: str) -> None:
     """Refuse a plant name that makes a generated module invalid: a syntax error (``Import`` names the package
-    ``import``), or a class of the plant's that replaces a name the module imports (``FMI2``).
+    ``import``), or a class of the plant's that replaces a name the module imports (``Declared``).
 
     Args:
         texts: relative path -> text of every file of the design folder.
