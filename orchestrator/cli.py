@@ -48,6 +48,7 @@ from fmus import build
 
 from .engine.result import Result, SimulationError
 from .engine.kernel import ENGINE_VARIABLE, ENGINES
+from .engine.layout import check_record
 from .engine.simulator import Simulator
 from .errors import ConfigError, OutputError, counted, unknown_name
 from .paths import check_distinct, check_file_target, check_folder_target, output_path
@@ -279,8 +280,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_distinct([args.out], _inputs(args.system, system), "--out")
     overrides = _overrides(args.set)
+    check_record(system, models := models_of(system), args.record)  # the system was checked on loading
     start = time.perf_counter()
-    with Simulator(system, args.record, models=models_of(system)) as simulator:  # checked on loading
+    with Simulator(system, args.record, models=models) as simulator:
         try:
             result = simulator.run(overrides)
         except SimulationError as exc:
@@ -427,7 +429,7 @@ def _export_fmu(args: argparse.Namespace) -> int:
     _refuse_study_file(args.system)
     system = load_system(args.system)
     check_distinct([args.out], _inputs(args.system, system), "OUT.fmu")
-    print(export_fmu(system, args.out))
+    print(export_fmu(system, args.out, models=models_of(system)))  # checked on loading
     return 0
 
 
