@@ -122,7 +122,7 @@ class _Plant:
         return _laws(law_module(self.der), self.snake)
 
     def adapter(self, kind: str | None, slave, kit):
-        """The FMU adapter of ``kind`` (None: the plant) on ``slave``, as the template's script makes it."""
+        """The FMU adapter of ``kind`` (None: the plant) on ``slave``, as the declarations of its FMU scripts make it (fmus/designed_adapter.py)."""
         if kind is None:
             return designed_adapter.plant(slave, kit, self.laws, _laws(plant_module(self.der), self.snake).dynamics)
         return designed_adapter.controller(slave, kit, self.laws, kind)

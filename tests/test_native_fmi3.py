@@ -90,7 +90,7 @@ def test_model_description_has_the_fmi2_twins_variables_and_time(cart):
 
 
 def test_the_interface_is_the_hand_written_fmi3_cart_fmus(cart):
-    """Where the designed cart and the hand-written FMI 3.0 cart FMUs (fmus/cart_pendulum/fmi3/) name the same
+    """Where the designed cart and the hand-written FMI 3.0 cart FMUs (fmus/cart_pendulum/declared.py) name the same
     variable, its type, causality, variability and unit agree; time is theirs. (The designed laws differ in
     their own outputs' units and in g > 0 against g >= 0: derived, not hand-written.)"""
     _, three = cart
