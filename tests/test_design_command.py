@@ -222,7 +222,7 @@ def test_no_fmu_carries_sympy_or_the_designer(cart_design):
 def test_an_overlay_may_not_replace_a_project_file(tmp_path):
     (tmp_path / "overlay" / "fmus").mkdir(parents=True)
     (tmp_path / "overlay" / "fmus" / "slave.py").write_text("")
-    script = EXAMPLES.parents[2] / "fmus" / "cart_pendulum" / "fmi2" / "CartPendulum.py"
+    script = EXAMPLES.parents[2] / "fmus" / "templates" / "fmu.py"  # a working FMU script
     with pytest.raises(ValueError, match=r"overlay .*: fmus/slave.py would replace the project's own fmus/slave.py"):
         build_script(script, tmp_path / "dist", overlay=tmp_path / "overlay")
 
@@ -237,7 +237,8 @@ DESIGNED_REFUSALS = [  # (system, start value, the declared range as the orchest
     ("nstsmc", {"controller.F_max": -1.0}, r"\[0\.0, inf\)"),
     ("nstsmc", {"controller.ref_shape": 3}, r"\[0, 2\]"),
     ("nstsmc", {"controller.ref_period": 0.0}, r"\(0\.0, inf\)"),
-    ("nstsmc", {"controller.rbf_nodes": 0}, r"\[1, inf\)"),
+    ("nstsmc", {"controller.rbf_nodes": 0}, r"\[1, 16\]"),
+    ("nstsmc", {"controller.rbf_nodes": 17}, r"\[1, 16\]"),  # the twins' RBF storage, declared for both
     ("nstsmc", {"controller.rbf_g_low": 1.5}, r"\(0\.0, 1\.0\]"),
     ("smc", {"controller.boundary": 0.0}, r"\(0\.0, inf\)"),
     ("lqr", {"controller.r_F": 0.0}, r"\(0\.0, inf\)"),

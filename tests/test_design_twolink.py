@@ -66,13 +66,10 @@ ARMS = {"pendubot": (pendubot_textbook, "Pendubot", ("theta1", "theta2", "theta3
 
 
 @pytest.fixture(scope="module", params=list(ARMS))
-def arm(request, designed):
-    """(name, description, design folder) of one arm, designed once per session through the command
-    (tests/shared_designs.py)."""
+def arm(request, designs):
+    """(name, description, design folder) of one arm, designed once per session (conftest: test_native shares it)."""
     name = request.param
-    made = designed(name)
-    assert made.status == 0, made.err
-    return name, load(EXAMPLES / f"{name}.toml"), made.folder
+    return name, load(EXAMPLES / f"{name}.toml"), designs[name].folder
 
 
 def test_the_generated_plant_is_the_textbooks(arm):
