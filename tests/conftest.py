@@ -25,9 +25,10 @@ class _Designs(dict):
     ``designs[example]`` with FMI 2.0 twins, ``designs[example, "3.0"]`` the same design with FMI 3.0
     twins (its ``native``, in a folder of their own)."""
 
-    def __init__(self, factory):
+    def __init__(self, factory, designed):
         super().__init__()
         self._factory = factory
+        self._designed = designed
 
     def __missing__(self, key):
         from fmus import design as designer  # the designer (sympy): only for the tests that design
@@ -35,17 +36,18 @@ class _Designs(dict):
         if isinstance(key, tuple):  # the FMI 2.0 design's derivation and pythonfmu FMUs, other twins
             example, version = key
             made = designer.native_twins(self[example], version, self._factory.mktemp(f"{example}-{version}"))
-        else:
-            made = designer.design(build.ROOT / "controllers" / "design" / "examples" / f"{key}.toml",
-                                   self._factory.mktemp(key))
+        else:  # through `orchestrate design`, the design test_design_command and test_design_twolink read too
+            outcome = self._designed(key)
+            assert outcome.status == 0, outcome.err
+            made = outcome.made
         self[key] = made
         return made
 
 
 @pytest.fixture(scope="session")
-def designs(tmp_path_factory):
+def designs(tmp_path_factory, designed):
     """The design examples of the native twins' tests, once per session (tests/test_native*.py)."""
-    return _Designs(tmp_path_factory)
+    return _Designs(tmp_path_factory, designed)
 
 
 @pytest.fixture(params=["python", "compiled"])
@@ -58,3 +60,18 @@ def engine(request, monkeypatch):
         pytest.skip(kernel.describe("auto"))
     monkeypatch.setenv(kernel.ENGINE_VARIABLE, request.param)
     return request.param
+
+
+# ---- s6-speed: the shipped design examples, designed once per session (tests/shared_designs.py) ----
+@pytest.fixture(scope="session")
+def designed(tmp_path_factory):
+    """A function: shipped example name -> tests/shared_designs.py's Designed; its folder is read, never written."""
+    import os
+
+    from shared_designs import designed_once
+
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "designed"  # xdist: the workers' common
+    return functools.cache(functools.partial(designed_once, root))
+
+# ---- end s6-speed ----
