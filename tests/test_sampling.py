@@ -109,6 +109,7 @@ def test_lqr_loses_stability_where_its_sampled_linearisation_does(cart):
         cart("lqr", above)
 
 
+@pytest.mark.benchmark  # a slow study (the suite's 15-minute budget): python -m pytest -m benchmark
 def test_quadcopter_nstsmc_leads_at_20_ms_and_loses_the_helix_at_50_ms(built):
     peak, variation = {}, {}
     for kind in ("nstsmc", "fosmc"):

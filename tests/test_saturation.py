@@ -64,6 +64,7 @@ def test_below_the_tight_limit_the_nstsmc_drops_the_rod_and_the_linear_smc_does_
     assert settling_time(cart("smc", F_max=TOO_TIGHT)) <= SETTLE_TIME
 
 
+@pytest.mark.benchmark  # a slow study (the suite's 15-minute budget): python -m pytest -m benchmark
 def test_rotor_limit_hurts_the_nstsmc_more_than_the_fosmc_and_both_recover(built):
     peak, final = {}, {}
     for kind in ("nstsmc", "fosmc"):

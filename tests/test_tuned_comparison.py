@@ -246,6 +246,7 @@ def _iae(frame, axis: str) -> float:
     return float(np.trapezoid(np.abs(frame[f"plant.{axis}"] - frame[f"controller.{axis}_ref"]), frame.time))
 
 
+@pytest.mark.benchmark  # a slow study (the suite's 15-minute budget): python -m pytest -m benchmark
 def test_the_fosmc_error_is_the_inner_loops_lag(built) -> None:
     path = SWEEPS / "quadcopter_fosmc_lag.toml"
     simulation, table = _toml(path)["simulation"], orc.read_sweep(path).table
@@ -280,6 +281,7 @@ def _peak_rotor(frame) -> float:
     return float(max(frame[f"controller.w{i}"].max() for i in range(1, 5)))
 
 
+@pytest.mark.benchmark  # a slow study (the suite's 15-minute budget): python -m pytest -m benchmark
 def test_tuned_the_fosmc_tracks_the_disturbed_circle_better_than_the_nstsmc(quad: HeldOut) -> None:
     fosmc = _tracking(quad.run("tuned/quadcopter_fosmc.toml", flight=1))
     assert fosmc <= (1 - BETTER) * _tracking(quad.run("tuned/quadcopter_nstsmc.toml", flight=1))
@@ -288,6 +290,7 @@ def test_tuned_the_fosmc_tracks_the_disturbed_circle_better_than_the_nstsmc(quad
     assert _iae(quad.run("tuned/quadcopter_nstsmc.toml", flight=1), "z") < _iae(quad.run("tuned/quadcopter_fosmc.toml", flight=1), "z") / 2
 
 
+@pytest.mark.benchmark  # a slow study (the suite's 15-minute budget): python -m pytest -m benchmark
 def test_from_an_offset_the_fosmc_reaches_the_rotor_clamp_and_the_nstsmc_stays_under_the_limit(quad: HeldOut) -> None:
     for gains in ("quadcopter_fosmc", "tuned/quadcopter_fosmc.toml"):
         assert _peak_rotor(quad.run(gains, flight=0)) >= CLAMP - 1e-9, gains
@@ -295,6 +298,7 @@ def test_from_an_offset_the_fosmc_reaches_the_rotor_clamp_and_the_nstsmc_stays_u
         assert _peak_rotor(quad.run(gains, flight=0)) < ROTOR_LIMIT, gains
 
 
+@pytest.mark.benchmark  # a slow study (the suite's 15-minute budget): python -m pytest -m benchmark
 def test_the_tuned_fosmc_recovers_from_an_offset_worse_than_its_defaults(quad: HeldOut) -> None:
     tuned, default = quad.run("tuned/quadcopter_fosmc.toml", flight=2), quad.run("quadcopter_fosmc", flight=2)
     assert _tracking(tuned) >= (1 + BETTER) * _tracking(default)
