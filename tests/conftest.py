@@ -21,7 +21,7 @@ def built():
 
 
 class _Designs(dict):
-    """Shipped design examples, designed with their native twins on first use (no check run):
+    """Shipped design examples, designed through ``orchestrate design`` on first use (the ``designed`` fixture):
     ``designs[example]`` with FMI 2.0 twins, ``designs[example, "3.0"]`` the same design with FMI 3.0
     twins (its ``native``, in a folder of their own)."""
 
@@ -62,16 +62,10 @@ def engine(request, monkeypatch):
     return request.param
 
 
-# ---- s6-speed: the shipped design examples, designed once per session (tests/shared_designs.py) ----
 @pytest.fixture(scope="session")
 def designed(tmp_path_factory):
-    """A function: shipped example name -> tests/shared_designs.py's Designed; its folder is read, never written."""
-    import os
+    """A function: shipped example name -> tests/shared_designs.py's Designed, once per session; its folder is
+    read, never written."""
+    from shared_designs import design_example
 
-    from shared_designs import designed_once
-
-    base = tmp_path_factory.getbasetemp()
-    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "designed"  # xdist: the workers' common
-    return functools.cache(functools.partial(designed_once, root))
-
-# ---- end s6-speed ----
+    return functools.cache(functools.partial(design_example, tmp_path_factory.mktemp("designed")))

@@ -2,24 +2,20 @@
 
 test_native, test_design_command and test_design_twolink read the same designs (the FMUs, the
 native twins, the command's lines and its check run); each costs a derivation, eight FMU builds
-and a check run, so it is made once and shared read-only. Under pytest-xdist the workers share
-it through the controller's temporary folder: the first to ask designs it under a lock, the
-others read what it left (its outcome pickled beside the folder, without the derivation).
+and a check run, so it is made once and shared read-only.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
 import io
 import os
-import pickle
 from pathlib import Path
 
 import pytest
 
-__all__ = ["EXAMPLES", "DEFAULT_FOLDER", "Designed", "designed_once"]
+__all__ = ["EXAMPLES", "DEFAULT_FOLDER", "Designed", "design_example"]
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "controllers" / "design" / "examples"
 DEFAULT_FOLDER = ("gantry_crane",)  # designed without --out: the default ./<snake name>/ is proved on it
@@ -76,17 +72,8 @@ def _through_the_command(example: str, where: Path) -> Designed:
     return Designed(status, out.getvalue(), err.getvalue(), folder, _absolute(caught[0], where) if caught else None)
 
 
-def designed_once(root: Path, example: str) -> Designed:
-    """``example`` designed in ``root/example/``, or read from there if a process sharing ``root`` did it."""
+def design_example(root: Path, example: str) -> Designed:
+    """``example`` designed through the command in ``root/example/``."""
     where = root / example
-    where.mkdir(parents=True, exist_ok=True)
-    with open(root / f".{example}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
-        done = where / "designed.pickle"
-        if done.exists():
-            return pickle.loads(done.read_bytes())
-        made = _through_the_command(example, where)
-        # The derivation (sympy, Design.derived) stays in this process: the others get the files.
-        kept = made if made.made is None else dataclasses.replace(made, made=dataclasses.replace(made.made, derived=None))
-        done.write_bytes(pickle.dumps(kept))
-        return made
+    where.mkdir(parents=True)
+    return _through_the_command(example, where)
