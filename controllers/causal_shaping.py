@@ -23,6 +23,24 @@ the closed-form ones.
 :class:`CausalShapedReference` has the interface of :class:`~controllers.reference.Reference`
 (``derivatives(t)``), reading its base reference only at the times it is asked for, in
 increasing order: the base stands for the input's samples (its jet, x* and four derivatives).
+
+:class:`InputShapedReference` is what an FMU input gets, which carries x* alone (no jet): a
+filter F makes x*'s jet as well, and the shaping is the same linearised one, on F x*,
+
+    y* = (1 + a^2 s^2) F x*,    F(s) = N(T s) / (1 + T s)^n,    n = 8,
+    N(p) = 1 + 8 p + 28 p^2 (the first three terms of (1 + p)^8),
+
+so F(s) = 1 - 56 (T s)^3 + ...: an x* polynomial of degree 2 (a ramp, a parabola) comes through
+with no lag and no error once the start has decayed, where a plain (1 + T s)^-n would lag it by
+n T (80 ms at n = 8 and the default T = 10 ms: 30 mm on the 0.3 m, 5 s sine, worse than no
+shaping). y*'''' = s^4 (1 + a^2 s^2) F x* has degree 8 over 8, proper: the filter makes it
+from x*'s samples alone, discretised exactly for an x* linear between samples. On the
+linearisation the cart then runs x - x* = (F (1 - a^4 s^4) - 1) x*, for the sine
+|F(i Omega) (1 - a^4 Omega^4) - 1| A (:func:`input_error_amplitude`): the jet route's
+truncation -a^4 x*'''' plus F's own error, about 56 T^3 x*'''. With a^2 = 0 (the reference is
+for the law's output itself) y* = F x*. A jump or a kink of x* passes F as a pulse of width
+about T in x*'' (y* jumps by about a^2 / T^2 times the jump): feed a reference as smooth as the
+rod can follow, or raise T.
 """
 
 from __future__ import annotations
@@ -30,11 +48,20 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
-from .errors import require
+import numpy as np
+from scipy.special import gammainc
 
-__all__ = ["Jet", "CausalShapedReference"]
+from .errors import require
+from .reference import ORDER
+
+__all__ = ["Jet", "CausalShapedReference", "InputShapedReference", "input_filter", "input_error_amplitude"]
 
 DEFAULT_TAU = 5e-3  # [s] the filter G's time constant: 5 ms, 5 samples at the project's 1 ms step
+INPUT_ORDER = 12  # n of F: proper from 8 on; 12 for the kinks of an x* linear between samples (module docstring)
+INPUT_EXACT = 2  # deg N: F = 1 + O(s^3), a parabola passes unchanged
+DEFAULT_INPUT_TAU = 1e-2  # [s] F's T: 10 samples at the 1 ms step, and a / 22 for the cart (a = 0.22 s)
+START_DEGREE = 3  # the filter starts on the polynomial through the first samples, of degree up to this
+DT_RTOL = 1e-9  # samples spaced as the last ones up to round-off reuse their discretisation
 
 
 class Jet(Protocol):
@@ -99,4 +126,145 @@ class CausalShapedReference:
         w4 = (jet[4] - 2.0 * self.tau * dw2 - w2) / self.tau**2  # G s^2 x*'''': the new sample passes through
         a2 = self.a2
         self._out = (jet[0] + a2 * w, jet[1] + a2 * dw, jet[2] + a2 * w2, jet[3] + a2 * dw2, jet[4] + a2 * w4)
+        return self._out
+
+
+def input_filter(tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """F(s) = N(tau s) / (1 + tau s)^n as polynomials in s, highest power first (numpy's order)."""
+    n = INPUT_ORDER
+    numerator = [math.comb(n, j) * tau**j for j in range(INPUT_EXACT + 1)]
+    denominator = [math.comb(n, j) * tau**j for j in range(n + 1)]
+    return np.array(numerator[::-1]), np.array(denominator[::-1])
+
+
+def input_error_amplitude(amplitude: float, omega: float, a2: float, tau: float) -> float:
+    """|x - x*| on the linearisation riding :class:`InputShapedReference`'s y* on a sine.
+
+    |F (1 - a^4 s^4) - 1| A at s = i omega (a2 = 0: |F - 1| A, y's error riding y* = F x*).
+    """
+    numerator, denominator = input_filter(tau)
+    s = 1j * omega
+    f = np.polyval(numerator, s) / np.polyval(denominator, s)
+    return float(abs(f * (1.0 - a2**2 * s**4) - 1.0) * amplitude)
+
+
+class InputShapedReference:
+    """y* = (1 + a^2 s^2) F x* and its four derivatives, from x*'s samples alone (an FMU input).
+
+    The adapter gives each sample (:meth:`sample`), then the law asks for y*'s jet at that
+    sample's time (:meth:`derivatives`). The denominator of F is a cascade of n first-order lags
+    c_i' = (c_(i-1) - c_i) / T, c_0 = x*, z = c_n; z's derivatives are the cascade's differences,
+    z^(k) = sum_j (-1)^j C(k, j) c_(n-k+j) / T^k, and F x* = N(T s) z. The state is kept as the
+    deviations d_i = c_i - x*_k from the last sample, so that x*'s own size (an offset of metres)
+    costs no digits and a constant x* keeps d = 0 exactly. Between samples x* is linear
+    (first-order hold) and d moves by the exact flow, in closed form:
+    d_(k+1) = Phi d_k + g (x*_(k+1) - x*_k), Phi_ij = e^-r r^(i-j) / (i-j)!,
+    g_i = P(i, r) - (i / r) P(i + 1, r) - 1, r = dt / T, P the regularised lower incomplete gamma
+    function (scipy's ``gammainc``: accurate where 1 - e^-r sum_j r^j / j! would cancel).
+
+    Args:
+        a2: a^2 of the linearised zero dynamics [s^2] (4l/(3g) for the cart), >= 0; 0: y* = F x*
+            (the reference is for the law's output itself).
+        tau: F's time constant T [s], > 0.
+        offset: added to every sample (the FMU's constant part of the reference) [unit of x*].
+
+    Raises:
+        GainError: a2 < 0 or tau not > 0 (named).
+    """
+
+    def __init__(self, a2: float, tau: float = DEFAULT_INPUT_TAU, offset: float = 0.0) -> None:
+        require("a^2 of the zero dynamics", a2, math.isfinite(a2) and a2 >= 0.0, ">= 0 (0: no shaping)")
+        require("ref_tau", tau, math.isfinite(tau) and tau > 0.0, "> 0 and finite [s]")
+        self.a2, self.tau, self.offset = float(a2), float(tau), float(offset)
+        n = INPUT_ORDER
+        # z^(k) = e[k] . d (plus x*_k for k = 0: the differences of a constant vanish), d = (d_1 .. d_n), d_0 = 0.
+        e = np.zeros((n + 1, n))
+        for k in range(n + 1):
+            for j in range(k + 1):
+                if n - k + j >= 1:
+                    e[k, n - k + j - 1] += (-1) ** j * math.comb(k, j) / tau**k
+        # F x* and its derivatives up to the 6th, x_f^(k) = sum_i C(n, i) T^i z^(k+i); y*^(k) = x_f^(k) + a^2 x_f^(k+2).
+        xf = np.array([sum(math.comb(n, i) * tau**i * e[k + i] for i in range(INPUT_EXACT + 1))
+                       for k in range(ORDER + 3)])
+        self._jet = xf[:ORDER + 1] + self.a2 * xf[2:]
+        self._step: tuple[float, np.ndarray, np.ndarray] | None = None  # dt, [Phi; J Phi], [g; J g] of the last spacing
+        self._time: float | None = None
+        self._first: list[tuple[float, float]] = []  # the first samples, up to START_DEGREE + 1
+        self._value = 0.0
+        self._d = np.zeros(n)
+        self._out: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def _flow(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Phi and g of the class docstring for samples dt apart (the last ones' again if dt is theirs to round-off),
+        each stacked over the jet they make (J, y*'s jet from d), so that one product gives the new d and its jet."""
+        if self._step is None or abs(dt - self._step[0]) > DT_RTOL * self._step[0]:
+            n, r = INPUT_ORDER, dt / self.tau
+            powers = [math.exp(-r) * r**j / math.factorial(j) for j in range(n)]
+            phi = np.zeros((n, n))
+            for j in range(n):
+                phi[j:, j] = powers[:n - j]
+            stages = np.arange(1, n + 1)
+            g = gammainc(stages, r) - stages / r * gammainc(stages + 1, r) - 1.0
+            self._step = (dt, np.vstack([phi, self._jet @ phi]), np.concatenate([g, self._jet @ g]))
+        return self._step[1], self._step[2]
+
+    def _rest_on(self, points: list[tuple[float, float]]) -> np.ndarray:
+        """d in the steady state of the polynomial p through ``points``, at the last one's time t_k.
+
+        (1 + T s)^-i p = sum_k C(i + k - 1, k) (-T)^k p^(k): stage i's deviation from p(t_k).
+        """
+        degree = len(points) - 1
+        d = np.zeros(INPUT_ORDER)
+        if degree == 0:
+            return d
+        t_last = points[-1][0]
+        scale = t_last - points[-2][0]
+        times = np.array([(t - t_last) / scale for t, _ in points])
+        coefficients = np.linalg.solve(np.vander(times, degree + 1, increasing=True), [v for _, v in points])
+        stages = np.arange(1, INPUT_ORDER + 1)
+        for k in range(1, degree + 1):
+            derivative = math.factorial(k) * coefficients[k] / scale**k  # p^(k)(t_k)
+            d += np.array([math.comb(i + k - 1, k) for i in stages]) * (-self.tau) ** k * derivative
+        return d
+
+    def sample(self, t: float, value: float) -> None:
+        """Take x*'s sample at t (plus the offset).
+
+        Each of the first samples (up to START_DEGREE + 1) starts the filter anew, in the steady
+        state of the polynomial through them (at rest on the first, on the ramp through two, ...):
+        a reference already moving at the start (a sine starts with its velocity and its third
+        derivative) is taken up with steps in y*', y*'', y*''' over the first samples, as the law
+        takes an initial error, and not as a kink of x*, which every derivative would see as a
+        pulse of width T (the 0.3 m, 5 s sine started at rest: y*'''' to -5.4e3 m/s^4, F to 1.2 kN).
+
+        Raises:
+            ValueError: t earlier than the last sample (a causal filter runs forward only).
+        """
+        value = float(value) + self.offset
+        if self._time is not None:
+            if t < self._time:
+                raise ValueError(f"reference input: expected samples at increasing times, received t = {t!r} s "
+                                 f"after t = {self._time!r} s")
+            if t == self._time:
+                return
+        if len(self._first) <= START_DEGREE:
+            self._first.append((t, value))
+            self._d = self._rest_on(self._first)
+            jet = (self._jet @ self._d).tolist()
+        else:
+            flow, ramp = self._flow(t - self._time)
+            out = flow @ self._d + ramp * (value - self._value)
+            self._d, jet = out[:INPUT_ORDER], out[INPUT_ORDER:].tolist()
+        self._time, self._value = t, value
+        self._out = (value + jet[0], jet[1], jet[2], jet[3], jet[4])
+
+    def derivatives(self, t: float) -> tuple[float, float, float, float, float]:
+        """y*(t) and its derivatives y*', y*'', y*''', y*'''' at the last sample's time t.
+
+        Raises:
+            ValueError: t is not the last sample's time (an input is known at its samples only).
+        """
+        if t != self._time:
+            raise ValueError(f"reference input: y* is known at the last sample's time only, t = {self._time!r} s; "
+                             f"asked for t = {t!r} s")
         return self._out

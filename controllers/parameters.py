@@ -16,7 +16,8 @@ from .fixed_time import FIXED_TIME_RANGES, REACHING_RANGES, FixedTimeGains, Reac
 from .interval import Interval, check_value
 from .rbf import RBFSettings
 
-__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES", "G_LOW",
+__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES",
+           "REFERENCE_SHAPES_OR_INPUT", "G_LOW",
            "BINARY", "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
            "reaching_gains", "rbf_parameters", "rbf_settings"]
@@ -32,6 +33,9 @@ RBF_NODES = Interval(1.0, 16.0, low_open=False, high_open=False)
 (no allocation in doStep; fmus/native/runtime/ns_runtime.h NS_RBF_MAX_NODES), 256 centres on two inputs."""
 REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
 """The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
+REFERENCE_SHAPES_OR_INPUT = Interval(0.0, 3.0, low_open=False, high_open=False)
+"""``ref_shape`` of a controller that can take its reference as an FMU input too, 3 (the hand-written cart
+controllers: :data:`controllers.cart_pendulum.params.REFERENCE_INPUT`)."""
 G_LOW = Interval(0.0, 1.0, high_open=False)
 """The RBF estimator's ``rbf_g_low``, (0, 1]."""
 BINARY = Interval(0.0, 1.0, low_open=False, high_open=False)

@@ -10,6 +10,11 @@ controller sample only every T_s, a whole number of communication steps, and hol
 in between, so a sampling-time study needs no change of the host's step; the law is then
 stepped with dt = T_s.
 
+A controller may take its reference as an input too (``reference_input``; the hand-written
+cart controllers' ``ref_input``): when its law's reference is one that arrives sample by
+sample (:class:`controllers.causal_shaping.InputShapedReference`, which the parameters select),
+``do_step`` gives it the input's value with the plant's, before the law computes.
+
 Each FMU class (:class:`fmus.declared.Declared`, rendered from its declaration) delegates to
 an adapter built as ``adapter(slave, kit, *arguments)``. The adapter works on either FMI version (:class:`fmus.slave.Kit`)
 and keeps the FMU state whole, the law's memories included (:func:`fmus.slave.keep_state`).
@@ -21,6 +26,7 @@ import math
 from operator import attrgetter
 from typing import Any, Callable, Mapping, Sequence
 
+from controllers.causal_shaping import InputShapedReference
 from controllers.domain import Domain, domain_message, outside
 from controllers.errors import ControllerError, require
 from controllers.parameters import NON_NEGATIVE
@@ -51,11 +57,14 @@ class ControllerAdapter:
             declared beside the law's parameters; every input must be finite besides. A sample
             outside it is logged (which input, its value, the range, the time) and the step
             returns discard, before the law computes anything from it.
+        reference_input: the input that carries the reference, read when the law's reference is an
+            :class:`~controllers.causal_shaping.InputShapedReference`; None: the controller has none.
     """
 
     def __init__(self, slave: Any, build: Callable[..., Any], table: Mapping[str, Any],
                  inputs: Sequence[Var], outputs: Sequence[Output], kit: Kit,
-                 hold: Callable[[Any, Any, float], Any] | None = None, domain: Domain | None = None) -> None:
+                 hold: Callable[[Any, Any, float], Any] | None = None, domain: Domain | None = None,
+                 reference_input: Var | None = None) -> None:
         self._slave = slave
         self._domain = {} if domain is None else dict(domain)
         self._build = build
@@ -67,8 +76,12 @@ class ControllerAdapter:
         self._out: Any = None
         self._next_sample = -math.inf  # time of the next sample [s]
         self._hold = hold
+        self._reference_input = None if reference_input is None else reference_input.name
+        self._fed = False  # whether the law's reference is read from the reference input
         for v in inputs:
             kit.real(slave, v.name, "input", 0.0, v.unit, f"sampled plant output: {v.description}")
+        if reference_input is not None:
+            kit.real(slave, reference_input.name, "input", 0.0, reference_input.unit, reference_input.description)
         for v, read in outputs:
             # One lambda per output (not a method call inside one): this runs for every recorded
             # output at every step.
@@ -87,7 +100,7 @@ class ControllerAdapter:
                 kit.real(slave, name, "parameter", par.default, par.unit, par.description,
                          valid=par.valid)
         # The law carries the RBF weights and the fractional memories: part of the FMU state.
-        keep_state(slave, self, ("_law", "_out", "_next_sample"))
+        keep_state(slave, self, ("_law", "_out", "_next_sample", "_fed"))
         kit.fast_reals(slave)
 
     @property
@@ -102,6 +115,23 @@ class ControllerAdapter:
             period = slave.sample_period
             require("sample_period", period, math.isfinite(period) and period >= 0.0, ">= 0 and finite (0: every step)")
             self._law = self._build(**{name: getattr(slave, name) for name in self._table})
+        self._fed = self._reference_input is not None and isinstance(getattr(self._law, "reference", None),
+                                                                     InputShapedReference)
+
+    def _feed(self, current_time: float) -> bool:
+        """Give the law's reference the reference input's sample at t_k; False (logged) if it is refused."""
+        slave = self._slave
+        value = getattr(slave, self._reference_input)
+        if not math.isfinite(value):
+            log_error(slave, f"{slave.instance_name}: t = {current_time!r} s: {self._reference_input} = {value!r}; "
+                             f"expected a finite reference")
+            return False
+        try:
+            self._law.reference.sample(current_time, value)
+        except ValueError as err:  # a time before the last sample's
+            log_error(slave, f"{slave.instance_name}: {err}")
+            return False
+        return True
 
     def step(self, current_time: float, step_size: float) -> bool:
         """Sample the inputs at t_k and expose the law's result for [t_k, t_k + h] (``do_step``).
@@ -126,6 +156,8 @@ class ControllerAdapter:
         left = outside(self._domain, self._inputs, state)
         if left is not None:
             log_error(slave, domain_message(slave.instance_name, *left, current_time))
+            return False
+        if self._fed and not self._feed(current_time):
             return False
         with guard(slave):
             try:

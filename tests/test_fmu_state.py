@@ -4,10 +4,13 @@ The roll-back drives the closed loop CartPendulumNSTSMC + CartPendulum through f
 calls (fmi2GetFMUstate / fmi2SetFMUstate, and FMI 3.0's fmi3GetFMUState / fmi3SetFMUState):
 save both instances at t1, run to t2, restore, rerun to t2. The rerun must be bit-identical,
 twice in a row (a restored state must not be consumed by the run that follows it), and the
-controller's RBF estimate f_hat, which lives in the law's weights, is compared too.
+controller's RBF estimate f_hat, which lives in the law's weights, is compared too. With the
+reference arriving as the controller's input (ref_shape = 3), the filter that makes its jet
+(controllers.causal_shaping.InputShapedReference) is rolled back with the law.
 """
 
 import dataclasses
+import math
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -32,8 +35,9 @@ PLANT_START = {"x0": 0.5, "theta0": 0.3}
 class Loop:
     """Gauss-Seidel (controller, plant) through fmpy's high-level calls of one FMI version."""
 
-    def __init__(self, fmi_version, tmp_path):
+    def __init__(self, fmi_version, tmp_path, controller_start=None, reference=None):
         self.fmi3 = fmi_version == "3.0"
+        self.reference = reference  # t -> the controller's ref_input at t, or None: not connected
         self.fmus = {}
         for role, name in (("controller", "CartPendulumNSTSMC"), ("plant", "CartPendulum")):
             path = ensure_built(name, fmi_version=fmi_version)
@@ -51,6 +55,8 @@ class Loop:
                 fmu.enterInitializationMode()
             if role == "plant":
                 self._set(fmu, [vrs[n] for n in PLANT_START], list(PLANT_START.values()))
+            for name, value in (controller_start or {}).items() if role == "controller" else ():
+                (fmu.setInt32 if self.fmi3 else fmu.setInteger)([vrs[name]], [value])
             fmu.exitInitializationMode()
 
     def _get(self, fmu, vrs):
@@ -65,6 +71,8 @@ class Loop:
         rows = []
         for k in range(first, last):
             self._set(ctrl, [cv[n] for n in STATES], self._get(plant, [pv[n] for n in STATES]))
+            if self.reference is not None:
+                self._set(ctrl, [cv["ref_input"]], [self.reference(k * STEP)])
             ctrl.doStep(k * STEP, STEP)
             self._set(plant, [pv["F"]], self._get(ctrl, [cv["F"]]))
             plant.doStep(k * STEP, STEP)
@@ -99,6 +107,25 @@ def test_roll_back_reruns_bit_identical(fmi_version, tmp_path):
     assert np.abs(first[:, 5]).max() > 0  # the RBF weights moved: their state was part of the roll-back
     np.testing.assert_array_equal(second, first)
     np.testing.assert_array_equal(third, first)
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_roll_back_with_the_reference_as_an_input_reruns_bit_identical(fmi_version, tmp_path):
+    sine = lambda t: 0.3 * math.sin(2.0 * math.pi * t / 5.0)  # noqa: E731
+    loop = Loop(fmi_version, tmp_path, {"ref_shape": 3}, sine)
+    loop.run(0, SAVE_AT)
+    saved = loop.save()
+    first = loop.run(SAVE_AT, RUN_TO)
+    loop.restore(saved)
+    second = loop.run(SAVE_AT, RUN_TO)
+    loop.free(saved)
+    # The input was read: fed 0 in its place, the cart runs elsewhere.
+    unfed = Loop(fmi_version, tmp_path / "unfed", {"ref_shape": 3}, lambda t: 0.0)
+    unfed.run(0, SAVE_AT)
+    other = unfed.run(SAVE_AT, RUN_TO)
+    unfed.free(unfed.save())
+    assert np.abs(first[:, 0] - other[:, 0]).max() > 1e-3
+    np.testing.assert_array_equal(second, first)
 
 
 @pytest.mark.parametrize("name", available())

@@ -38,7 +38,8 @@ import math
 
 from ..domain import Domain, Interval
 from ..errors import require
-from ..parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, fixed_time_gains,
+from ..causal_shaping import DEFAULT_INPUT_TAU, InputShapedReference
+from ..parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES_OR_INPUT, Parameter, fixed_time_gains,
                           fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
                           resolve, table_of)
 from ..rbf import RBFSettings
@@ -46,7 +47,7 @@ from ..reference import Reference
 from ..shaping import shape_reference
 from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
-__all__ = ["KINDS", "parameters", "domain", "cart_pendulum_law"]
+__all__ = ["KINDS", "REFERENCE_INPUT", "parameters", "domain", "cart_pendulum_law"]
 
 _COMMON = {
     "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", POSITIVE),
@@ -57,10 +58,13 @@ _COMMON = {
                                  "of the output y* of (43) (ref_target 1)"),
     "ref_target": Parameter(0, "1", "what the reference is for: 0 the cart position x (y* shaped so that x "
                                     "follows x*), 1 the paper's output y (43)", BINARY),
-    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6)", REFERENCE_SHAPES),
+    "ref_shape": Parameter(0, "1", "reference shape: 0 constant, 1 sine, 2 smooth step (C6), 3 x_ref plus the input "
+                                   "ref_input (filtered, shaped causally)", REFERENCE_SHAPES_OR_INPUT),
     "ref_amplitude": Parameter(0.0, "m", "sine amplitude or smooth-step height"),
     "ref_period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0", POSITIVE),
     "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
+    "ref_tau": Parameter(DEFAULT_INPUT_TAU, "s", "time constant T of the filter that makes the input reference's "
+                                                "derivatives (ref_shape 3), > 0", POSITIVE),
     "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none", NON_NEGATIVE),
 }
 
@@ -106,6 +110,7 @@ _TABLES: dict[str, dict[str, Parameter]] = {
 KINDS = tuple(_TABLES)
 CART, OUTPUT = 0, 1  # ref_target: the reference is for the cart position x, or for the output y of (43)
 REF_TARGETS = (CART, OUTPUT)
+REFERENCE_INPUT = 3  # ref_shape: the reference arrives as the FMU input ref_input (controllers.causal_shaping)
 
 
 def parameters(kind: str) -> dict[str, Parameter]:
@@ -133,10 +138,13 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     """
     p = resolve(_TABLES, kind, values)
     model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
-    reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
     require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS, "0 (the cart position x) or 1 (the output y)")
-    if p["ref_target"] == CART:
-        reference = shape_reference(reference, model.zero_dynamics())
+    if p["ref_shape"] == REFERENCE_INPUT:  # known up to t only: the causal linearised shaping
+        reference = InputShapedReference(model.k / model.g if p["ref_target"] == CART else 0.0, p["ref_tau"], p["x_ref"])
+    else:
+        reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+        if p["ref_target"] == CART:
+            reference = shape_reference(reference, model.zero_dynamics())
     f_max = p["F_max"]
     if kind == "nstsmc":
         rbf = None

@@ -1,4 +1,5 @@
-"""What the cart-pendulum controller FMUs share: the plant's four outputs in, F and diagnostics out."""
+"""What the cart-pendulum controller FMUs share: the plant's four outputs in (and the reference, if it is an input), F
+and diagnostics out."""
 
 from __future__ import annotations
 
@@ -10,7 +11,10 @@ from fmus.cart_pendulum.plant import STATES
 from fmus.controller_adapter import ControllerAdapter, Output
 from fmus.slave import Kit, Var
 
-__all__ = ["SLIDING_OUTPUTS", "LQR_OUTPUTS", "cart_controller"]
+__all__ = ["REFERENCE_INPUT", "SLIDING_OUTPUTS", "LQR_OUTPUTS", "cart_controller"]
+
+REFERENCE_INPUT = Var("ref_input", "m", "reference arriving at run time, read with ref_shape = 3: the cart "
+                                       "position x* minus x_ref (ref_target 0), or the output's y* (ref_target 1)")
 
 _FORCE: Output = (Var("F", "N", "force on the cart, held over the step (after F_max)"), lambda o: o.F)
 
@@ -47,4 +51,4 @@ def cart_controller(slave: Any, kit: Kit, kind: str) -> ControllerAdapter:
     """
     outputs = LQR_OUTPUTS if kind == "lqr" else SLIDING_OUTPUTS
     return ControllerAdapter(slave, partial(cart_pendulum_law, kind), parameters(kind), STATES, outputs, kit,
-                             domain=domain(kind))
+                             domain=domain(kind), reference_input=REFERENCE_INPUT)

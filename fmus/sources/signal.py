@@ -1,0 +1,68 @@
+"""The Signal FMU: one closed-form signal of time (:class:`controllers.reference.Reference`) as an output.
+
+What drives an input of another FMU with a sine or a smooth step: the reference of a controller
+that takes it at run time (the cart controllers' ``ref_input`` with ``ref_shape`` = 3), say. Its
+output is generic (unit "1", as the Sensor's channels): it carries the unit of what it is
+connected to.
+
+Timing as the Sensor's and the controllers' (:mod:`fmus.controller_adapter`): ``do_step(t_k, h)``
+shows y(t_k) over [t_k, t_k + h]; before the first step the output is 0. Placed before the
+controller in the Gauss-Seidel order (signal, controller, plant), the controller samples y(t_k)
+at t_k, as it samples the plant.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from controllers.parameters import ANY, POSITIVE, REFERENCE_SHAPES, Parameter, check_value
+from controllers.reference import Reference
+from fmus.slave import Kit, guard, keep_state
+
+__all__ = ["PARAMETERS", "SignalAdapter"]
+
+PARAMETERS = {
+    "offset": Parameter(0.0, "1", "value up to start, in the unit of what is connected"),
+    "shape": Parameter(0, "1", "shape: 0 constant, 1 sine, 2 smooth step (C6)", REFERENCE_SHAPES),
+    "amplitude": Parameter(0.0, "1", "sine amplitude or smooth-step height, in the unit of what is connected"),
+    "period": Parameter(10.0, "s", "sine period or smooth-step duration, > 0", POSITIVE),
+    "start": Parameter(0.0, "s", "time at which the sine or the step begins", ANY),
+}
+"""The Signal's parameters, in :class:`controllers.reference.Reference`'s order."""
+
+
+class SignalAdapter:
+    """The behaviour of the Signal FMU around :class:`controllers.reference.Reference`.
+
+    Args:
+        slave: the FMU object, in its ``__init__``.
+        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
+    """
+
+    def __init__(self, slave: Any, kit: Kit) -> None:
+        self._slave = slave
+        self._signal: Reference | None = None
+        self._out = 0.0
+        kit.real(slave, "y", "output", 0.0, "1", "the signal at the last sample, in the unit of what is connected",
+                 getter=lambda: self._out)
+        for name, par in PARAMETERS.items():
+            if isinstance(par.default, int):
+                kit.integer(slave, name, "parameter", par.default, par.description, par.valid)
+            else:
+                kit.real(slave, name, "parameter", par.default, par.unit, par.description, valid=par.valid)
+        keep_state(slave, self, ("_signal", "_out"))
+        kit.fast_reals(slave)
+
+    def initialize(self) -> None:
+        """Build the signal from the parameters (``exit_initialization_mode``); a bad one is named in the log."""
+        slave = self._slave
+        with guard(slave):
+            for name, par in PARAMETERS.items():
+                check_value(name, getattr(slave, name), par.valid)
+            self._signal = Reference(*(getattr(slave, name) for name in PARAMETERS))
+        self._out = 0.0
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Show y(t_k) over [t_k, t_k + h] (``do_step``)."""
+        self._out = self._signal.derivatives(current_time)[0]
+        return True
