@@ -110,6 +110,12 @@ class Declared:
     def _before_adapter(self, options: Mapping[str, Any]) -> None:
         """What the FMI version sets up before the adapter registers its variables (``options``: pythonfmu's)."""
 
+    def setup_experiment(self, start_time: float, *_rest: Any) -> None:
+        """The experiment's start time, for an adapter that asks for it (``start(t0)``: a source's first output)."""
+        start = getattr(self._adapter, "start", None)
+        if start is not None:
+            start(start_time)
+
     def exit_initialization_mode(self) -> None:
         self._adapter.initialize()
 

@@ -52,6 +52,7 @@ class Declared(declared.Declared):
 
     def setup_experiment(self, start_time: float) -> None:
         self.time = start_time
+        super().setup_experiment(start_time)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         done = super().do_step(current_time, step_size)

@@ -24,18 +24,20 @@ from fmus.builder.private import private_imports, with_preamble
 from fmus.declared import AUTHOR, FmuDeclaration, catalogue
 from fmus.sensor_adapter import SensorAdapter
 
-BEFORE = {  # (FMI version, name): (stopTime [s], stepSize [s], variables, interface digest), from main's builds
+BEFORE = {  # (FMI version, name): (stopTime [s], stepSize [s], variables, interface digest), from main's builds;
+    # the cart controllers since with the input ref_input and the parameter ref_tau, the Signal new (issue 25)
     ("2.0", "CartPendulum"): (10.0, 0.001, 20, "a91bcf25273918e8"),
-    ("2.0", "CartPendulumLQR"): (10.0, 0.001, 24, "0878d51323b7adc3"),
-    ("2.0", "CartPendulumNSTSMC"): (10.0, 0.001, 54, "ad4da4e1665d1b32"),
-    ("2.0", "CartPendulumSMC"): (10.0, 0.001, 32, "a6059b45315c5d86"),
-    ("2.0", "CartPendulumTwisting"): (10.0, 0.001, 30, "4a113f8b44b071d2"),
+    ("2.0", "CartPendulumLQR"): (10.0, 0.001, 26, "ee2de0f897c80bfc"),
+    ("2.0", "CartPendulumNSTSMC"): (10.0, 0.001, 56, "a9533a3f336d8e21"),
+    ("2.0", "CartPendulumSMC"): (10.0, 0.001, 34, "bb6144fee3b49110"),
+    ("2.0", "CartPendulumTwisting"): (10.0, 0.001, 32, "9147faa01efbcdaa"),
     ("2.0", "Quadcopter"): (10.0, 0.001, 44, "a0002cc98aeea57c"),
     ("2.0", "QuadcopterFOSMC"): (20.0, 0.001, 80, "cd5e4aeee2f698c4"),
     ("2.0", "QuadcopterNSTSMC"): (20.0, 0.001, 125, "a30616960687b2e9"),
     ("2.0", "Sensor"): (10.0, 0.001, 22, "3e9fcf95c433fc35"),
+    ("2.0", "Signal"): (10.0, 0.001, 6, "99483c7e36307202"),
     ("3.0", "CartPendulum"): (10.0, 0.001, 21, "446138cad9375651"),
-    ("3.0", "CartPendulumNSTSMC"): (10.0, 0.001, 55, "0232e85b99a9e7a3"),
+    ("3.0", "CartPendulumNSTSMC"): (10.0, 0.001, 57, "abfc13e13fa5be3e"),
 }
 CASES = [(version, name) for version in FMI_VERSIONS for name in available(fmi_version=version)]
 # pythonfmu3 0.3's loader (PySlaveInstance.cpp, findClassName): the first line matching this names the class.

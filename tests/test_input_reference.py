@@ -17,7 +17,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from controllers import GainError
+from controllers import GainError, Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel
 from controllers.causal_shaping import DEFAULT_INPUT_TAU, InputShapedReference, input_error_amplitude, input_filter
 from orchestrator.engine.simulator import Simulator
@@ -190,17 +190,35 @@ def test_a_reset_reruns_the_input_route_bit_for_bit():
 
 @pytest.mark.benchmark
 def test_what_the_input_route_costs_against_the_previewed_parameter_route():
-    # The rows of docs/cart-pendulum-law.md, section 7: input route, parameter route (previewed), unshaped.
+    # The rows of docs/cart-pendulum-law.md, section 7: input route, parameter route (previewed), unshaped,
+    # on the sine (from JUDGED_FROM) and on the 1 m, 3 s smooth step from 1 s (over the run); the sine under Jacobi.
     predicted = input_error_amplitude(AMPLITUDE, OMEGA, A2, DEFAULT_INPUT_TAU)
-    parameter_route = {"controller.ref_shape": 1, "controller.ref_amplitude": AMPLITUDE,
-                       "controller.ref_period": PERIOD}
+    sine_route = {"controller.ref_shape": 1, "controller.ref_amplitude": AMPLITUDE, "controller.ref_period": PERIOD}
+    step = {"amplitude": 1.0, "period": 3.0, "start": 1.0}
+    step_route = {"controller.ref_shape": 2, **{f"controller.ref_{k}": v for k, v in step.items()}}
+    step_input = {"reference.shape": 2, **{f"reference.{k}": v for k, v in step.items()}}
     print(f"linearised prediction of the input route {predicted:.4e} m, of the unshaped paper mode {UNSHAPED:.4e} m")
     for controller in ("CartPendulumNSTSMC", "CartPendulumLQR"):
         with Simulator(input_system(controller, stop_time=STOP)) as simulator:
             row = {"input": cart_error(simulator.run()),
-                   "previewed": cart_error(simulator.run(parameter_route)),
-                   "unshaped": cart_error(simulator.run({**parameter_route, "controller.ref_target": 1}))}
-        print(controller, "  ".join(f"{mode}: |x - x*| {e:.2e} m, peak |F| {f:.1f} N" for mode, (e, f) in row.items()))
+                   "previewed": cart_error(simulator.run(sine_route)),
+                   "unshaped": cart_error(simulator.run({**sine_route, "controller.ref_target": 1}))}
+            steps = {"input": step_error(simulator.run(step_input)),
+                     "previewed": step_error(simulator.run(step_route)),
+                     "unshaped": step_error(simulator.run({**step_route, "controller.ref_target": 1}))}
+        print(controller, "sine:", "  ".join(f"{mode} |x - x*| {e:.2e} m, peak |F| {f:.1f} N"
+                                             for mode, (e, f) in row.items()))
+        print(controller, "step:", "  ".join(f"{mode} |x - x*| {e:.2e} m" for mode, e in steps.items()))
         (inputs, _), (previewed, _), (unshaped, _) = row.values()
         assert previewed < inputs < unshaped / 10.0
         assert abs(inputs - predicted) <= previewed + NONLINEAR_SHARE * predicted
+        assert steps["previewed"] < steps["input"] < steps["unshaped"]
+    with Simulator(input_system("CartPendulumNSTSMC", stop_time=STOP, coupling="jacobi")) as simulator:
+        jacobi, force = cart_error(simulator.run())
+    print(f"CartPendulumNSTSMC sine, Jacobi coupling: input |x - x*| {jacobi:.2e} m, peak |F| {force:.1f} N")
+
+
+def step_error(run):
+    """max |x - x*| over the run on the 1 m, 3 s smooth step from 1 s."""
+    target = Reference(0.0, Shape.SMOOTH_STEP, 1.0, 3.0, start=1.0)
+    return float(np.abs(run["plant.x"] - [target.derivatives(float(t))[0] for t in run.time]).max())

@@ -61,8 +61,10 @@ def test_a_value_outside_its_declaration_is_named_as_the_user_sets_it():
         cart_pendulum_law("nstsmc", F_max=-1.0)
     with pytest.raises(GainError, match=r"^r_F must be > 0, received 0\.0$"):
         cart_pendulum_law("lqr", r_F=0.0)
-    with pytest.raises(GainError, match=r"^ref_shape must be in \[0, 2\], received 3$"):
-        cart_pendulum_law("smc", ref_shape=3)
+    with pytest.raises(GainError, match=r"^ref_shape must be in \[0, 3\], received 4$"):
+        cart_pendulum_law("smc", ref_shape=4)
+    with pytest.raises(GainError, match=r"^ref_tau must be > 0, received 0\.0$"):
+        cart_pendulum_law("smc", ref_shape=3, ref_tau=0.0)
 
 
 def orchestrate(capsys, *argv):
@@ -74,7 +76,7 @@ def orchestrate(capsys, *argv):
 @pytest.mark.parametrize("system, name, value, shown", [
     ("cart_pendulum_nstsmc", "controller.alpha1", "-1", r"\(0\.0, inf\)"),
     ("cart_pendulum_nstsmc", "controller.F_max", "-1", r"\[0\.0, inf\)"),
-    ("cart_pendulum_nstsmc", "controller.ref_shape", "7", r"\[0, 2\]"),
+    ("cart_pendulum_nstsmc", "controller.ref_shape", "7", r"\[0, 3\]"),
     ("cart_pendulum_nstsmc", "plant.m", "-1", r"\(0\.0, inf\)"),
     ("cart_pendulum_lqr", "controller.r_F", "0", r"\(0\.0, inf\)"),
     ("cart_pendulum_smc", "controller.boundary", "0", r"\(0\.0, inf\)"),

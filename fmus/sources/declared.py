@@ -18,7 +18,7 @@ FMUS = catalogue(
                    "Per-channel Gaussian noise (seeded), quantisation, a first-order low-pass, a delay of whole steps.",
                    SensorAdapter),
     FmuDeclaration("Signal", "A closed-form signal of time: constant, sine or smooth step (C6)",
-                   "One signal y(t) = offset + amplitude * shape(t - start), shown at each step's start.",
+                   "One signal y(t) = offset + amplitude * shape(t - start), at each communication point.",
                    SignalAdapter),
 )
 """Name -> declaration of every FMU of no plant."""

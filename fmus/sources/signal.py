@@ -5,10 +5,11 @@ that takes it at run time (the cart controllers' ``ref_input`` with ``ref_shape`
 output is generic (unit "1", as the Sensor's channels): it carries the unit of what it is
 connected to.
 
-Timing as the Sensor's and the controllers' (:mod:`fmus.controller_adapter`): ``do_step(t_k, h)``
-shows y(t_k) over [t_k, t_k + h]; before the first step the output is 0. Placed before the
-controller in the Gauss-Seidel order (signal, controller, plant), the controller samples y(t_k)
-at t_k, as it samples the plant.
+Timing as a plant's, not as the sampled Sensor's and controllers': after initialization the
+output is y(t0), after ``do_step(t_k, h)`` y(t_k + h), the value at the communication point
+(what a host expects of a source). So a controller that samples it at t_k reads x*(t_k) when it
+steps before the Signal in the Gauss-Seidel order (controller, signal, plant), as it reads the
+plant, and under Jacobi coupling, where every input is the outputs at t_k.
 """
 
 from __future__ import annotations
@@ -42,16 +43,22 @@ class SignalAdapter:
     def __init__(self, slave: Any, kit: Kit) -> None:
         self._slave = slave
         self._signal: Reference | None = None
+        self._time = 0.0  # [s] the last communication point (the experiment's start until the first step)
         self._out = 0.0
-        kit.real(slave, "y", "output", 0.0, "1", "the signal at the last sample, in the unit of what is connected",
+        kit.real(slave, "y", "output", 0.0, "1", "the signal at the last communication point, in the unit of what is "
+                                                 "connected",
                  getter=lambda: self._out)
         for name, par in PARAMETERS.items():
             if isinstance(par.default, int):
                 kit.integer(slave, name, "parameter", par.default, par.description, par.valid)
             else:
                 kit.real(slave, name, "parameter", par.default, par.unit, par.description, valid=par.valid)
-        keep_state(slave, self, ("_signal", "_out"))
+        keep_state(slave, self, ("_signal", "_time", "_out"))
         kit.fast_reals(slave)
+
+    def start(self, start_time: float) -> None:
+        """The experiment's start time t0 (``setup_experiment``): y(t0) is the output until the first step."""
+        self._time = start_time
 
     def initialize(self) -> None:
         """Build the signal from the parameters (``exit_initialization_mode``); a bad one is named in the log."""
@@ -60,9 +67,10 @@ class SignalAdapter:
             for name, par in PARAMETERS.items():
                 check_value(name, getattr(slave, name), par.valid)
             self._signal = Reference(*(getattr(slave, name) for name in PARAMETERS))
-        self._out = 0.0
+        self._out = self._signal.derivatives(self._time)[0]
 
     def step(self, current_time: float, step_size: float) -> bool:
-        """Show y(t_k) over [t_k, t_k + h] (``do_step``)."""
-        self._out = self._signal.derivatives(current_time)[0]
+        """Advance to t_k + h and show y(t_k + h) (``do_step``)."""
+        self._time = current_time + step_size
+        self._out = self._signal.derivatives(self._time)[0]
         return True
