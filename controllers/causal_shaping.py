@@ -27,20 +27,23 @@ increasing order: the base stands for the input's samples (its jet, x* and four 
 :class:`InputShapedReference` is what an FMU input gets, which carries x* alone (no jet): a
 filter F makes x*'s jet as well, and the shaping is the same linearised one, on F x*,
 
-    y* = (1 + a^2 s^2) F x*,    F(s) = N(T s) / (1 + T s)^n,    n = 8,
-    N(p) = 1 + 8 p + 28 p^2 (the first three terms of (1 + p)^8),
+    y* = (1 + a^2 s^2) F x*,    F(s) = N(T s) / (1 + T s)^n,    n = 12,
+    N(p) = 1 + 12 p + 66 p^2 (the first three terms of (1 + p)^12),
 
-so F(s) = 1 - 56 (T s)^3 + ...: an x* polynomial of degree 2 (a ramp, a parabola) comes through
-with no lag and no error once the start has decayed, where a plain (1 + T s)^-n would lag it by
-n T (80 ms at n = 8 and the default T = 10 ms: 30 mm on the 0.3 m, 5 s sine, worse than no
-shaping). y*'''' = s^4 (1 + a^2 s^2) F x* has degree 8 over 8, proper: the filter makes it
-from x*'s samples alone, discretised exactly for an x* linear between samples. On the
-linearisation the cart then runs x - x* = (F (1 - a^4 s^4) - 1) x*, for the sine
-|F(i Omega) (1 - a^4 Omega^4) - 1| A (:func:`input_error_amplitude`): the jet route's
-truncation -a^4 x*'''' plus F's own error, about 56 T^3 x*'''. With a^2 = 0 (the reference is
-for the law's output itself) y* = F x*. A jump or a kink of x* passes F as a pulse of width
-about T in x*'' (y* jumps by about a^2 / T^2 times the jump): feed a reference as smooth as the
-rod can follow, or raise T.
+so F(s) = 1 - 220 (T s)^3 + ...: an x* polynomial of degree 2 (a ramp, a parabola) comes
+through with no lag and no error once the start has decayed, where a plain (1 + T s)^-n would
+lag it by n T (120 ms at the default T = 10 ms: 45 mm on the 0.3 m, 5 s sine, worse than no
+shaping). y*'''' = s^4 (1 + a^2 s^2) F x* has degree 8 over n: the filter makes it from x*'s
+samples alone, discretised exactly for an x* linear between samples. n = 8 would make y*''''
+proper; n = 12 because an x* linear between samples has kinks at the samples, which reach
+y*'''' through F's sixth derivative (on the 0.3 m, 5 s sine at T = 10 ms: 7.8e4 times its peak
+at n = 8, 1.4e-2 at n = 12; tests/test_input_reference.py prints both). On the linearisation
+the cart then runs x - x* = (F (1 - a^4 s^4) - 1) x*, for the sine |F(i Omega) (1 - a^4 Omega^4)
+- 1| A (:func:`input_error_amplitude`): the jet route's truncation -a^4 x*'''' plus F's own
+error, about 220 T^3 x*'''. With a^2 = 0 (the reference is for the law's output itself)
+y* = F x*. A jump or a kink of x* after the start passes F as a pulse of width about T in every
+derivative (y* moves by about a^2 / (2 T^2) times a jump): feed a reference as smooth as the rod
+can follow, or raise T.
 """
 
 from __future__ import annotations
@@ -129,9 +132,9 @@ class CausalShapedReference:
         return self._out
 
 
-def input_filter(tau: float) -> tuple[np.ndarray, np.ndarray]:
-    """F(s) = N(tau s) / (1 + tau s)^n as polynomials in s, highest power first (numpy's order)."""
-    n = INPUT_ORDER
+def input_filter(tau: float, order: int = INPUT_ORDER) -> tuple[np.ndarray, np.ndarray]:
+    """F(s) = N(tau s) / (1 + tau s)^n, n = ``order``, as polynomials in s, highest power first (numpy's order)."""
+    n = order
     numerator = [math.comb(n, j) * tau**j for j in range(INPUT_EXACT + 1)]
     denominator = [math.comb(n, j) * tau**j for j in range(n + 1)]
     return np.array(numerator[::-1]), np.array(denominator[::-1])
@@ -167,16 +170,19 @@ class InputShapedReference:
             (the reference is for the law's output itself).
         tau: F's time constant T [s], > 0.
         offset: added to every sample (the FMU's constant part of the reference) [unit of x*].
+        order: n, at least 8 (y*'''' proper); the FMUs use :data:`INPUT_ORDER`, other orders are for studies.
 
     Raises:
-        GainError: a2 < 0 or tau not > 0 (named).
+        GainError: a2 < 0, tau not > 0 or order < 8 (named).
     """
 
-    def __init__(self, a2: float, tau: float = DEFAULT_INPUT_TAU, offset: float = 0.0) -> None:
+    def __init__(self, a2: float, tau: float = DEFAULT_INPUT_TAU, offset: float = 0.0, order: int = INPUT_ORDER) -> None:
         require("a^2 of the zero dynamics", a2, math.isfinite(a2) and a2 >= 0.0, ">= 0 (0: no shaping)")
         require("ref_tau", tau, math.isfinite(tau) and tau > 0.0, "> 0 and finite [s]")
-        self.a2, self.tau, self.offset = float(a2), float(tau), float(offset)
-        n = INPUT_ORDER
+        lowest = ORDER + 2 + INPUT_EXACT
+        require("order", order, order >= lowest, f">= {lowest} (the highest derivative y*'''' proper)")
+        self.a2, self.tau, self.offset, self.order = float(a2), float(tau), float(offset), int(order)
+        n = self.order
         # z^(k) = e[k] . d (plus x*_k for k = 0: the differences of a constant vanish), d = (d_1 .. d_n), d_0 = 0.
         e = np.zeros((n + 1, n))
         for k in range(n + 1):
@@ -198,7 +204,7 @@ class InputShapedReference:
         """Phi and g of the class docstring for samples dt apart (the last ones' again if dt is theirs to round-off),
         each stacked over the jet they make (J, y*'s jet from d), so that one product gives the new d and its jet."""
         if self._step is None or abs(dt - self._step[0]) > DT_RTOL * self._step[0]:
-            n, r = INPUT_ORDER, dt / self.tau
+            n, r = self.order, dt / self.tau
             powers = [math.exp(-r) * r**j / math.factorial(j) for j in range(n)]
             phi = np.zeros((n, n))
             for j in range(n):
@@ -214,14 +220,14 @@ class InputShapedReference:
         (1 + T s)^-i p = sum_k C(i + k - 1, k) (-T)^k p^(k): stage i's deviation from p(t_k).
         """
         degree = len(points) - 1
-        d = np.zeros(INPUT_ORDER)
+        d = np.zeros(self.order)
         if degree == 0:
             return d
         t_last = points[-1][0]
         scale = t_last - points[-2][0]
         times = np.array([(t - t_last) / scale for t, _ in points])
         coefficients = np.linalg.solve(np.vander(times, degree + 1, increasing=True), [v for _, v in points])
-        stages = np.arange(1, INPUT_ORDER + 1)
+        stages = np.arange(1, self.order + 1)
         for k in range(1, degree + 1):
             derivative = math.factorial(k) * coefficients[k] / scale**k  # p^(k)(t_k)
             d += np.array([math.comb(i + k - 1, k) for i in stages]) * (-self.tau) ** k * derivative
@@ -235,7 +241,7 @@ class InputShapedReference:
         a reference already moving at the start (a sine starts with its velocity and its third
         derivative) is taken up with steps in y*', y*'', y*''' over the first samples, as the law
         takes an initial error, and not as a kink of x*, which every derivative would see as a
-        pulse of width T (the 0.3 m, 5 s sine started at rest: y*'''' to -5.4e3 m/s^4, F to 1.2 kN).
+        pulse of width T (the 0.3 m, 5 s sine fed to the filter at rest: y*'''' to 5.4e7 m/s^4).
 
         Raises:
             ValueError: t earlier than the last sample (a causal filter runs forward only).
@@ -254,7 +260,7 @@ class InputShapedReference:
         else:
             flow, ramp = self._flow(t - self._time)
             out = flow @ self._d + ramp * (value - self._value)
-            self._d, jet = out[:INPUT_ORDER], out[INPUT_ORDER:].tolist()
+            self._d, jet = out[:self.order], out[self.order:].tolist()
         self._time, self._value = t, value
         self._out = (value + jet[0], jet[1], jet[2], jet[3], jet[4])
 

@@ -19,7 +19,8 @@ import pytest
 
 from controllers import GainError, Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel
-from controllers.causal_shaping import DEFAULT_INPUT_TAU, InputShapedReference, input_error_amplitude, input_filter
+from controllers.causal_shaping import (DEFAULT_INPUT_TAU, INPUT_ORDER, InputShapedReference, input_error_amplitude,
+                                        input_filter)
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.builtin import builtin_file
 from orchestrator.system.loader import load_system
@@ -50,6 +51,7 @@ START_ROUND_OFF = 1e-7  # [m]
 # through the first samples is x*'s fifth derivative A Omega^5, which reaches y*'''' through a^2 s F
 # as about a^2 A Omega^5 / T; the bound is ten times that, where a start from rest gives 5.4e3 m/s^4.
 START_FACTOR = 10.0
+JUMP_RTOL = 0.2  # the pulse peak over a^2 / (2 T^2): F's impulse response, shaped by N, is not exactly that
 # Closed loop against the linearisation (tests/test_causal_shaping.py): the plant's O(theta^2)
 # terms, 4 % of the prediction; the law's own error with preview comes on top: on this sine
 # 2.2e-4 m for the NSTSMC with RBF, 2.4e-4 m for the LQR (docs/cart-pendulum-law.md, section 7,
@@ -85,19 +87,39 @@ def test_on_the_linearisation_the_cart_runs_off_the_sine_by_the_closed_form(tau)
     assert measured == pytest.approx(predicted, rel=LINEAR_RTOL)
 
 
-@pytest.mark.parametrize("a2", [A2, 0.0], ids=["cart", "output"])
-def test_the_jet_is_the_filters_closed_form_on_a_sine(a2):
+def jet_errors(a2, tau=DEFAULT_INPUT_TAU, order=INPUT_ORDER):
+    """Per derivative, max |y*^(k) - F's closed form| from PERIODIC_FROM on the sine, over its peak."""
     times = np.arange(0.0, 8.0, H)
-    y = sampled(sine, times, a2=a2)
-    numerator, denominator = input_filter(DEFAULT_INPUT_TAU)
+    reference = InputShapedReference(a2, tau, order=order)
+    y = []
+    for t in times:
+        reference.sample(float(t), sine(float(t)))
+        y.append(reference.derivatives(float(t)))
+    y = np.array(y)
+    numerator, denominator = input_filter(tau, order)
     s = 1j * OMEGA
     response = (1.0 + a2 * s**2) * np.polyval(numerator, s) / np.polyval(denominator, s)
     judged = times >= PERIODIC_FROM
-    for order, rtol in enumerate(JET_RTOL):
-        exact = np.imag(AMPLITUDE * s**order * response * np.exp(1j * OMEGA * times))
-        error = np.abs(y[judged, order] - exact[judged]).max() / np.abs(exact).max()
-        print(f"y*^({order}): {error:.1e} of its peak")
+    errors = []
+    for k in range(len(JET_RTOL)):
+        exact = np.imag(AMPLITUDE * s**k * response * np.exp(1j * OMEGA * times))
+        errors.append(np.abs(y[judged, k] - exact[judged]).max() / np.abs(exact).max())
+    return errors
+
+
+@pytest.mark.parametrize("a2", [A2, 0.0], ids=["cart", "output"])
+def test_the_jet_is_the_filters_closed_form_on_a_sine(a2):
+    errors = jet_errors(a2)
+    print("of its peak, y* .. y*(4):", ", ".join(f"{e:.1e}" for e in errors))
+    for order, (error, rtol) in enumerate(zip(errors, JET_RTOL)):
         assert error <= rtol, order
+
+
+def test_the_kinks_at_the_samples_need_order_12_and_ten_samples_per_time_constant():
+    # Why INPUT_ORDER = 12 and DEFAULT_INPUT_TAU = 10 h: y*(4) against F's closed form (module docstring).
+    low_order, short = jet_errors(A2, order=8)[4], jet_errors(A2, tau=5e-3)[4]
+    print(f"y*(4) off by {low_order:.1e} of its peak at order 8, T = 10 ms; {short:.1e} at order 12, T = 5 ms")
+    assert min(low_order, short) > 1.0 > 10.0 * JET_RTOL[4]
 
 
 def test_a_ramp_passes_exactly_and_a_parabola_to_the_holds_error():
@@ -131,11 +153,20 @@ def test_the_shaped_reference_up_to_t_does_not_depend_on_the_input_after_t():
 
 def test_a_sine_fed_from_rest_on_is_taken_up_without_a_pulse():
     times = np.arange(0.0, 1.0, H)
-    y = sampled(sine, times)
-    peak = np.abs(y[:, 4]).max()
+    peak = np.abs(sampled(sine, times)[:, 4]).max()
+    # The same sine to a filter already at rest on 0 (four samples before): its start is a kink.
+    at_rest = np.abs(sampled(lambda t: sine(t) if t > 0.0 else 0.0, np.arange(-4.0 * H, 1.0, H))[:, 4]).max()
     bound = START_FACTOR * A2 * AMPLITUDE * OMEGA**5 / DEFAULT_INPUT_TAU
-    print(f"max |y*''''| over the first second {peak:.3g} m/s^4, bound {bound:.3g}")
-    assert peak <= bound
+    print(f"max |y*''''| over the first second {peak:.3g} m/s^4 (bound {bound:.3g}); to a filter at rest {at_rest:.3g}")
+    assert peak <= bound < at_rest
+
+
+def test_a_jump_passes_as_a_pulse_of_about_a2_over_2_T2_times_its_height():
+    times = np.arange(0.0, 0.6, H)
+    y = sampled(lambda t: 1.0 if t >= 0.1 else 0.0, times)
+    moved = np.abs(y[times >= 0.1, 0] - 1.0).max()
+    print(f"a 1 m jump moves y* by up to {moved:.0f} m; a^2 / (2 T^2) = {A2 / (2.0 * DEFAULT_INPUT_TAU**2):.0f} m")
+    assert moved == pytest.approx(A2 / (2.0 * DEFAULT_INPUT_TAU**2), rel=JUMP_RTOL)
 
 
 def test_refusals_name_the_value_and_samples_run_forward():
@@ -143,6 +174,8 @@ def test_refusals_name_the_value_and_samples_run_forward():
         InputShapedReference(A2, 0.0)
     with pytest.raises(GainError, match="a\\^2"):
         InputShapedReference(-A2)
+    with pytest.raises(GainError, match="order must be >= 8"):
+        InputShapedReference(A2, order=7)
     reference = InputShapedReference(A2)
     reference.sample(1.0, 0.2)
     reference.sample(1.0, 0.3)  # a second sample at one time changes nothing
