@@ -52,7 +52,6 @@ import math
 from typing import Protocol
 
 import numpy as np
-from scipy.special import gammainc
 
 from .errors import require
 from .reference import ORDER
@@ -132,6 +131,28 @@ class CausalShapedReference:
         return self._out
 
 
+def _lower_gamma(a: int, r: float) -> float:
+    """P(a, r) = int_0^r e^-s s^(a-1) ds / (a-1)!, the regularised lower incomplete gamma function, integer a >= 1.
+
+    Our own, as the FMUs carry numpy and no scipy: for r < a the series e^-r sum_(j >= a) r^j / j!
+    (positive terms, no cancellation where P is small), else 1 - e^-r sum_(j < a) r^j / j! (P >= 1/2).
+    """
+    if r >= a:
+        term, total = math.exp(-r), 0.0
+        for j in range(a):
+            total += term
+            term *= r / (j + 1)
+        return 1.0 - total
+    term = math.exp(-r) * r**a / math.factorial(a)
+    total = 0.0
+    j = a
+    while term > 1e-17 * total or total == 0.0:
+        total += term
+        j += 1
+        term *= r / j
+    return total
+
+
 def input_filter(tau: float, order: int = INPUT_ORDER) -> tuple[np.ndarray, np.ndarray]:
     """F(s) = N(tau s) / (1 + tau s)^n, n = ``order``, as polynomials in s, highest power first (numpy's order)."""
     n = order
@@ -163,7 +184,7 @@ class InputShapedReference:
     (first-order hold) and d moves by the exact flow, in closed form:
     d_(k+1) = Phi d_k + g (x*_(k+1) - x*_k), Phi_ij = e^-r r^(i-j) / (i-j)!,
     g_i = P(i, r) - (i / r) P(i + 1, r) - 1, r = dt / T, P the regularised lower incomplete gamma
-    function (scipy's ``gammainc``: accurate where 1 - e^-r sum_j r^j / j! would cancel).
+    function (:func:`_lower_gamma`: accurate where 1 - e^-r sum_j r^j / j! would cancel).
 
     Args:
         a2: a^2 of the linearised zero dynamics [s^2] (4l/(3g) for the cart), >= 0; 0: y* = F x*
@@ -209,8 +230,7 @@ class InputShapedReference:
             phi = np.zeros((n, n))
             for j in range(n):
                 phi[j:, j] = powers[:n - j]
-            stages = np.arange(1, n + 1)
-            g = gammainc(stages, r) - stages / r * gammainc(stages + 1, r) - 1.0
+            g = np.array([_lower_gamma(i, r) - i / r * _lower_gamma(i + 1, r) - 1.0 for i in range(1, n + 1)])
             self._step = (dt, np.vstack([phi, self._jet @ phi]), np.concatenate([g, self._jet @ g]))
         return self._step[1], self._step[2]
 

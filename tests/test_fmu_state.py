@@ -93,17 +93,21 @@ class Loop:
             fmu.freeInstance()
 
 
-@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
-def test_roll_back_reruns_bit_identical(fmi_version, tmp_path):
-    loop = Loop(fmi_version, tmp_path)
+def rerun(loop, times):
+    """Run to SAVE_AT, save, run to RUN_TO; then ``times`` times: restore, run to RUN_TO again. All the runs."""
     loop.run(0, SAVE_AT)
     saved = loop.save()
-    first = loop.run(SAVE_AT, RUN_TO)
-    loop.restore(saved)
-    second = loop.run(SAVE_AT, RUN_TO)
-    loop.restore(saved)
-    third = loop.run(SAVE_AT, RUN_TO)
+    runs = [loop.run(SAVE_AT, RUN_TO)]
+    for _ in range(times):
+        loop.restore(saved)
+        runs.append(loop.run(SAVE_AT, RUN_TO))
     loop.free(saved)
+    return runs
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_roll_back_reruns_bit_identical(fmi_version, tmp_path):
+    first, second, third = rerun(Loop(fmi_version, tmp_path), 2)
     assert np.abs(first[:, 5]).max() > 0  # the RBF weights moved: their state was part of the roll-back
     np.testing.assert_array_equal(second, first)
     np.testing.assert_array_equal(third, first)
@@ -112,18 +116,9 @@ def test_roll_back_reruns_bit_identical(fmi_version, tmp_path):
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
 def test_roll_back_with_the_reference_as_an_input_reruns_bit_identical(fmi_version, tmp_path):
     sine = lambda t: 0.3 * math.sin(2.0 * math.pi * t / 5.0)  # noqa: E731
-    loop = Loop(fmi_version, tmp_path, {"ref_shape": 3}, sine)
-    loop.run(0, SAVE_AT)
-    saved = loop.save()
-    first = loop.run(SAVE_AT, RUN_TO)
-    loop.restore(saved)
-    second = loop.run(SAVE_AT, RUN_TO)
-    loop.free(saved)
+    first, second = rerun(Loop(fmi_version, tmp_path, {"ref_shape": 3}, sine), 1)
     # The input was read: fed 0 in its place, the cart runs elsewhere.
-    unfed = Loop(fmi_version, tmp_path / "unfed", {"ref_shape": 3}, lambda t: 0.0)
-    unfed.run(0, SAVE_AT)
-    other = unfed.run(SAVE_AT, RUN_TO)
-    unfed.free(unfed.save())
+    other, = rerun(Loop(fmi_version, tmp_path / "unfed", {"ref_shape": 3}, lambda t: 0.0), 0)
     assert np.abs(first[:, 0] - other[:, 0]).max() > 1e-3
     np.testing.assert_array_equal(second, first)
 

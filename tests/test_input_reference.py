@@ -1,14 +1,16 @@
 """A reference that arrives as an FMU input (controllers.causal_shaping.InputShapedReference, ref_shape = 3).
 
 Pure (no FMU): on the linearisation the cart runs off a sine by the closed form
-|F (1 - a^4 s^4) - 1| A; the jet is the filter's closed form on a sine, to the first-order hold's
-share; a ramp passes exactly (an offset of 100 m costs no digits), a parabola to the hold's
-h^2 x*''/8; y* up to t does not depend on x* after t; a sine fed from rest on is taken up without
-a pulse; refusals name the value. Through the FMUs (orchestrate: a Signal FMU's sine into the
-controller's ref_input): the NSTSMC's and the LQR's cart run off the sine by the linearised
-prediction, within what each law leaves with preview; a reset reruns bit for bit. The
-benchmark-marked study prints the input route against the previewed parameter route and the
-unshaped paper mode (docs/cart-pendulum-law.md, section 7).
+|F (1 - a^4 s^4) - 1| A; the jet is the filter's closed form on a sine, to the share of the
+kinks an x* linear between samples has (which order 8, or T = 5 samples, leaves dominant); a
+ramp passes exactly once started (an offset of 100 m costs no digits), a parabola to the hold's
+h^2 x*''/8; y* up to t does not depend on x* after t; a sine already moving at the first sample
+is taken up without a pulse, a jump passes as one; refusals name the value. Through the FMUs
+(orchestrate: a Signal FMU's sine into the controller's ref_input): the NSTSMC's and the LQR's
+cart run off the sine by the linearised prediction, within what each law leaves with preview;
+a reset reruns bit for bit; a non-finite input discards the step. The benchmark-marked study
+prints the input route against the previewed parameter route and the unshaped paper mode
+(docs/cart-pendulum-law.md, section 7).
 """
 
 import math
@@ -16,11 +18,14 @@ import tomllib
 
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 
 from controllers import GainError, Reference, Shape
 from controllers.cart_pendulum import CartPendulumModel
-from controllers.causal_shaping import (DEFAULT_INPUT_TAU, INPUT_ORDER, InputShapedReference, input_error_amplitude,
-                                        input_filter)
+from controllers.causal_shaping import (DEFAULT_INPUT_TAU, INPUT_ORDER, InputShapedReference, _lower_gamma,
+                                        input_error_amplitude, input_filter)
 from orchestrator.engine.simulator import Simulator
 from orchestrator.system.builtin import builtin_file
 from orchestrator.system.loader import load_system
@@ -51,6 +56,7 @@ START_ROUND_OFF = 1e-7  # [m]
 # through the first samples is x*'s fifth derivative A Omega^5, which reaches y*'''' through a^2 s F
 # as about a^2 A Omega^5 / T; the bound is ten times that, where a start from rest gives 5.4e3 m/s^4.
 START_FACTOR = 10.0
+GAMMA_RTOL = 1e-13  # the series' and the complement's round-off, a few hundred ulp at most (measured 2.2e-14)
 JUMP_RTOL = 0.2  # the pulse peak over a^2 / (2 T^2): F's impulse response, shaped by N, is not exactly that
 # Closed loop against the linearisation (tests/test_causal_shaping.py): the plant's O(theta^2)
 # terms, 4 % of the prediction; the law's own error with preview comes on top: on this sine
@@ -255,3 +261,33 @@ def step_error(run):
     """max |x - x*| over the run on the 1 m, 3 s smooth step from 1 s."""
     target = Reference(0.0, Shape.SMOOTH_STEP, 1.0, 3.0, start=1.0)
     return float(np.abs(run["plant.x"] - [target.derivatives(float(t))[0] for t in run.time]).max())
+
+
+def test_a_non_finite_reference_input_discards_the_step_and_the_instance_stays_usable(built, tmp_path, capfd):
+    path = str(built("CartPendulumNSTSMC"))
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, unzipdir=str(tmp_path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ctrl")
+    fmu.instantiate(loggingOn=True)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setInteger([vr["ref_shape"]], [3])
+    fmu.exitInitializationMode()
+    fmu.setReal([vr["ref_input"]], [math.nan])
+    with pytest.raises(FMICallException, match="discard"):
+        fmu.doStep(0.0, H)
+    fmu.setReal([vr["ref_input"]], [0.1])
+    fmu.doStep(0.0, H)  # the filter took nothing from the refused sample
+    fmu.terminate()
+    fmu.freeInstance()
+    assert "ctrl: t = 0.0 s: ref_input = nan; expected a finite reference" in capfd.readouterr().out
+
+
+def test_the_incomplete_gamma_function_of_the_flow_is_scipys():
+    # Our own (the FMUs carry no scipy); scipy.special.gammainc is the second route to the same values.
+    from scipy.special import gammainc
+
+    for a in range(1, INPUT_ORDER + 2):
+        for r in (1e-6, 1e-3, 0.1, 0.5, 1.0, 5.0, 12.9, 13.0, 50.0, 200.0):
+            assert _lower_gamma(a, r) == pytest.approx(gammainc(a, r), rel=GAMMA_RTOL, abs=0.0), (a, r)

@@ -136,7 +136,7 @@ def poisoned(folder: Path) -> Path:
 @pytest.mark.parametrize("lookalikes", [False, True], ids=["plain-host", "host-with-look-alike-packages"])
 def test_every_fmu_runs_in_one_process_one_after_another_and_side_by_side(references, lookalikes, tmp_path):
     paths, expected = references
-    assert len(paths) == len(build.available()) + len(build.available(fmi_version="3.0")) == 11
+    assert len(paths) == len(build.available()) + len(build.available(fmi_version="3.0")) == 12
     shared = host(paths, "shared", poisoned(tmp_path) if lookalikes else "")
     for route in ("sequential", "side_by_side"):
         for path in map(str, paths):
