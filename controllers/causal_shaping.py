@@ -197,7 +197,8 @@ class InputShapedReference:
         GainError: a2 < 0, tau not > 0 or order < 8 (named).
     """
 
-    def __init__(self, a2: float, tau: float = DEFAULT_INPUT_TAU, offset: float = 0.0, order: int = INPUT_ORDER) -> None:
+    def __init__(self, a2: float, tau: float = DEFAULT_INPUT_TAU, offset: float = 0.0,
+                 order: int = INPUT_ORDER) -> None:
         require("a^2 of the zero dynamics", a2, math.isfinite(a2) and a2 >= 0.0, ">= 0 (0: no shaping)")
         require("ref_tau", tau, math.isfinite(tau) and tau > 0.0, "> 0 and finite [s]")
         lowest = ORDER + 2 + INPUT_EXACT

@@ -140,7 +140,8 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
     model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
     require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS, "0 (the cart position x) or 1 (the output y)")
     if p["ref_shape"] == REFERENCE_INPUT:  # known up to t only: the causal linearised shaping
-        reference = InputShapedReference(model.k / model.g if p["ref_target"] == CART else 0.0, p["ref_tau"], p["x_ref"])
+        a2 = model.zero_dynamics().a2 if p["ref_target"] == CART else 0.0  # 0: y* = F x*, unshaped
+        reference = InputShapedReference(a2, p["ref_tau"], p["x_ref"])
     else:
         reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
         if p["ref_target"] == CART:
