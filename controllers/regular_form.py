@@ -114,7 +114,12 @@ def zero_dynamics(laws: ModuleType, params: Any) -> ZeroDynamics:
     def accel(w: np.ndarray, dw: np.ndarray, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
         return laws.zero_dynamics((x, dx, rest + w, dw), ddx, params)
 
-    return ZeroDynamics(psi=psi, accel=accel, a2=float(laws.zero_dynamics_rest(params)))
+    jet = None
+    if hasattr(laws, "psi_jet"):  # a centre's step: psi's time derivatives along the forward z*
+        def jet(w: float, dw: float, *reference: float) -> tuple[float, float, float, float, float]:
+            return laws.psi_jet((rest + w, dw, *reference), params)
+
+    return ZeroDynamics(psi=psi, accel=accel, a2=float(laws.zero_dynamics_rest(params)), jet=jet)
 
 
 class SlidingOutput(NamedTuple):
@@ -256,9 +261,10 @@ def _default_refusal(laws: ModuleType) -> str:
         return "; 0 is refused for this plant (its design report says why), so the default is 1"
     ref = laws.REFERENCE
     reference = Reference(ref["y_ref"], ref["ref_shape"], ref["ref_amplitude"], ref["ref_period"], ref["ref_start"])
-    if refusal(ZeroDynamics(None, None, 1.0 if laws.ZERO_DYNAMICS == SADDLE else -1.0), reference):
-        return ("; the zero dynamics are a centre, which shapes a sine but no step (the design report says why), so "
-                "the default for the description's step is 1")
+    if refusal(ZeroDynamics(None, None, 1.0 if laws.ZERO_DYNAMICS == SADDLE else -1.0, getattr(laws, "psi_jet", None)),
+               reference):
+        return ("; the zero dynamics are a centre and psi_1 has no closed form, so a step cannot be shaped (the design "
+                "report says why): the default for the description's step is 1")
     return ""
 
 

@@ -31,11 +31,16 @@ series of -psi(z*): the law gets y*'''' as smooth as x* allows.
 A sine starts at ``start`` with a jump in velocity; its shaped y* is the periodic solution from
 there on, so the first seconds are a transient, as they are for y* itself.
 
-Stable, undamped zero dynamics (a^2 < 0, a centre: the gantry crane's hanging load) are solved
-the same way for a sine, whose periodic solution is unique off resonance (L's symbol
-omega^2 - 1/|a^2| vanishes there: refused); a step is refused (:func:`refusal`): held on it, the
-actuated coordinate would leave the swing the move excites, for good, so no bounded z* is at
-rest after it.
+Stable zero dynamics (a^2 < 0, a centre: the gantry crane's hanging load, damped or not) are
+solved the same way for a sine, whose periodic solution is unique off resonance (L's symbol
+omega^2 - 1/|a^2| vanishes there: refused). A step has no bounded z* at rest on both sides of
+it (held on x*, the actuated coordinate leaves the swing the move excites), but it has a causal
+one (:class:`ForwardShapedReference`): z* at rest until the step starts, then the initial-value
+problem z'' = accel integrated forward by classical RK4 on the absolute grid
+t_j = start + j D, D = sqrt(|a^2|) / ``STEPS_PER_CONSTANT``. q1 then follows x* exactly and z
+swings after it (the swing decays where the centre is damped). Its y*^(n) = x*^(n) - psi^(n)
+come from the plant's ``jet`` (psi and its four total derivatives along the zero dynamics,
+controllers/design/zero_dynamics.py); without one, a centre's step is refused (:func:`refusal`).
 """
 
 from __future__ import annotations
@@ -49,7 +54,8 @@ import numpy as np
 from .errors import GainError, require
 from .reference import ORDER, Reference, Shape
 
-__all__ = ["ZeroDynamics", "regular_form", "refusal", "ShapedReference", "shape_reference"]
+__all__ = ["STEPS_PER_CONSTANT", "Jet", "ZeroDynamics", "regular_form", "refusal", "ShapedReference",
+           "ForwardShapedReference", "shape_reference"]
 
 MARGIN = 25.0  # window margin on each side of a step, in time constants a = sqrt(a^2)
 TAIL = 1e-13  # refine the grid until the upper half of the spectrum of z* is below this share of its peak
@@ -59,6 +65,10 @@ RESONANCE = 1e-6  # a centre's harmonic this close (relative, in omega^2) to its
 KEEP = 1e-17  # modes of -psi(z*) below this share of the largest are dropped: below round-off
 MAX_POINTS = 2**16
 POINTS_PER_CONSTANT = 16  # initial grid: a/16 and T/64 at least
+STEPS_PER_CONSTANT = 256  # a centre's step: RK4 steps per time constant sqrt(|a^2|) (its error: tests/test_forward_shaping.py)
+
+Jet = Callable[[float, float, float, float, float, float, float], tuple[float, float, float, float, float]]
+"""(z, z', x*, x*', x*'', x*''', x*'''') -> (psi, psi', psi'', psi''', psi'''') of psi(z(t)) along the zero dynamics."""
 
 
 @dataclass(frozen=True)
@@ -70,13 +80,16 @@ class ZeroDynamics:
         accel: z'' = accel(z, z', x, x', x'') while q1 moves on x(t), vectorised [unit of z / s^2].
         a2: a^2 = -psi'(0) / Phi_0 [s^2], Phi_0 = d Fbar_1 / d z at rest: on the linearisation
             q1 = y - a^2 y''. > 0: a saddle (unstable zero dynamics, a non-minimum-phase q1: the
-            upright rod), every reference shape; < 0: a centre (the hanging load), periodic
-            references only (:func:`refusal`).
+            upright rod), every reference shape; < 0: a centre (the hanging load): a sine's
+            periodic z*, a step's causal one (:class:`ForwardShapedReference`, which needs ``jet``).
+        jet: psi(z(t)) and its four time derivatives along the zero dynamics (:data:`Jet`), or None:
+            then a centre's step is refused.
     """
 
     psi: Callable[[np.ndarray], np.ndarray]
     accel: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
     a2: float
+    jet: Jet | None = None
 
 
 Array = np.ndarray
@@ -105,20 +118,25 @@ def regular_form(psi: Callable[[Array], Array], dpsi: Callable[[Array], Array], 
 def refusal(dynamics: ZeroDynamics, reference: Reference) -> str:
     """Why ``reference`` cannot be shaped on ``dynamics`` ("" where it can).
 
-    A centre (a^2 < 0: the undamped hanging load) has no motion at rest both before and after a
-    step of q1: held on x*, the load keeps the swing the move leaves it (for the gantry crane's
-    1 m, 4 s step about 0.2 rad, docs/designer.md), so only its periodic motion under a sine is
-    a bounded target; a^2 = 0 or non-finite has no linear part to solve with.
+    a^2 = 0 or non-finite has no linear part to solve with. A centre's step (a^2 < 0) is shaped
+    forward in time (:class:`ForwardShapedReference`), which needs the plant's psi jet; a sine
+    that resonates with a centre is refused where it is solved (:class:`ShapedReference`, naming
+    its ref_period).
     """
     a2 = dynamics.a2
     if not (math.isfinite(a2) and a2 != 0.0):
         return f"a^2 of the zero dynamics must be finite and != 0, received {a2!r}"
-    if a2 < 0.0 and reference.shape is not Shape.SINE and reference.shape is not Shape.CONSTANT:
-        return ("the zero dynamics are a centre (a^2 < 0: an undamped swing), which no step of the actuated "
-                "coordinate leaves at rest: holding it on x* would keep the swing the move leaves; expected "
-                f"ref_shape 0 or 1 (a sine) with ref_target = 0, or ref_target = 1, received ref_shape = "
-                f"{int(reference.shape)}")
+    if _forward(dynamics, reference) and dynamics.jet is None:
+        return ("the zero dynamics are a centre (a^2 < 0: a swing), whose target on a step is integrated forward "
+                "from rest and needs psi_1's time derivatives along it, which this plant does not give (psi_1 has "
+                "no closed form); expected ref_shape 0 or 1 (a sine) with ref_target = 0, or ref_target = 1, "
+                f"received ref_shape = {int(reference.shape)}")
     return ""
+
+
+def _forward(dynamics: ZeroDynamics, reference: Reference) -> bool:
+    """Whether ``reference`` is shaped forward in time: a centre's moving reference that is not a sine."""
+    return dynamics.a2 < 0.0 and reference.shape not in (Shape.SINE, Shape.CONSTANT) and reference.amplitude != 0.0
 
 
 class ShapedReference:
@@ -135,7 +153,8 @@ class ShapedReference:
     """
 
     def __init__(self, base: Reference, dynamics: ZeroDynamics) -> None:
-        why = refusal(dynamics, base)
+        why = refusal(dynamics, base) or ("a centre's step has no bounded target at rest on both sides of it; "
+                                          "its causal one is ForwardShapedReference's" if _forward(dynamics, base) else "")
         if why:
             raise GainError(f"reference shaping: {why}")
         self.base = base
@@ -232,14 +251,83 @@ class ShapedReference:
         return tuple(float(r + c) for r, c in zip(jet, correction))
 
 
-def shape_reference(reference: Reference, dynamics: ZeroDynamics) -> Reference | ShapedReference:
+class ForwardShapedReference:
+    """A centre's causal y*: z* at rest until ``base.start``, then z'' = accel integrated forward (module doc).
+
+    y*^(n)(t) = x*^(n) - psi^(n)(t), from the dynamics' ``jet`` at (z*(t), z*'(t)) and the x* jet.
+    z*(t) is a pure function of t: RK4 on the absolute grid t_j = start + j D up to
+    j = floor((t - start) / D), then one partial step of length t - t_j. A memo of the last grid
+    state only saves the work (a t before it restarts from start), so any t, in any order, gives
+    the same numbers bit for bit: a reset or an FMU state set back needs nothing.
+
+    Attributes:
+        base: the reference of the actuated coordinate, x*.
+        step: the grid's D = sqrt(|a^2|) / :data:`STEPS_PER_CONSTANT` [s].
+    """
+
+    def __init__(self, base: Reference, dynamics: ZeroDynamics) -> None:
+        why = refusal(dynamics, base) or ("" if _forward(dynamics, base) else
+                                          "only a centre's (a^2 < 0) step is shaped forward in time")
+        if why:
+            raise GainError(f"reference shaping: {why}")
+        self.base = base
+        self.step = math.sqrt(-dynamics.a2) / STEPS_PER_CONSTANT
+        self._accel, self._jet = dynamics.accel, dynamics.jet
+        self._memo = (0, 0.0, 0.0)  # (j, z*(t_j), z*'(t_j))
+
+    def _rk4(self, t: float, z: float, dz: float, h: float) -> tuple[float, float]:
+        """One classical RK4 step of (z, z') from t over h; x* from its closed-form jet at t, t + h/2, t + h."""
+        def rate(at: tuple[float, ...], z: float, dz: float) -> float:
+            return float(self._accel(z, dz, at[0], at[1], at[2]))
+
+        begin, middle, end = (self.base.derivatives(t + f * h) for f in (0.0, 0.5, 1.0))
+        a1 = rate(begin, z, dz)
+        v2 = dz + 0.5 * h * a1
+        a2 = rate(middle, z + 0.5 * h * dz, v2)
+        v3 = dz + 0.5 * h * a2
+        a3 = rate(middle, z + 0.5 * h * v2, v3)
+        v4 = dz + h * a3
+        a4 = rate(end, z + h * v3, v4)
+        return z + h / 6.0 * (dz + 2.0 * v2 + 2.0 * v3 + v4), dz + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+
+    def state(self, t: float) -> tuple[float, float]:
+        """(z*(t), z*'(t)) [unit of z, unit of z / s]: (0, 0) up to the start."""
+        start, h = self.base.start, self.step
+        if t <= start:
+            return 0.0, 0.0
+        j = math.floor((t - start) / h)
+        k, z, dz = self._memo
+        if j < k:
+            k, z, dz = 0, 0.0, 0.0
+        while k < j:
+            z, dz = self._rk4(start + k * h, z, dz, h)
+            k += 1
+        self._memo = (k, z, dz)
+        grid = start + j * h
+        return self._rk4(grid, z, dz, t - grid) if t > grid else (z, dz)
+
+    def derivatives(self, t: float) -> tuple[float, float, float, float, float]:
+        """y*(t) and its derivatives y*', y*'', y*''', y*''''."""
+        jet = self.base.derivatives(t)
+        if t <= self.base.start:
+            return jet
+        z, dz = self.state(t)
+        return tuple(float(r - p) for r, p in zip(jet, self._jet(z, dz, *jet)))
+
+
+def shape_reference(reference: Reference, dynamics: ZeroDynamics) -> Reference | ShapedReference | ForwardShapedReference:
     """The y* on which the actuated coordinate follows ``reference`` (x*); a constant is its own y*.
 
+    A centre's step is shaped forward in time (:class:`ForwardShapedReference`), everything else
+    by its bounded solution (:class:`ShapedReference`).
+
     Raises:
-        GainError: the chord iteration finds no bounded motion of z (a reference that asks for
-            a large lean; the message names the reference's parameters), or the zero dynamics
-            are not unstable.
+        GainError: :func:`refusal` refuses (named), the chord iteration finds no bounded motion of
+            z (a reference that asks for a large lean; the message names the reference's
+            parameters), or a sine resonates with a centre (its ref_period named).
     """
     if reference.shape is Shape.CONSTANT or reference.amplitude == 0.0:
         return reference
+    if _forward(dynamics, reference):
+        return ForwardShapedReference(reference, dynamics)
     return ShapedReference(reference, dynamics)

@@ -31,12 +31,12 @@ from .zero_dynamics import Q1DD
 from .description import Parameter
 from .errors import DescriptionError
 
-__all__ = ["fmi_unit", "plant_accelerations", "zero_dynamics_outputs", "plant_module", "law_module", "write_modules",
-           "module_names", "import_generated"]
+__all__ = ["fmi_unit", "plant_accelerations", "zero_dynamics_outputs", "psi_jet_outputs", "plant_module", "law_module",
+           "write_modules", "module_names", "import_generated"]
 
 RESERVED = {"t", "state", "u", "r", "params", "p1", "p2", "math", "psi", "psi_rate", "stage1", "stage2", "stage3",
             "linearisation", "dynamics", "gauss_legendre", "Interval", "Parameter", "annotations", "numpy",
-            "zero_dynamics", "zero_dynamics_rest"}
+            "zero_dynamics", "zero_dynamics_rest", "psi_jet", "jet"}
 _RBF_DEFAULTS = RBFSettings(spans=(0.5, 2.0), gamma_f=20.0, gamma_g=0.0)  # the cart-pendulum's rbf_* defaults
 assert _QUADRATURE_NODES == QUADRATURE_NODES, "the designer's bound is for the runtime's quadrature"
 
@@ -177,6 +177,16 @@ def zero_dynamics_outputs(der: Derivation) -> tuple[list[tuple[str, sp.Expr, str
             [("_a2", zero.a2, f"a^2 = -psi_1'(z*) / (dFbar_1/dz at rest): {zero.kind}")])
 
 
+def psi_jet_outputs(der: Derivation) -> list[tuple[str, sp.Expr, str]]:
+    """The lines of ``psi_jet`` (:func:`.zero_dynamics.psi_jet`): ``_psi0`` .. ``_psi4``, one cse, in
+    ``der.zero.arguments`` and the parameters; one list for every back-end, as :func:`zero_dynamics_outputs`.
+    Empty where there is no jet (shaping refused, or psi_1 by quadrature)."""
+    zero = der.zero
+    if zero is None or zero.refusal or zero.jet is None:
+        return []
+    return [(f"_psi{n}", e, f"d^{n}/dt^{n} psi_1(z(t)) along (Z)" if n else "psi_1(z)") for n, e in enumerate(zero.jet)]
+
+
 def _zero_dynamics_functions(der: Derivation) -> list[str]:
     """``zero_dynamics`` and ``zero_dynamics_rest`` (controllers/design/zero_dynamics.py), or nothing if refused."""
     accel, rest = zero_dynamics_outputs(der)
@@ -193,7 +203,21 @@ def _zero_dynamics_functions(der: Derivation) -> list[str]:
         "",
         *_function("zero_dynamics_rest(params)", "a^2 of the linearised zero dynamics z'' = (z - z*)/a^2 + ...: "
                    "> 0 a saddle, < 0 a centre.", rest, _inputs(der), _unpack_params(der), "_a2"),
+        *_psi_jet_function(der),
     ]
+
+
+def _psi_jet_function(der: Derivation) -> list[str]:
+    """``psi_jet(jet, params)``: psi_1 and its four time derivatives along (Z) (a centre's step, controllers/shaping.py)."""
+    outputs = psi_jet_outputs(der)
+    if not outputs:
+        return []
+    names = ", ".join(s.name for s in der.zero.arguments)
+    doc = (f"(psi, psi', psi'', psi''', psi'''') of psi_1(z(t)) along (Z): jet = ({names}) = (z, z', x*, x*', "
+           "x*'', x*''', x*''''); floats.")
+    return ["", "", *_function("psi_jet(jet, params)", doc, outputs, _inputs(der, der.zero.arguments),
+                               [f"{names} = jet", *_unpack_params(der)],
+                               f"({', '.join(name for name, _, _ in outputs)})")]
 
 
 def plant_module(der: Derivation) -> str:
@@ -342,7 +366,8 @@ def law_module(der: Derivation) -> str:
         "",
         '__all__ = ["NAME", "DESCRIPTION", "COORDINATES", "STATE", "INPUT", "EQUILIBRIUM", "DOMAIN", "PARAMETERS", "GAINS",',
         '           "REFERENCE", "STOP_TIME", "ZERO_DYNAMICS", "SHAPING_REFUSAL", "psi", "stage1", "stage2", "stage3",',
-        '           "linearisation"' + (', "zero_dynamics", "zero_dynamics_rest"]' if shaping else "]"),
+        '           "linearisation"' + (', "zero_dynamics", "zero_dynamics_rest"' if shaping else "")
+        + (', "psi_jet"]' if psi_jet_outputs(der) else "]"),
         "",
         f"NAME = {p.name!r}",
         f"DESCRIPTION = {p.description!r}",

@@ -539,7 +539,7 @@ def _derive(given: PlantDescription, progress: Progress) -> Derivation:
     with progress.step("singular set of the exact form: b + d = 0"):
         singular = _singular_set(plant, qd, sliding.expand(b + d))
     with progress.step("zero dynamics with q_1 on x*(t) (reference shaping), checked against (3)"):
-        zero = zero_dynamics(plant, q, qd, u, F, G, ratio, fbar1, exact, _simplify)
+        zero = zero_dynamics(plant, q, qd, u, F, G, ratio, fbar1, exact, _simplify, psi.closed)
 
     # Linearisation at the equilibrium (LQR), state (q_1, q_1', q_2, q_2').
     with progress.step("linearisation at the equilibrium (LQR)"):
@@ -567,4 +567,5 @@ def _unlumped(der: Derivation, exact: dict) -> Derivation:
                    **{f: back(getattr(der, f)) for f in ("fbar1", "fbarn", "gbarn", "f0", "s0", "v", "phi_gain", "phi_rest",
                                                          "w", "u_eq", "A", "B")},
                    sliding=sliding, singular_set=[back(x) for x in der.singular_set], compact=der,
-                   zero=replace(der.zero, accel=back(der.zero.accel), a2=back(der.zero.a2)))
+                   zero=replace(der.zero, accel=back(der.zero.accel), a2=back(der.zero.a2),
+                                jet=tuple(map(back, der.zero.jet)) if der.zero.jet else der.zero.jet))

@@ -21,6 +21,15 @@ z does not act on y at rest). n = 2 always here (the designer refuses more unact
 
 (Z) is checked at design time against a second route, the plant's (3) itself
 (:func:`controllers.design.checks.check_zero_dynamics`).
+
+A centre has no bounded z* at rest on both sides of a step; its target is causal instead
+(controllers/shaping.py): z* at rest before the step, integrated forward along (Z). The law
+then needs y*^(n) = x*^(n) - psi^(n), n = 0..4, along that motion: :func:`psi_jet` gives the
+five as expressions in (z, z', x*, x*', x*'', x*''', x*''''), by the total derivative along (Z)
+
+    D f = f_z z' + f_z' z'' + sum_i f_{x*^(i)} x*^(i+1),   z'' = accel of (Z),
+
+generated once for both back-ends (the runtime's RK4, once per language, only integrates (Z)).
 """
 
 from __future__ import annotations
@@ -36,9 +45,11 @@ from .checks import CHECK_POINTS, check_zero_dynamics, coordinate_span, sample_s
 from .description import PlantDescription
 from .intervals import sign_over
 
-__all__ = ["Q1DD", "SADDLE", "CENTRE", "ZeroDynamics", "zero_dynamics"]
+__all__ = ["Q1DD", "Q1D3", "Q1D4", "SADDLE", "CENTRE", "ZeroDynamics", "jet_arguments", "psi_jet", "zero_dynamics"]
 
 Q1DD = sp.Symbol("_q1dd", real=True)  # x*'': the reference's acceleration, the one input of (Z) besides the state
+Q1D3 = sp.Symbol("_q1d3", real=True)  # x*''' and x*'''': psi's higher total derivatives need them (psi_jet)
+Q1D4 = sp.Symbol("_q1d4", real=True)
 SADDLE, CENTRE = "saddle", "centre"
 
 
@@ -52,16 +63,48 @@ class ZeroDynamics:
         a2: a^2 in the parameters; None when refused.
         kind: :data:`SADDLE` or :data:`CENTRE` (the sign of a^2 at the default parameters); "" when refused.
         refusal: why shaping does not apply ("" when it does): the law's message for ref_target = 0.
+        jet: (psi, psi', psi'', psi''', psi'''') along (Z) (:func:`psi_jet`), in :attr:`arguments` and the
+            parameters; None when refused, or where psi_1 has no closed form (a centre's step is then refused).
+        arguments: the jet's argument symbols in order, (z, z', x*, x*', x*'', x*''', x*'''')
+            (:func:`jet_arguments`: x*, x*' are q_1's and q_1''s state symbols, x*'' is :data:`Q1DD`).
     """
 
     accel: sp.Expr | None
     a2: sp.Expr | None
     kind: str
     refusal: str
+    jet: tuple[sp.Expr, ...] | None = None
+    arguments: tuple[sp.Symbol, ...] = ()
 
 
 def _refused(reason: str) -> ZeroDynamics:
     return ZeroDynamics(None, None, "", reason)
+
+
+def jet_arguments(q, qd) -> tuple[sp.Symbol, ...]:
+    """The arguments of :func:`psi_jet`'s expressions, in order: (z, z', x*, x*', x*'', x*''', x*'''')."""
+    return (q[-1], qd[-1], q[0], qd[0], Q1DD, Q1D3, Q1D4)
+
+
+def psi_jet(psi: sp.Expr, accel: sp.Expr, q, qd) -> tuple[sp.Expr, ...]:
+    """(psi, psi', psi'', psi''', psi'''') of psi_1(z(t)) while q_1 moves on x*(t) and z obeys (Z).
+
+    Each is the total derivative D of the one before (module doc): z -> z', z' -> accel and
+    x*^(i) -> x*^(i+1) for i = 0..3, in the symbols of :func:`jet_arguments` and the parameters.
+    Not simplified: the back-ends cse them.
+
+    Args:
+        psi: psi_1(z) in closed form.
+        accel: z'' of (Z) (:attr:`ZeroDynamics.accel`).
+        q, qd: the coordinates' and rates' symbols.
+    """
+    z, dz, *reference = jet_arguments(q, qd)
+    rates = [(z, dz), (dz, accel), *zip(reference[:-1], reference[1:])]
+    jet = [psi]
+    for _ in range(4):
+        f = jet[-1]
+        jet.append(sum((sp.diff(f, s) * r for s, r in rates if s in f.free_symbols), sp.Integer(0)))
+    return tuple(jet)
 
 
 def _depends(e: sp.Expr, plant: PlantDescription, q, qd, exact: dict) -> bool:
@@ -77,7 +120,7 @@ def _depends(e: sp.Expr, plant: PlantDescription, q, qd, exact: dict) -> bool:
 
 
 def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1: sp.Expr, exact: dict,
-                  simplify: Callable[[sp.Expr], sp.Expr] = sp.cancel) -> ZeroDynamics:
+                  simplify: Callable[[sp.Expr], sp.Expr] = sp.cancel, psi: sp.Expr | None = None) -> ZeroDynamics:
     """(Z), a^2 and its kind for the plant, checked against (3); or the reason shaping is refused.
 
     Args:
@@ -88,6 +131,7 @@ def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1
         fbar1: Fbar_1 of (5).
         exact: lumped parameters -> their definitions (for the sign proofs at the defaults).
         simplify: the derivation's simplification (bounded, :func:`.derivation._simplify`).
+        psi: psi_1(z) in closed form, for :func:`psi_jet`; None (quadrature): no jet.
     """
     q1, z = q[0], q[-1]
     (x_name, z_name) = (c.name for c in (plant.coordinates[0], plant.coordinates[-1]))
@@ -115,4 +159,5 @@ def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1
     accel = simplify((Q1DD - sp.diff(ratio, z) * qd[-1] ** 2 - fbar1) / ratio)
     check_zero_dynamics(plant, q, qd, u, F, G, accel, Q1DD)
     kind = SADDLE if float(a2.xreplace(exact).subs(defaults)) > 0.0 else CENTRE
-    return ZeroDynamics(accel, a2, kind, "")
+    jet = psi_jet(psi, accel, q, qd) if psi is not None else None
+    return ZeroDynamics(accel, a2, kind, "", jet, jet_arguments(q, qd))
