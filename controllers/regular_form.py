@@ -38,8 +38,8 @@ from .parameters import (AT_LEAST_ONE, BINARY, G_LOW, NON_NEGATIVE, POSITIVE, RB
                          check_value, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
                          resolve, table_of)
 from .rbf import RBFEstimator, RBFSettings
-from .reference import Reference
-from .shaping import ZeroDynamics, refusal, shape_reference
+from .reference import Reference, Shape
+from .shaping import ZeroDynamics, shape_reference
 
 __all__ = ["QUADRATURE_NODES", "KINDS", "REF_TARGETS", "gauss_legendre", "parameter_type", "model", "zero_dynamics",
            "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables", "parameters",
@@ -261,10 +261,11 @@ def _default_refusal(laws: ModuleType) -> str:
         return "; 0 is refused for this plant (its design report says why), so the default is 1"
     ref = laws.REFERENCE
     reference = Reference(ref["y_ref"], ref["ref_shape"], ref["ref_amplitude"], ref["ref_period"], ref["ref_start"])
-    if refusal(ZeroDynamics(None, None, 1.0 if laws.ZERO_DYNAMICS == SADDLE else -1.0, getattr(laws, "psi_jet", None)),
-               reference):
-        return ("; the zero dynamics are a centre and psi_1 has no closed form, so a step cannot be shaped (the design "
-                "report says why): the default for the description's step is 1")
+    if laws.ZERO_DYNAMICS != SADDLE and reference.shape is Shape.SMOOTH_STEP and reference.amplitude != 0.0:
+        # 0 holds q_1 on x* and leaves z the swing the step excites (a centre, design report section 9),
+        # where the description's own check and tune ask z to come to rest.
+        return ("; the zero dynamics are a centre: on the description's step, 0 holds it on its reference and "
+                "leaves the swing the step excites (the design report says why), so the default is 1")
     return ""
 
 

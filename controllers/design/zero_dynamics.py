@@ -64,7 +64,8 @@ class ZeroDynamics:
         kind: :data:`SADDLE` or :data:`CENTRE` (the sign of a^2 at the default parameters); "" when refused.
         refusal: why shaping does not apply ("" when it does): the law's message for ref_target = 0.
         jet: (psi, psi', psi'', psi''', psi'''') along (Z) (:func:`psi_jet`), in :attr:`arguments` and the
-            parameters; None when refused, or where psi_1 has no closed form (a centre's step is then refused).
+            parameters, for a centre only; None for a saddle, when refused, or where psi_1 has no closed form
+            (a centre's step is then refused).
         arguments: the jet's argument symbols in order, (z, z', x*, x*', x*'', x*''', x*'''')
             (:func:`jet_arguments`: x*, x*' are q_1's and q_1''s state symbols, x*'' is :data:`Q1DD`).
     """
@@ -131,7 +132,7 @@ def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1
         fbar1: Fbar_1 of (5).
         exact: lumped parameters -> their definitions (for the sign proofs at the defaults).
         simplify: the derivation's simplification (bounded, :func:`.derivation._simplify`).
-        psi: psi_1(z) in closed form, for :func:`psi_jet`; None (quadrature): no jet.
+        psi: psi_1(z) in closed form, for :func:`psi_jet` (a centre's); None (quadrature): no jet.
     """
     q1, z = q[0], q[-1]
     (x_name, z_name) = (c.name for c in (plant.coordinates[0], plant.coordinates[-1]))
@@ -159,5 +160,5 @@ def zero_dynamics(plant: PlantDescription, q, qd, u, F, G, ratio: sp.Expr, fbar1
     accel = simplify((Q1DD - sp.diff(ratio, z) * qd[-1] ** 2 - fbar1) / ratio)
     check_zero_dynamics(plant, q, qd, u, F, G, accel, Q1DD)
     kind = SADDLE if float(a2.xreplace(exact).subs(defaults)) > 0.0 else CENTRE
-    jet = psi_jet(psi, accel, q, qd) if psi is not None else None
+    jet = psi_jet(psi, accel, q, qd) if psi is not None and kind == CENTRE else None  # a saddle's step needs none
     return ZeroDynamics(accel, a2, kind, "", jet, jet_arguments(q, qd))
