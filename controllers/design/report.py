@@ -189,8 +189,13 @@ def _zero_dynamics_lines(der: Derivation, q1: str, qn: str) -> list[str]:
                       "and 0 is refused with this reason.", ""]
     kind = (r"a saddle ($a^2 > 0$): its bounded $z^\star$ is non-causal, it leans before $x^\star$ moves; every "
             "reference shape" if zero.kind == "saddle" else
-            r"a centre ($a^2 < 0$): an undamped swing, whose periodic $z^\star$ under a sine is the target; a step "
-            "leaves a swing that no bounded target at rest removes, so it is refused with ref_target = 0")
+            r"a centre ($a^2 < 0$): a swing. Under a sine the target is its periodic $z^\star$. A step has no "
+            r"bounded target at rest on both sides of it; it gets the causal one: $z^\star$ at rest until the step "
+            r"starts, then this equation integrated forward (RK4, with $\psi_1$'s time derivatives along it from "
+            r"the generated psi_jet" + ("" if zero.jet is not None else
+                                        r"; refused here: $\psi_1$ has no closed form, so there is no psi_jet") +
+            rf"). ${q1}$ is then on $x^\star$ and ${qn}$ keeps the swing the step leaves it (it decays only "
+            "where the centre is damped), so ref_target defaults to 1 where the description's reference is a step")
     accel = zero.accel.xreplace({Q1DD: sp.Symbol(r"\ddot x^{\star}")})
     return out + [_eq(rf"\ddot {qn}", accel, der, "the generated zero_dynamics"), "",
                   r"(the state's $q_1$, $\dot q_1$ standing for $x^\star$, $\dot x^\star$; checked against (3) with "
