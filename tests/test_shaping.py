@@ -175,7 +175,35 @@ def test_a_centre_refuses_a_step_and_a_resonant_sine_by_name():
         ShapedReference(resonant, CENTRE)
 
 
+# The same load with a damper on its swing, c z' (c [m/s]): a damped centre. After the step the forward target's
+# swing is the free response from the state the step leaves, exp(-sigma tau) (z cos(w tau) + (z' + sigma z)/w
+# sin(w tau)), sigma = c/(2L), w^2 = g/L - sigma^2: it decays.
+DAMPING = 0.4  # [m/s]
+FREE_RESPONSE_TOL = 1e-10  # [rad]: the RK4 grid (D = sqrt(L/g)/256) over 15 s (measured 1.2e-12)
+
+
+def test_a_damped_centres_step_target_is_the_free_response_after_it_and_decays():
+    damped = ZeroDynamics(psi=CENTRE.psi, accel=lambda z, dz, x, dx, ddx: -(CRANE_G * z + DAMPING * dz + ddx) / CRANE_L,
+                          a2=CENTRE.a2, jet=lambda z, dz, *x: (0.0,) * 5)  # the jet: not what this test reads
+    step = Reference(0.0, Shape.SMOOTH_STEP, 1.0, 4.0, start=1.0)
+    shaped = shape_reference(step, damped)
+    end = step.start + step.period
+    z0, dz0 = shaped.state(end)
+    sigma = DAMPING / (2 * CRANE_L)
+    w = math.sqrt(CRANE_G / CRANE_L - sigma**2)
+    tau = np.linspace(0.0, 15.0, 301)[1:]
+    free = np.exp(-sigma * tau) * (z0 * np.cos(w * tau) + (dz0 + sigma * z0) / w * np.sin(w * tau))
+    ours = np.array([shaped.state(end + float(s))[0] for s in tau])
+    print(f"damped centre: forward z* against the free response over 15 s: {np.max(np.abs(ours - free)):.1e} rad")
+    assert abs(z0) > 0.05  # the step left a swing
+    assert np.max(np.abs(ours - free)) < FREE_RESPONSE_TOL
+    amplitude = math.hypot(z0, (dz0 + sigma * z0) / w)
+    assert np.max(np.abs(ours[-20:])) < 0.05 * amplitude  # ... which decays: exp(-sigma 14 s) = 0.03 of it
+
+
+
 def test_zero_dynamics_without_a_linear_part_are_refused_by_name():
+
     with pytest.raises(GainError, match=r"a\^2 of the zero dynamics must be finite and != 0, received inf"):
         ShapedReference(SINE, ZeroDynamics(ZERO.psi, ZERO.accel, math.inf))
 
