@@ -65,7 +65,8 @@ RESONANCE = 1e-6  # a centre's harmonic this close (relative, in omega^2) to its
 KEEP = 1e-17  # modes of -psi(z*) below this share of the largest are dropped: below round-off
 MAX_POINTS = 2**16
 POINTS_PER_CONSTANT = 16  # initial grid: a/16 and T/64 at least
-STEPS_PER_CONSTANT = 256  # a centre's step: RK4 steps per time constant sqrt(|a^2|) (its error: tests/test_forward_shaping.py)
+STEPS_PER_CONSTANT = 256  # a centre's step: RK4 steps per sqrt(|a^2|) (crane, 30 s: 3.8e-11 rad, tests/test_design_shaping.py)
+
 
 Jet = Callable[[float, float, float, float, float, float, float], tuple[float, float, float, float, float]]
 """(z, z', x*, x*', x*'', x*''', x*'''') -> (psi, psi', psi'', psi''', psi'''') of psi(z(t)) along the zero dynamics."""
