@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
-from .interval import Interval, check_value
+from .interval import AT_LEAST_ONE, POSITIVE, Interval, check_value
 
 __all__ = [
     "FIXED_TIME_RANGES",
@@ -65,12 +65,12 @@ def chi_coefficients(rho: float, eta: float, eps: float) -> tuple[float, float]:
     return chi_bar, varsigma
 
 
-_POSITIVE, _ABOVE_ONE, _UNIT = Interval(low=0.0), Interval(low=1.0), Interval(0.0, 1.0)
-FIXED_TIME_RANGES = {"alpha": _POSITIVE, "beta": _POSITIVE, "mu": _ABOVE_ONE, "eta": _UNIT, "rho": _UNIT,
+_ABOVE_ONE, _UNIT = Interval(low=1.0), Interval(0.0, 1.0)
+FIXED_TIME_RANGES = {"alpha": POSITIVE, "beta": POSITIVE, "mu": _ABOVE_ONE, "eta": _UNIT, "rho": _UNIT,
                      "eps": Interval(1.0, 2.0)}
 """The valid range of each field of :class:`FixedTimeGains`, in field order: the one declaration, which
 the parameter tables (``controllers.parameters.fixed_time_parameters``) and the gains' own check read."""
-REACHING_RANGES = {"alpha": _POSITIVE, "beta": _POSITIVE, "mu": _ABOVE_ONE, "eta": _UNIT}
+REACHING_RANGES = {"alpha": POSITIVE, "beta": POSITIVE, "mu": _ABOVE_ONE, "eta": _UNIT}
 """The valid range of each field of :class:`ReachingGains`, in field order (``reaching_parameters``)."""
 
 
@@ -85,7 +85,13 @@ class FixedTimeGains:
         eta: exponent near the origin (rho <= |s| <= 1) [-], in (0, 1).
         rho: half-width of the band where chi is made non-singular [-], in (0, 1).
         eps: exponent of chi inside the band [-], in (1, 2).
-        name: prefix used in error messages (e.g. ``"alpha1"`` for ``name="1"``).
+        name: suffix used in error messages (e.g. ``"alpha1"`` for ``name="1"``).
+
+    Built directly (the laws' Python API: the designer's description, the settling study, the
+    tests), it checks each field against :data:`FIXED_TIME_RANGES`. Inside an FMU the values were
+    checked by ``controllers.parameters.resolve`` against the same rows, and
+    ``parameters.fixed_time_gains`` builds the gains from them with :func:`~controllers.interval.trusted`:
+    every value is checked once, on either path.
     """
 
     alpha: float
@@ -97,8 +103,6 @@ class FixedTimeGains:
     name: str = ""
 
     def __post_init__(self) -> None:
-        # The gains' own check is the laws' Python API (the designer, the settling study and the
-        # tests build them directly); an FMU's parameter check reads the same ranges (design.md).
         for field, valid in FIXED_TIME_RANGES.items():
             check_value(f"{field}{self.name}", getattr(self, field), valid)
 
@@ -123,6 +127,9 @@ class ReachingGains:
         mu: mu_bar, exponent for |s| > 1 [-], > 1.
         eta: eta_bar, exponent for |s| <= 1 [-], in (0, 1).
         name: suffix used in error messages (e.g. ``"alpha_bar_z"`` for ``name="_z"``).
+
+    Checked against :data:`REACHING_RANGES` when built directly; ``parameters.reaching_gains``
+    builds it from an FMU's checked values unchecked, as :class:`FixedTimeGains`.
     """
 
     alpha: float

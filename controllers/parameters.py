@@ -5,6 +5,12 @@ reader takes it from there: the law's check when it is built (:func:`resolve`), 
 variables and their min/max in the model description (:class:`fmus.slave.Kit`), the docs'
 tables (tests/test_parameter_docs.py) and, through the model description, the orchestrator's
 plan-time range check (``orchestrator.system.ranges``).
+
+A law's gain and settings objects declare their fields' ranges themselves (``FIXED_TIME_RANGES``,
+``REACHING_RANGES``, ``RBF_RANGES``), and their rows here read them. :func:`resolve` is an FMU's one
+check of its values; the objects built from them afterwards (:func:`fixed_time_gains`,
+:func:`reaching_gains`, :func:`rbf_settings`) are built with :func:`controllers.interval.trusted`,
+without checking again.
 """
 
 from __future__ import annotations
@@ -13,27 +19,18 @@ from typing import Mapping, NamedTuple, Sequence
 
 from .errors import GainError, closest
 from .fixed_time import FIXED_TIME_RANGES, REACHING_RANGES, FixedTimeGains, ReachingGains
-from .interval import Interval, check_value
-from .rbf import RBFSettings
+from .interval import ANY, AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Interval, check_value, trusted
+from .rbf import G_LOW, RBF_NODES, RBF_RANGES, RBF_SPAN, RBFSettings
 
 __all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES", "G_LOW",
            "BINARY", "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
            "reaching_gains", "rbf_parameters", "rbf_settings"]
 
-
-ANY = Interval()
-"""Every finite real."""
-POSITIVE = Interval(low=0.0)
-NON_NEGATIVE = Interval(low=0.0, low_open=False)
-AT_LEAST_ONE = Interval(low=1.0, low_open=False)
-RBF_NODES = Interval(1.0, 16.0, low_open=False, high_open=False)
-"""An RBF estimator's ``rbf_nodes`` per input: the native twins hold the weights in fixed storage
-(no allocation in doStep; fmus/native/runtime/ns_runtime.h NS_RBF_MAX_NODES), 256 centres on two inputs."""
+# The named ranges ANY .. AT_LEAST_ONE (controllers.interval) and RBF_NODES, G_LOW (controllers.rbf)
+# are here too, for the tables that read them.
 REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
 """The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
-G_LOW = Interval(0.0, 1.0, high_open=False)
-"""The RBF estimator's ``rbf_g_low``, (0, 1]."""
 BINARY = Interval(0.0, 1.0, low_open=False, high_open=False)
 """An Integer switch of 0 or 1 (e.g. the cart's ``ref_target``)."""
 
@@ -121,13 +118,15 @@ def reaching_parameters(suffix: str, what: str, alpha: float, beta: float) -> di
 
 
 def fixed_time_gains(values: Mapping[str, float | int | bool], suffix: str) -> FixedTimeGains:
-    """The gains of :func:`fixed_time_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
-    return FixedTimeGains(*(values[f"{g}{suffix}"] for g in FIXED_TIME_RANGES), name=suffix)
+    """The gains of :func:`fixed_time_parameters` ``suffix`` from ``values`` that :func:`resolve` checked
+    (not checked again), named ``suffix``."""
+    return trusted(FixedTimeGains, **{g: values[f"{g}{suffix}"] for g in FIXED_TIME_RANGES}, name=suffix)
 
 
 def reaching_gains(values: Mapping[str, float | int | bool], suffix: str) -> ReachingGains:
-    """The gains of :func:`reaching_parameters` ``suffix`` from resolved ``values``, named ``suffix``."""
-    return ReachingGains(*(values[f"{g}_bar{suffix}"] for g in REACHING_RANGES), name=suffix)
+    """The gains of :func:`reaching_parameters` ``suffix`` from ``values`` that :func:`resolve` checked
+    (not checked again), named ``suffix``."""
+    return trusted(ReachingGains, **{g: values[f"{g}_bar{suffix}"] for g in REACHING_RANGES}, name=suffix)
 
 
 def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, str]], defaults: RBFSettings,
@@ -144,25 +143,23 @@ def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, st
     """
     ratio = f"Ghat / {gain} nominal" if gain else "the estimated over the nominal input gain"
     keeps = f"; 0 keeps Ghat at the nominal {gain}" if gain else ""
-    d = defaults
+    d, ranges = defaults, RBF_RANGES
     return {
         "rbf_on": Parameter(True, "", on),
-        "rbf_nodes": Parameter(d.nodes, "1", nodes, RBF_NODES),
-        **{name: Parameter(*row, POSITIVE) for name, row in spans.items()},
-        "rbf_width": Parameter(d.width, "1", "Gaussian width b_j in span units (30)", POSITIVE),
-        "rbf_gamma_f": Parameter(d.gamma_f, "1", "adaptation rate of W_F (39)", NON_NEGATIVE),
-        "rbf_gamma_g": Parameter(d.gamma_g, "1", f"adaptation rate of W_G (39){keeps}", NON_NEGATIVE),
-        "rbf_sigma": Parameter(d.sigma, "1/s", "sigma-modification leakage", NON_NEGATIVE),
-        "rbf_w_max": Parameter(d.w_max, "1", "bound on the norm of each weight vector (projection)", POSITIVE),
-        "rbf_g_low": Parameter(d.g_low, "1", f"lower bound of {ratio}, in (0, 1]", G_LOW),
-        "rbf_g_high": Parameter(d.g_high, "1", f"upper bound of {ratio}, >= 1", AT_LEAST_ONE),
+        "rbf_nodes": Parameter(d.nodes, "1", nodes, ranges["nodes"]),
+        **{name: Parameter(*row, RBF_SPAN) for name, row in spans.items()},
+        "rbf_width": Parameter(d.width, "1", "Gaussian width b_j in span units (30)", ranges["width"]),
+        "rbf_gamma_f": Parameter(d.gamma_f, "1", "adaptation rate of W_F (39)", ranges["gamma_f"]),
+        "rbf_gamma_g": Parameter(d.gamma_g, "1", f"adaptation rate of W_G (39){keeps}", ranges["gamma_g"]),
+        "rbf_sigma": Parameter(d.sigma, "1/s", "sigma-modification leakage", ranges["sigma"]),
+        "rbf_w_max": Parameter(d.w_max, "1", "bound on the norm of each weight vector (projection)", ranges["w_max"]),
+        "rbf_g_low": Parameter(d.g_low, "1", f"lower bound of {ratio}, in (0, 1]", ranges["g_low"]),
+        "rbf_g_high": Parameter(d.g_high, "1", f"upper bound of {ratio}, >= 1", ranges["g_high"]),
     }
 
 
 def rbf_settings(values: Mapping[str, float | int | bool], spans: Sequence[str]) -> RBFSettings:
-    """The settings of :func:`rbf_parameters` from resolved ``values`` (checked: :func:`resolve`), over the span
-    parameters ``spans``."""
-    return RBFSettings(spans=tuple(values[name] for name in spans), nodes=values["rbf_nodes"],
-                       width=values["rbf_width"], gamma_f=values["rbf_gamma_f"], gamma_g=values["rbf_gamma_g"],
-                       sigma=values["rbf_sigma"], w_max=values["rbf_w_max"], g_low=values["rbf_g_low"],
-                       g_high=values["rbf_g_high"])
+    """The settings of :func:`rbf_parameters` from ``values`` that :func:`resolve` checked (not checked again),
+    over the span parameters ``spans``."""
+    return trusted(RBFSettings, spans=tuple(values[name] for name in spans),
+                   **{field: values[f"rbf_{field}"] for field in RBF_RANGES})

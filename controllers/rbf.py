@@ -25,9 +25,23 @@ from operator import mul
 
 import numpy as np
 
-from .errors import require
+from .interval import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Interval, check_value
 
-__all__ = ["RBFSettings", "RBFEstimator"]
+__all__ = ["RBF_NODES", "G_LOW", "RBF_SPAN", "RBF_RANGES", "RBFSettings", "RBFEstimator"]
+
+
+RBF_NODES = Interval(1.0, 16.0, low_open=False, high_open=False)
+"""``nodes`` per input: the native twins hold the weights in fixed storage (no allocation in doStep;
+fmus/native/runtime/ns_runtime.h NS_RBF_MAX_NODES), 256 centres on two inputs."""
+G_LOW = Interval(0.0, 1.0, high_open=False)
+"""``g_low``, (0, 1]."""
+RBF_SPAN = POSITIVE
+"""Each of ``spans``."""
+RBF_RANGES = {"nodes": RBF_NODES, "width": POSITIVE, "gamma_f": NON_NEGATIVE, "gamma_g": NON_NEGATIVE,
+              "sigma": NON_NEGATIVE, "w_max": POSITIVE, "g_low": G_LOW, "g_high": AT_LEAST_ONE}
+"""The valid range of each field of :class:`RBFSettings` after ``spans`` (each :data:`RBF_SPAN`), the
+FMU parameter ``rbf_<field>``: the one declaration, which the parameter tables
+(``controllers.parameters.rbf_parameters``) and the settings' own check read."""
 
 
 @dataclass(frozen=True)
@@ -38,7 +52,7 @@ class RBFSettings:
         spans: half-range of each network input; centres lie on a grid over
             [-span, span] per input, and inputs are divided by their span before the
             Gaussian (30), so one width serves inputs of different units.
-        nodes: grid points per input (nodes**len(spans) hidden nodes in all), >= 1.
+        nodes: grid points per input (nodes**len(spans) hidden nodes in all), in [1, 16].
         width: Gaussian width b_j of (30), in span units [-], > 0.
         gamma_f: adaptation rate of W_F (Upsilon_1 of (39)), >= 0.
         gamma_g: adaptation rate of W_G (Upsilon_2 of (39)), >= 0.
@@ -46,6 +60,10 @@ class RBFSettings:
         w_max: bound on |W_F| and on |W_G|, > 0.
         g_low: lower bound of g_hat / g_nom [-], in (0, 1].
         g_high: upper bound of g_hat / g_nom [-], >= 1.
+
+    Built directly, it checks each field against :data:`RBF_RANGES` (a span against
+    :data:`RBF_SPAN`); ``controllers.parameters.rbf_settings`` builds it from an FMU's values,
+    which ``resolve`` checked against the same rows, with :func:`~controllers.interval.trusted`.
     """
 
     spans: tuple[float, ...]
@@ -59,16 +77,10 @@ class RBFSettings:
     g_high: float = 2.0
 
     def __post_init__(self) -> None:
-        for i, s in enumerate(self.spans):
-            require(f"rbf span {i}", s, s > 0.0, "> 0")
-        require("rbf_nodes", self.nodes, self.nodes >= 1, ">= 1")
-        require("rbf_width", self.width, self.width > 0.0, "> 0")
-        require("rbf_gamma_f", self.gamma_f, self.gamma_f >= 0.0, ">= 0")
-        require("rbf_gamma_g", self.gamma_g, self.gamma_g >= 0.0, ">= 0")
-        require("rbf_sigma", self.sigma, self.sigma >= 0.0, ">= 0")
-        require("rbf_w_max", self.w_max, self.w_max > 0.0, "> 0")
-        require("rbf_g_low", self.g_low, 0.0 < self.g_low <= 1.0, "in (0, 1]")
-        require("rbf_g_high", self.g_high, self.g_high >= 1.0, ">= 1")
+        for i, span in enumerate(self.spans):
+            check_value(f"rbf span {i}", span, RBF_SPAN)
+        for field, valid in RBF_RANGES.items():
+            check_value(f"rbf_{field}", getattr(self, field), valid)
 
     @property
     def axis(self) -> tuple[float, ...]:

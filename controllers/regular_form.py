@@ -34,8 +34,9 @@ import numpy as np
 from .blocks import lqr_gain, saturate
 from .errors import GainError, require
 from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
-from .parameters import (AT_LEAST_ONE, BINARY, G_LOW, NON_NEGATIVE, POSITIVE, RBF_NODES, REFERENCE_SHAPES, Parameter,
-                         check_value, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
+from .interval import trusted
+from .parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value, fixed_time_gains,
+                         fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
                          resolve, table_of)
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference
@@ -303,21 +304,12 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
     reaching = {k: row._replace(default={"mu_bar": r["mu"], "eta_bar": r["eta"]}.get(k, row.default))
                 for k, row in reaching_parameters("", "reaching law (17)", r["alpha"], r["beta"]).items()}
     rbf = gains["rbf"]
-    rbf_rows = {
-        "rbf_on": Parameter(rbf["on"], "", "RBF estimator of Fbar_n, Gbar_n (29) (off: nominal model only)"),
-        "rbf_nodes": Parameter(rbf["nodes"], "1", f"RBF centres per input ({z}, {zd}); nodes^2 in all", RBF_NODES),
-        f"rbf_span_{z}": Parameter(rbf["spans"][0], z_unit, f"RBF centres span [-span, span] in {z}", POSITIVE),
-        f"rbf_span_{zd}": Parameter(rbf["spans"][1], per_second(z_unit), f"RBF centres span [-span, span] in {zd}",
-                                    POSITIVE),
-        "rbf_width": Parameter(rbf["width"], "1", "Gaussian width b_j in span units (30)", POSITIVE),
-        "rbf_gamma_f": Parameter(rbf["gamma_f"], "1", "adaptation rate of W_F (39)", NON_NEGATIVE),
-        "rbf_gamma_g": Parameter(rbf["gamma_g"], "1", "adaptation rate of W_G (39); 0 keeps Ghat at the nominal Gbar_n",
-                                 NON_NEGATIVE),
-        "rbf_sigma": Parameter(rbf["sigma"], "1/s", "sigma-modification leakage", NON_NEGATIVE),
-        "rbf_w_max": Parameter(rbf["w_max"], "1", "bound on the norm of each weight vector (projection)", POSITIVE),
-        "rbf_g_low": Parameter(rbf["g_low"], "1", "lower bound of Ghat / Gbar_n nominal, in (0, 1]", G_LOW),
-        "rbf_g_high": Parameter(rbf["g_high"], "1", "upper bound of Ghat / Gbar_n nominal, >= 1", AT_LEAST_ONE),
-    }
+    spans = {f"rbf_span_{z}": (rbf["spans"][0], z_unit, f"RBF centres span [-span, span] in {z}"),
+             f"rbf_span_{zd}": (rbf["spans"][1], per_second(z_unit), f"RBF centres span [-span, span] in {zd}")}
+    settings = RBFSettings(**{k: v for k, v in rbf.items() if k != "on"})
+    rbf_rows = rbf_parameters("RBF estimator of Fbar_n, Gbar_n (29) (off: nominal model only)",
+                              f"RBF centres per input ({z}, {zd}); nodes^2 in all", spans, settings, "Gbar_n")
+    rbf_rows["rbf_on"] = rbf_rows["rbf_on"]._replace(default=rbf["on"])
     s = gains["smc"]
     states = ((q1, q1_unit), (q1d, per_second(q1_unit)), (z, z_unit), (zd, per_second(z_unit)))
     lqr = {f"q_{name}": Parameter(w, f"1/({unit})2" if unit != "1" else "1", f"LQR state weight on {name} - {name}*",
@@ -352,7 +344,7 @@ def law(laws: ModuleType, kind: str, **values: float | int | bool) -> SlidingLaw
             (named as the FMU parameter).
     """
     p = resolve(tables(laws), kind, values)
-    params = model(laws, **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})
+    params = trusted(_model_type(laws), **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})  # resolve checked them
     reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
     require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS,
             f"0 (the coordinate {laws.COORDINATES[0][0]}) or 1 (the output y)")
@@ -362,9 +354,7 @@ def law(laws: ModuleType, kind: str, **values: float | int | bool) -> SlidingLaw
     u = laws.INPUT[0]
     u_max = p[f"{u}_max"]
     if kind == "nstsmc":
-        rbf = RBFSettings(spans=(p[f"rbf_span_{z}"], p[f"rbf_span_{zd}"]), nodes=p["rbf_nodes"], width=p["rbf_width"],
-                          gamma_f=p["rbf_gamma_f"], gamma_g=p["rbf_gamma_g"], sigma=p["rbf_sigma"],
-                          w_max=p["rbf_w_max"], g_low=p["rbf_g_low"], g_high=p["rbf_g_high"]) if p["rbf_on"] else None
+        rbf = rbf_settings(p, (f"rbf_span_{z}", f"rbf_span_{zd}")) if p["rbf_on"] else None
         return nstsmc(laws, params, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""),
                       u_max, rbf=rbf)
     if kind == "smc":

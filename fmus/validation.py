@@ -1,11 +1,11 @@
-"""Range checks for plant parameters, shared by every parameter dataclass (:class:`Interval`: controllers.parameters)."""
+"""Range checks for plant parameters, shared by every parameter dataclass: the one check
+(:func:`controllers.interval.check_value`) and its words, raising the plants' :class:`ParameterError`."""
 
 from __future__ import annotations
 
-import numbers
 from typing import Any, Mapping
 
-from controllers.parameters import ANY, NON_NEGATIVE, POSITIVE, Interval
+from controllers.interval import ANY, NON_NEGATIVE, POSITIVE, Interval, check_value, refusal
 
 __all__ = ["ParameterError", "Interval", "POSITIVE", "NON_NEGATIVE", "FINITE", "check", "check_fields"]
 
@@ -14,7 +14,7 @@ FINITE = ANY
 
 
 class ParameterError(ValueError):
-    """A parameter is outside its valid range.
+    """A parameter is outside its valid range; worded as the controllers' refusals (:func:`refusal`).
 
     Attributes:
         name: the parameter's name (its FMU parameter name).
@@ -23,22 +23,21 @@ class ParameterError(ValueError):
     """
 
     def __init__(self, name: str, value: Any, valid: Interval):
-        super().__init__(f"parameter {name}: expected a value in {valid}, received {value!r}")
+        super().__init__(refusal(name, value, valid))
         self.name = name
         self.value = value
         self.valid = valid
 
 
-def check(name: str, value: float, valid: Interval) -> None:
-    """Raise :class:`ParameterError` unless ``value`` is a real number in ``valid``.
+def check(name: str, value: object, valid: Interval) -> None:
+    """Raise :class:`ParameterError` unless ``value`` is a real number in ``valid`` (the one check).
 
     Args:
         name: the parameter's name, for the message.
         value: the value to check.
         valid: the valid range.
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in valid:
-        raise ParameterError(name, value, valid)
+    check_value(name, value, valid, ParameterError)
 
 
 def check_fields(obj: object, ranges: Mapping[str, Interval]) -> None:

@@ -362,6 +362,26 @@ def test_generated_nstsmc_with_rbf_gives_the_hand_written_force_under_saturation
 ZERO_DYNAMICS_RTOL = 1e-14  # of the peak: the generated and the hand-written zero dynamics, the same formula rounded apart
 
 
+def test_a_designed_fmus_values_are_checked_once_on_the_way_to_the_law(design, monkeypatch):
+    # Issue 27: resolve checks each; the nominal model, the gains and the RBF settings built from them do not again.
+    from collections import Counter
+
+    from controllers import fixed_time, interval, parameters, rbf
+
+    laws = design[3]
+    seen = Counter()
+
+    def counting(name, value, valid, error=None):
+        seen[name] += 1
+        interval.check_value(name, value, valid, error)
+
+    for module in (parameters, fixed_time, rbf, rf):
+        monkeypatch.setattr(module, "check_value", counting)
+    rf.law(laws, "nstsmc", rbf_on=True, ref_target=1)
+    declared = [name for name, par in rf.parameters(laws, "nstsmc").items() if not isinstance(par.default, bool)]
+    assert seen == dict.fromkeys(declared, 1)
+
+
 def test_the_generated_zero_dynamics_are_the_hand_written_carts(design):
     # Issue 25: the designer's zero dynamics (q_1 held on x*), from its own psi_1 and Fbar_1, against
     # the hand-written cart's (controllers/cart_pendulum/law.py), at 64 seeded states and x*''; a^2 = 4l/(3g).

@@ -267,8 +267,8 @@ def _initialise(f, variables, **values):
 BAD = {  # FMU, parameter, value -> what the Python FMU logs (controllers.parameters.check_value, fmus/validation.py)
     ("CartPendulum", "M", -1.0): "M must be > 0, received -1.0",
     ("CartPendulum", "friction_cart", math.nan): "friction_cart must be >= 0, received nan",
-    ("CartPendulum", "theta0", math.inf): "parameter theta0: expected a value in (-inf, inf), received inf",
-    ("CartPendulum", "max_substep", 0.0): "parameter max_substep: expected a value in (0, inf), received 0.0",
+    ("CartPendulum", "theta0", math.inf): "theta0 must be finite, received inf",
+    ("CartPendulum", "max_substep", 0.0): "max_substep must be > 0, received 0.0",
     ("CartPendulumNSTSMC", "sample_period", -1e-3): "sample_period must be >= 0 and finite (0: every step), "
                                                     "received -0.001",
     ("CartPendulumNSTSMC", "alpha1", -1.0): "alpha1 must be > 0, received -1.0",

@@ -7,15 +7,22 @@
   one line naming the parameter as the user wrote it, the value and the range, and write nothing:
   the cart-pendulum's plant and controllers and the Sensor (the designed FMUs:
   tests/test_design_command.py).
+- Each value is checked once on any path (issue 27): a law's gain and settings objects built in
+  Python check their fields, an FMU's values are checked by ``resolve`` and the objects built
+  from them are not checked again; both refuse a bad value in the same words.
 """
 
+import collections
 import math
 
 import pytest
 
-from controllers import GainError
+from controllers import FixedTimeGains, GainError, RBFSettings, ReachingGains, fixed_time, interval, parameters, rbf
 from controllers.cart_pendulum.params import cart_pendulum_law
+from controllers.cart_pendulum.params import parameters as cart_parameters
 from controllers.parameters import AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, Interval, check_value
+from controllers.quadcopter.params import parameters as quadcopter_parameters
+from controllers.quadcopter.params import quadcopter_law
 from orchestrator import cli
 from orchestrator.system.ranges import range_text
 
@@ -63,6 +70,59 @@ def test_a_value_outside_its_declaration_is_named_as_the_user_sets_it():
         cart_pendulum_law("lqr", r_F=0.0)
     with pytest.raises(GainError, match=r"^ref_shape must be in \[0, 2\], received 3$"):
         cart_pendulum_law("smc", ref_shape=3)
+
+
+@pytest.fixture
+def checks(monkeypatch):
+    """The names the one check sees, counted: the check as each module that calls it holds it."""
+    seen = collections.Counter()
+
+    def counting(name, value, valid, error=None):
+        seen[name] += 1
+        interval.check_value(name, value, valid, error)
+
+    for module in (parameters, fixed_time, rbf):
+        monkeypatch.setattr(module, "check_value", counting)
+    return seen
+
+
+@pytest.mark.parametrize("law, table", [(cart_pendulum_law, cart_parameters), (quadcopter_law, quadcopter_parameters)],
+                         ids=["cart-pendulum", "quadcopter"])
+def test_an_fmus_values_are_checked_once_on_the_way_to_the_law(checks, law, table):
+    law("nstsmc", rbf_on=True)  # the FMU's check (resolve), then the gains and the RBF settings built from it
+    declared = [name for name, par in table("nstsmc").items() if not isinstance(par.default, bool)]
+    assert checks == dict.fromkeys(declared, 1)
+
+
+def test_gains_and_settings_built_in_python_check_each_field_once(checks):
+    FixedTimeGains(1.0, 1.0, 1.2, 0.6, 0.05, 1.5, name="2")
+    ReachingGains(1.0, 1.0, 1.2, 0.6, name="_z")
+    RBFSettings(spans=(0.5, 2.0))
+    fields = ([f"{g}2" for g in fixed_time.FIXED_TIME_RANGES] + [f"{g}_bar_z" for g in fixed_time.REACHING_RANGES]
+              + ["rbf span 0", "rbf span 1"] + [f"rbf_{f}" for f in rbf.RBF_RANGES])
+    assert checks == dict.fromkeys(fields, 1)
+
+
+BUILT_IN_PYTHON = {  # a bad value of each object's fields, as a Python user builds the object
+    "alpha1": lambda v: FixedTimeGains(v, 1.0, 1.2, 0.6, 0.05, 1.5, name="1"),
+    "eps2": lambda v: FixedTimeGains(1.0, 1.0, 1.2, 0.6, 0.05, v, name="2"),
+    "mu_bar": lambda v: ReachingGains(1.0, 1.0, v, 0.6),
+    "rbf_nodes": lambda v: RBFSettings(spans=(0.5, 2.0), nodes=v),
+    "rbf_g_low": lambda v: RBFSettings(spans=(0.5, 2.0), g_low=v),
+    "rbf_sigma": lambda v: RBFSettings(spans=(0.5, 2.0), sigma=v),
+}
+
+
+@pytest.mark.parametrize("name, value, words", [
+    ("alpha1", -1.0, r"> 0"), ("eps2", 2.0, r"in \(1, 2\)"), ("mu_bar", 1.0, r"> 1"),
+    ("rbf_nodes", 17, r"in \[1, 16\]"), ("rbf_g_low", 0.0, r"in \(0, 1\]"), ("rbf_sigma", math.nan, r">= 0"),
+])
+def test_a_bad_gain_is_refused_alike_in_python_and_by_the_fmus_check(name, value, words):
+    expected = rf"^{name} must be {words}, received {value!r}$"
+    with pytest.raises(GainError, match=expected):
+        BUILT_IN_PYTHON[name](value)
+    with pytest.raises(GainError, match=expected):
+        cart_pendulum_law("nstsmc", rbf_on=True, **{name: value})
 
 
 def orchestrate(capsys, *argv):

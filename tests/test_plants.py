@@ -380,14 +380,14 @@ def test_reset_returns_to_the_start_values(open_fmu, name):
 
 
 @pytest.mark.parametrize("name, parameter, value, expected", [
-    ("CartPendulum", "m", -1.0, r"parameter m: expected a value in (0, inf), received -1.0"),
-    ("CartPendulum", "l", 0.0, r"parameter l: expected a value in (0, inf), received 0.0"),
-    ("CartPendulum", "M", math.nan, r"parameter M: expected a value in (0, inf), received nan"),
-    ("CartPendulum", "friction_cart", -0.1, r"parameter friction_cart: expected a value in [0, inf), received -0.1"),
-    ("CartPendulum", "theta0", math.inf, r"parameter theta0: expected a value in (-inf, inf), received inf"),
-    ("CartPendulum", "max_substep", 0.0, r"parameter max_substep: expected a value in (0, inf), received 0.0"),
-    ("Quadcopter", "m", 0.0, r"parameter m: expected a value in (0, inf), received 0.0"),
-    ("Quadcopter", "Iz", math.nan, r"parameter Iz: expected a value in (0, inf), received nan"),
+    ("CartPendulum", "m", -1.0, r"m must be > 0, received -1.0"),
+    ("CartPendulum", "l", 0.0, r"l must be > 0, received 0.0"),
+    ("CartPendulum", "M", math.nan, r"M must be > 0, received nan"),
+    ("CartPendulum", "friction_cart", -0.1, r"friction_cart must be >= 0, received -0.1"),
+    ("CartPendulum", "theta0", math.inf, r"theta0 must be finite, received inf"),
+    ("CartPendulum", "max_substep", 0.0, r"max_substep must be > 0, received 0.0"),
+    ("Quadcopter", "m", 0.0, r"m must be > 0, received 0.0"),
+    ("Quadcopter", "Iz", math.nan, r"Iz must be > 0, received nan"),
 ])
 def test_bad_parameters_are_refused_with_a_message(open_fmu, name, parameter, value, expected):
     fmu = open_fmu(name)
@@ -451,14 +451,14 @@ def test_refused_instances_can_be_freed_or_reset_without_corrupting_python(built
 
 
 def test_parameter_dataclasses_refuse_bad_values():
-    with pytest.raises(ParameterError, match=r"parameter l: expected a value in \(0, inf\), received 0") as info:
+    with pytest.raises(ParameterError, match=r"l must be > 0, received 0") as info:
         cp.CartPendulumParams(l=0)
     assert isinstance(info.value, ValueError) and (info.value.name, info.value.value) == ("l", 0)
-    with pytest.raises(ValueError, match=r"parameter d: expected a value in \[0, inf\), received nan"):
+    with pytest.raises(ValueError, match=r"d must be >= 0, received nan"):
         qc.QuadcopterParams(d=math.nan)
-    with pytest.raises(ValueError, match=r"parameter K_z: expected a value in \(-inf, inf\), received inf"):
+    with pytest.raises(ValueError, match=r"K_z must be finite, received inf"):
         qc.QuadcopterParams(K_z=math.inf)
-    with pytest.raises(ValueError, match=r"parameter g: expected a value in \[0, inf\), received '9.81'"):
+    with pytest.raises(ValueError, match=r"g must be >= 0, received '9.81'"):
         cp.CartPendulumParams(g="9.81")
 
 

@@ -106,13 +106,13 @@ def test_same_seed_gives_the_same_measurements_bit_for_bit_and_reset_starts_agai
 
 
 @pytest.mark.parametrize("values, message", [
-    (dict(sigma=(1e-3, -0.01, 0.0, 0.0)), r"parameter sigma2: expected a value in \[0, inf\), received -0\.01"),
-    (dict(sigma=(math.nan, 0.0, 0.0, 0.0)), r"parameter sigma1: expected a value in \[0, inf\), received nan"),
-    (dict(quantum=(0.0, 0.0, -1e-3, 0.0)), r"parameter quantum3: expected a value in \[0, inf\), received -0\.001"),
-    (dict(tau=(0.0, 0.0, 0.0, math.inf)), r"parameter tau4: expected a value in \[0, inf\), received inf"),
-    (dict(delay_steps=-1), r"parameter delay_steps: expected a value in \[0, 2\.14748e\+09\], received -1"),
-    (dict(delay_steps=1.5), r"parameter delay_steps: expected a value in \[0, 2\.14748e\+09\], received 1\.5"),
-    (dict(seed=-3), r"parameter seed: expected a value in \[0, 2\.14748e\+09\], received -3"),
+    (dict(sigma=(1e-3, -0.01, 0.0, 0.0)), r"sigma2 must be >= 0, received -0\.01"),
+    (dict(sigma=(math.nan, 0.0, 0.0, 0.0)), r"sigma1 must be >= 0, received nan"),
+    (dict(quantum=(0.0, 0.0, -1e-3, 0.0)), r"quantum3 must be >= 0, received -0\.001"),
+    (dict(tau=(0.0, 0.0, 0.0, math.inf)), r"tau4 must be >= 0, received inf"),
+    (dict(delay_steps=-1), r"delay_steps must be in \[0, 2\.14748e\+09\], received -1"),
+    (dict(delay_steps=1.5), r"delay_steps must be in \[0, 2\.14748e\+09\], received 1\.5"),
+    (dict(seed=-3), r"seed must be in \[0, 2\.14748e\+09\], received -3"),
 ])
 def test_bad_parameters_are_refused_naming_the_parameter_and_its_range(values, message):
     with pytest.raises(ValueError, match=message):

@@ -58,7 +58,6 @@ import sympy as sp
 from ..cart_pendulum.params import parameters as cart_pendulum_table
 from ..errors import GainError
 from ..fixed_time import FixedTimeGains, ReachingGains
-from ..parameters import check_value
 from ..rbf import RBFSettings
 from ..reference import Reference, Shape
 from .errors import ClassError, DescriptionError, DimensionError, closest
@@ -372,7 +371,6 @@ def _rbf(raw: Any, table: dict) -> RBFSettings:
         raise DescriptionError(f"gains.rbf.nodes: expected an integer, received {values['nodes']!r}")
     values["nodes"] = int(values["nodes"])
     try:
-        check_value("rbf_nodes", values["nodes"], table["rbf_nodes"].valid)  # the FMUs' declared range
         return RBFSettings(spans=tuple(_number(v, "gains.rbf.spans") for v in spans), **values)
     except GainError as e:
         raise DescriptionError(f"gains.rbf: {e}") from None

@@ -257,27 +257,27 @@ def _lqr_functions(der: Derivation, names: _Names) -> list[str]:
             *_unused(names.unpack(u_used) + u_lines + ["    return _u_eq;"], u_used, names, "p"), "}", ""]
 
 
-def _row(vr: int, style: str, label: str, valid: Interval, expected: str | None = None) -> str:
+def _row(vr: int, label: str, valid: Interval, expected: str | None = None) -> str:
     """One ns_check: the value at ``vr`` must lie in ``valid`` (always finite, as Interval.__contains__)."""
     low, high = valid.low, valid.high
     bounds = (f"{int(math.isfinite(low))}, {int(valid.low_open)}, {int(math.isfinite(high))}, {int(valid.high_open)}, "
               f"{_number(low if math.isfinite(low) else 0.0)}, {_number(high if math.isfinite(high) else 0.0)}")
     words = valid.expected() if expected is None else expected
-    return f"    {{{vr}, {style}, {_string(label)}, {_string(words)}, {bounds}}},"
+    return f"    {{{vr}, {_string(label)}, {_string(words)}, {bounds}}},"
 
 
 def _checks(p: Any, kind: str | None, vr: dict[str, int]) -> list[str]:
     """The checks in the order the Python FMU makes them, from the one declaration (the laws' ``PARAMETERS`` and
     :func:`controllers.regular_form.tables`): fmus/slave.py PlantAdapter, fmus/controller_adapter.py and
-    controllers.parameters.resolve, which words a refusal as :func:`controllers.parameters.check_value`."""
+    controllers.parameters.resolve, every refusal in the one wording (:func:`controllers.interval.refusal`)."""
     laws = p.laws
     if kind is None:  # PlantAdapter.initialize: the parameters' dataclass, the initial state, max_substep
-        rows = [_row(vr[name], "NS_REQUIRE", name, par.valid) for name, par in laws.PARAMETERS.items()]
-        rows += [_row(vr[f"{name}0"], "NS_INTERVAL", f"{name}0", FINITE) for name, _, _ in p.states]
-        return rows + [_row(vr["max_substep"], "NS_INTERVAL", "max_substep", POSITIVE)]
+        rows = [_row(vr[name], name, par.valid) for name, par in laws.PARAMETERS.items()]
+        rows += [_row(vr[f"{name}0"], f"{name}0", FINITE) for name, _, _ in p.states]
+        return rows + [_row(vr["max_substep"], "max_substep", POSITIVE)]
     # ControllerAdapter.initialize's own check, then resolve's over the kind's table (Booleans unchecked)
-    rows = [_row(vr["sample_period"], "NS_REQUIRE", "sample_period", NON_NEGATIVE, ">= 0 and finite (0: every step)")]
-    return rows + [_row(vr[name], "NS_REQUIRE", name, par.valid)
+    rows = [_row(vr["sample_period"], "sample_period", NON_NEGATIVE, ">= 0 and finite (0: every step)")]
+    return rows + [_row(vr[name], name, par.valid)
                    for name, par in regular_form.tables(laws)[kind].items() if not isinstance(par.default, bool)]
 
 
@@ -349,7 +349,7 @@ def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, 
         '#include "ns_runtime.h"', "", "#include <math.h>", "",
         *functions,
         f"static const ns_variable model_variables[{len(rows)}] = {{", *rows, "};", "",
-        f"static const ns_check model_checks[{max(1, len(checks))}] = {{", *(checks or ["    {0, 0, \"\", \"\", 0, 0, 0, 0, 0.0, 0.0},"]), "};", "",
+        f"static const ns_check model_checks[{max(1, len(checks))}] = {{", *(checks or ["    {0, \"\", \"\", 0, 0, 0, 0, 0.0, 0.0},"]), "};", "",
         f"static const int model_state[{len(state_names)}] = {{{', '.join(str(vr[n]) for n in state_names)}}};",
         f"static const int model_initial[{len(state_names)}] = {{{', '.join(str(vr[f'{n}0']) if kind is None else '-1' for n in state_names)}}};",
         f"static const int model_param[{max(1, len(params))}] = {{{', '.join(map(str, params)) or '-1'}}};",

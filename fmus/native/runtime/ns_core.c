@@ -38,16 +38,6 @@ static void value_text(const ns_instance *in, int vr, char *out, size_t size)
     else ns_repr(value, out, size);
 }
 
-/* "(0, inf)", "[0, 1]": fmus/validation.py Interval.__str__ and the generated __post_init__ */
-static void interval_text(const ns_check *c, char *out, size_t size)
-{
-    char low[32], high[32];
-    if (c->has_low) snprintf(low, sizeof low, "%g", c->low); else snprintf(low, sizeof low, "-inf");
-    if (c->has_high) snprintf(high, sizeof high, "%g", c->high); else snprintf(high, sizeof high, "inf");
-    snprintf(out, size, "%c%s, %s%c", c->has_low && !c->low_open ? '[' : '(', low, high,
-             c->has_high && !c->high_open ? ']' : ')');
-}
-
 static int passes(const ns_check *c, double value)
 {
     if (!isfinite(value)) return 0;  /* NaN and inf, as Interval.__contains__ */
@@ -61,16 +51,10 @@ static int run_checks(ns_instance *in)
     int k;
     for (k = 0; k < in->m->n_checks; k++) {
         const ns_check *c = &in->m->checks[k];
-        char value[48], range[80];
+        char value[48];
         if (passes(c, in->s.v[c->vr])) continue;
         value_text(in, c->vr, value, sizeof value);
-        if (c->style == NS_INTERVAL) {
-            interval_text(c, range, sizeof range);
-            ns_logf(in, NS_ERROR, "%s: parameter %s: expected a value in %s, received %s", in->name, c->label, range,
-                    value);
-        } else {
-            ns_logf(in, NS_ERROR, "%s: %s must be %s, received %s", in->name, c->label, c->expected, value);
-        }
+        ns_logf(in, NS_ERROR, "%s: %s must be %s, received %s", in->name, c->label, c->expected, value);
         return NS_ERROR;
     }
     return NS_OK;

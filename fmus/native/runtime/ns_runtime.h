@@ -14,7 +14,7 @@
 #define NS_MAX_VARS 160       /* value references 0 .. n_vars - 1 */
 #define NS_MAX_STATES 8
 #define NS_MAX_PARAMS 24
-#define NS_RBF_MAX_NODES 16   /* rbf_nodes per input, its declared max (controllers/parameters.py RBF_NODES) */
+#define NS_RBF_MAX_NODES 16   /* rbf_nodes per input, its declared max (controllers/rbf.py RBF_NODES) */
 #define NS_RBF_MAX_WEIGHTS (NS_RBF_MAX_NODES * NS_RBF_MAX_NODES)
 #define NS_MESSAGE 1024
 
@@ -22,12 +22,6 @@ enum ns_type { NS_REAL, NS_INTEGER, NS_BOOLEAN };
 enum ns_causality { NS_PARAMETER, NS_INPUT, NS_OUTPUT };
 enum ns_kind { NS_PLANT, NS_NSTSMC, NS_SMC, NS_LQR };
 enum ns_status { NS_OK = 0, NS_WARNING = 1, NS_DISCARD = 2, NS_ERROR = 3, NS_FATAL = 4 };
-
-/* How a parameter check words its refusal, as the Python FMU does:
- * NS_INTERVAL  "parameter <label>: expected a value in <interval>, received <value>" (fmus/validation.py check);
- * NS_REQUIRE   "<label> must be <expected>, received <value>" (controllers/parameters.py check_value).
- * Both refuse NaN and inf; the rows come from the one declaration (fmus/native/ccode.py _checks). */
-enum ns_style { NS_INTERVAL, NS_REQUIRE };
 
 typedef struct {
     const char *name;
@@ -38,9 +32,8 @@ typedef struct {
 
 typedef struct {
     int vr;            /* the value checked */
-    int style;         /* enum ns_style */
-    const char *label; /* the name the message gives */
-    const char *expected;
+    const char *label; /* the refusal, as controllers/interval.py refusal words it: */
+    const char *expected; /* "<label> must be <expected>, received <value>"; NaN and inf always refused */
     int has_low, low_open, has_high, high_open;
     double low, high;
 } ns_check;

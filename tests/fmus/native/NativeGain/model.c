@@ -15,7 +15,7 @@ static const ns_variable model_variables[3] = {
 };
 
 static const ns_check model_checks[1] = {
-    {0, NS_INTERVAL, "k", "", 0, 0, 0, 0, 0.0, 0.0},  /* any finite gain */
+    {0, "k", "finite", 0, 0, 0, 0, 0.0, 0.0},  /* any finite gain */
 };
 
 static const int model_param[1] = {0};

@@ -18,8 +18,8 @@ static const ns_variable model_variables[4] = {
 };
 
 static const ns_check model_checks[2] = {
-    {0, NS_INTERVAL, "x0", "", 0, 0, 0, 0, 0.0, 0.0},
-    {3, NS_INTERVAL, "max_substep", "", 1, 1, 0, 0, 0.0, 0.0},
+    {0, "x0", "finite", 0, 0, 0, 0, 0.0, 0.0},
+    {3, "max_substep", "> 0", 1, 1, 0, 0, 0.0, 0.0},
 };
 
 static const int model_state[1] = {2};
