@@ -17,11 +17,12 @@ from fmus.build import ensure_built
 BAD_GAIN = "alpha1 must be > 0, received -1.0"  # the gain, the value received, the valid range
 
 SIMULATE = textwrap.dedent("""
-    import sys
+    import json, sys
     from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
+    start = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {"alpha1": -1.0}
     try:
-        simulate_fmu(sys.argv[1], stop_time=0.01, start_values={"alpha1": -1.0}, debug_logging=sys.argv[2] == "on")
+        simulate_fmu(sys.argv[1], stop_time=0.01, start_values=start, debug_logging=sys.argv[2] == "on")
     except FMICallException as exc:
         print("status", exc.status)
 """)
@@ -76,6 +77,14 @@ def test_fmpy_shows_the_bad_gain_once_whether_or_not_logging_is_on(fmi_version, 
     out = host(SIMULATE, ensure_built("CartPendulumNSTSMC", fmi_version=fmi_version), logging)
     assert out.count(f"[ERROR] CartPendulumNSTSMC: {BAD_GAIN}") == 1, out  # fmpy's instance name
     assert out.splitlines()[-1] == "status 3"  # fmiError, not fmiFatal (4)
+
+
+@pytest.mark.parametrize("name, value, words", [("rbf_nodes", 17, "in [1, 16]"), ("rbf_g_low", 0.0, "in (0, 1]")])
+def test_a_bad_rbf_setting_is_refused_by_the_fmu_in_the_laws_words(name, value, words):
+    # The FMU's own check, past the orchestrator's min/max: the words of RBFSettings(...) built in Python.
+    out = host(SIMULATE, ensure_built("CartPendulumNSTSMC"), "off", json.dumps({"rbf_on": True, name: value}))
+    assert out.count(f"[ERROR] CartPendulumNSTSMC: {name} must be {words}, received {value!r}") == 1, out
+    assert out.splitlines()[-1] == "status 3"
 
 
 @pytest.mark.parametrize("logging, categories", [
