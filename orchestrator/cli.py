@@ -36,7 +36,6 @@ import math
 import os
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib.metadata import version
 from pathlib import Path
@@ -56,6 +55,7 @@ from .system.builtin import builtin_systems
 from .system.check import models_of
 from .system.loader import load_system
 from .system.model import System
+from .tables import read_toml
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -459,8 +459,8 @@ def _refuse_study_file(source: str) -> None:
     if path.suffix != ".toml" or not path.is_file():
         return
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        data = read_toml(path, "file")[2]
+    except ConfigError:
         return  # load_system gives the precise message
     if "components" not in data and any(key in data for key in ("sweep", "tune", "metrics", "system", "name")):
         also = "" if "tune" in data else f", or export the sweep's runs with orchestrate export-ssp {source} OUT.ssp"
