@@ -22,6 +22,8 @@ from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.cart_pendulum.params import parameters as cart_parameters
 from controllers.parameters import AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, Interval, check_value
 from controllers.quadcopter.params import parameters as quadcopter_parameters
+from controllers.quadcopter import fosmc as quadcopter_fosmc
+from controllers.quadcopter import model as quadcopter_model
 from controllers.quadcopter.params import quadcopter_law
 from orchestrator import cli
 from orchestrator.system.ranges import range_text
@@ -81,16 +83,19 @@ def checks(monkeypatch):
         seen[name] += 1
         interval.check_value(name, value, valid, error)
 
-    for module in (parameters, fixed_time, rbf):
+    for module in (parameters, fixed_time, rbf, quadcopter_fosmc, quadcopter_model):
         monkeypatch.setattr(module, "check_value", counting)
     return seen
 
 
-@pytest.mark.parametrize("law, table", [(cart_pendulum_law, cart_parameters), (quadcopter_law, quadcopter_parameters)],
-                         ids=["cart-pendulum", "quadcopter"])
-def test_an_fmus_values_are_checked_once_on_the_way_to_the_law(checks, law, table):
-    law("nstsmc", rbf_on=True)  # the FMU's check (resolve), then the gains and the RBF settings built from it
-    declared = [name for name, par in table("nstsmc").items() if not isinstance(par.default, bool)]
+@pytest.mark.parametrize("law, table, kind", [(cart_pendulum_law, cart_parameters, "nstsmc"),
+                                              (quadcopter_law, quadcopter_parameters, "nstsmc"),
+                                              (quadcopter_law, quadcopter_parameters, "fosmc")],
+                         ids=["cart-pendulum", "quadcopter", "quadcopter-fosmc"])
+def test_an_fmus_values_are_checked_once_on_the_way_to_the_law(checks, law, table, kind):
+    rows = table(kind)
+    law(kind, **({"rbf_on": True} if "rbf_on" in rows else {}))  # resolve, then the objects built from its values
+    declared = [name for name, par in rows.items() if not isinstance(par.default, bool)]
     assert checks == dict.fromkeys(declared, 1)
 
 

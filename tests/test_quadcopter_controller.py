@@ -246,7 +246,7 @@ def test_hover_at_the_start_on_the_nominal_model():
     ("nstsmc", "ref_ramp", 0.1, r"ref_ramp must be long enough that g \+ z\*'' >= g/2"),
     ("fosmc", "lambda_theta", 0.0, r"lambda_theta must be > 0, received 0.0"),
     ("fosmc", "fo_alpha", 1.0, r"fo_alpha must be in \(0, 1\), received 1.0"),
-    ("fosmc", "fo_memory", 0, r"fo_memory must be an integer >= 1, received 0"),
+    ("fosmc", "fo_memory", 0, r"fo_memory must be >= 1, received 0"),
     ("fosmc", "w_min", -1.0, r"w_min must be >= 0, received -1.0"),
 ])
 def test_bad_values_are_named(kind, name, value, message):

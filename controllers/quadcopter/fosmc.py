@@ -14,11 +14,20 @@ from typing import NamedTuple
 
 from ..errors import require
 from ..fractional import GrunwaldLetnikov
+from ..interval import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Interval, check_value
 from .law import ChannelDemand, HorizontalDemand, soft_clamp
 from .model import State
 from .reference import FlightSample
 
-__all__ = ["FractionalGains", "FractionalChannel", "CascadeTerms", "CascadeHorizontal"]
+__all__ = ["FRACTIONAL_RANGES", "FractionalGains", "FractionalChannel", "CascadeTerms", "CascadeHorizontal"]
+
+
+FRACTIONAL_RANGES = {"lam": ("lambda_{}", POSITIVE), "k": ("k_{}", NON_NEGATIVE), "K": ("K_{}", POSITIVE),
+                     "boundary": ("boundary_{}", POSITIVE), "alpha": ("fo_alpha", Interval(0.0, 1.0)),
+                     "memory": ("fo_memory", AT_LEAST_ONE)}
+"""Each field of :class:`FractionalGains` (but ``name``): its FMU parameter (``{}``: the channel) and valid range, the one
+declaration, which the FOSMC's parameter table (``controllers.quadcopter.params``) and the gains' own check read;
+``quadcopter_law`` builds the gains from resolve's checked values without checking again."""
 
 
 @dataclass(frozen=True)
@@ -46,13 +55,9 @@ class FractionalGains:
     name: str = ""
 
     def __post_init__(self) -> None:
-        n = self.name
-        require(f"lambda_{n}", self.lam, self.lam > 0.0, "> 0")
-        require(f"k_{n}", self.k, self.k >= 0.0, ">= 0")
-        require(f"K_{n}", self.K, self.K > 0.0, "> 0")
-        require(f"boundary_{n}", self.boundary, self.boundary > 0.0, "> 0")
-        require("fo_alpha", self.alpha, 0.0 < self.alpha < 1.0, "in (0, 1)")
-        require("fo_memory", self.memory, self.memory >= 1 and self.memory == int(self.memory), "an integer >= 1")
+        for field, (parameter, valid) in FRACTIONAL_RANGES.items():
+            check_value(parameter.format(self.name), getattr(self, field), valid)
+        require("fo_memory", self.memory, self.memory == int(self.memory), "an integer")  # an FMU's is an Integer
 
 
 class FractionalChannel:

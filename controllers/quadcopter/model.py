@@ -14,10 +14,18 @@ import math
 from dataclasses import dataclass
 
 from ..errors import require
+from ..interval import NON_NEGATIVE, POSITIVE, check_value
 
-__all__ = ["State", "QuadcopterModel", "mixing", "inverse_mixing", "RotorLimits"]
+__all__ = ["State", "NOMINAL_RANGES", "QuadcopterModel", "mixing", "inverse_mixing", "RotorLimits"]
 
 State = tuple[float, ...]  # (x, y, z, vx, vy, vz, phi, theta, psi, p, q, r)
+
+
+NOMINAL_RANGES = {"m": POSITIVE, "Ix": POSITIVE, "Iy": POSITIVE, "Iz": POSITIVE, "b": POSITIVE, "l": POSITIVE,
+                  "d": POSITIVE, "Jr": NON_NEGATIVE, "g": POSITIVE}
+"""The valid range of each field of :class:`QuadcopterModel`, in field order, the FMU parameter ``<field>_nom``: the
+one declaration, which the controllers' parameter table (``controllers.quadcopter.params``) and the model's own
+check read; ``quadcopter_law`` builds the model from resolve's checked values without checking again."""
 
 
 @dataclass(frozen=True)
@@ -47,10 +55,8 @@ class QuadcopterModel:
     g: float = 9.81
 
     def __post_init__(self) -> None:
-        for name in ("m", "Ix", "Iy", "Iz", "b", "l", "d", "g"):
-            value = getattr(self, name)
-            require(f"{name}_nom", value, value > 0.0, "> 0")
-        require("Jr_nom", self.Jr, self.Jr >= 0.0, ">= 0")
+        for name, valid in NOMINAL_RANGES.items():
+            check_value(f"{name}_nom", getattr(self, name), valid)
 
     @property
     def bm(self) -> float:

@@ -43,12 +43,13 @@ from __future__ import annotations
 from functools import partial
 
 from ..domain import Domain, Interval
+from ..interval import trusted
 from ..parameters import (Parameter, fixed_time_gains, fixed_time_parameters, reaching_gains, reaching_parameters,
                           rbf_parameters, rbf_settings, resolve, table_of)
 from ..rbf import RBFSettings
-from .fosmc import CascadeHorizontal, FractionalChannel, FractionalGains
+from .fosmc import FRACTIONAL_RANGES, CascadeHorizontal, FractionalChannel, FractionalGains
 from .law import ENVELOPE, FlightEstimators, FlightLaw
-from .model import QuadcopterModel, RotorLimits
+from .model import NOMINAL_RANGES, QuadcopterModel, RotorLimits
 from .nstsmc import AxisGains, FixedTimeChannel, NestedHorizontal
 from .reference import FlightReference, check_reference
 
@@ -56,25 +57,26 @@ __all__ = ["KINDS", "parameters", "domain", "quadcopter_law"]
 
 
 def _fractional(channel: str, unit: str, lam: float, k: float, K: float, boundary: float) -> dict[str, Parameter]:
-    what = f"FOSMC {channel} channel"
+    what, valid = f"FOSMC {channel} channel", {field: row[1] for field, row in FRACTIONAL_RANGES.items()}
     return {
-        f"lambda_{channel}": Parameter(lam, "1", f"{what}: surface s = e' + lambda D^(alpha-1) e, > 0"),
-        f"k_{channel}": Parameter(k, "1/s", f"{what}: proportional reaching gain, >= 0"),
-        f"K_{channel}": Parameter(K, f"{unit}/s2", f"{what}: switching gain of K sat(s/boundary), > 0"),
-        f"boundary_{channel}": Parameter(boundary, f"{unit}/s", f"{what}: boundary-layer half-width, > 0"),
+        f"lambda_{channel}": Parameter(lam, "1", f"{what}: surface s = e' + lambda D^(alpha-1) e, > 0", valid["lam"]),
+        f"k_{channel}": Parameter(k, "1/s", f"{what}: proportional reaching gain, >= 0", valid["k"]),
+        f"K_{channel}": Parameter(K, f"{unit}/s2", f"{what}: switching gain of K sat(s/boundary), > 0", valid["K"]),
+        f"boundary_{channel}": Parameter(boundary, f"{unit}/s", f"{what}: boundary-layer half-width, > 0",
+                                         valid["boundary"]),
     }
 
 
 _COMMON = {
-    "m_nom": Parameter(0.650, "kg", "mass of the controller's nominal model"),
-    "Ix_nom": Parameter(7.5e-3, "kg.m2", "inertia about body x of the controller's model"),
-    "Iy_nom": Parameter(7.5e-3, "kg.m2", "inertia about body y of the controller's model"),
-    "Iz_nom": Parameter(7.5e-3, "kg.m2", "inertia about body z of the controller's model"),
-    "b_nom": Parameter(3.13e-5, "N.s2", "thrust coefficient of the controller's model"),
-    "l_nom": Parameter(0.23, "m", "arm length of the controller's model"),
-    "d_nom": Parameter(7.5e-7, "N.m.s2", "drag (yaw torque) coefficient of the controller's model"),
-    "Jr_nom": Parameter(6e-5, "kg.m2", "rotor inertia of the controller's model"),
-    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model"),
+    "m_nom": Parameter(0.650, "kg", "mass of the controller's nominal model", NOMINAL_RANGES["m"]),
+    "Ix_nom": Parameter(7.5e-3, "kg.m2", "inertia about body x of the controller's model", NOMINAL_RANGES["Ix"]),
+    "Iy_nom": Parameter(7.5e-3, "kg.m2", "inertia about body y of the controller's model", NOMINAL_RANGES["Iy"]),
+    "Iz_nom": Parameter(7.5e-3, "kg.m2", "inertia about body z of the controller's model", NOMINAL_RANGES["Iz"]),
+    "b_nom": Parameter(3.13e-5, "N.s2", "thrust coefficient of the controller's model", NOMINAL_RANGES["b"]),
+    "l_nom": Parameter(0.23, "m", "arm length of the controller's model", NOMINAL_RANGES["l"]),
+    "d_nom": Parameter(7.5e-7, "N.m.s2", "drag (yaw torque) coefficient of the controller's model", NOMINAL_RANGES["d"]),
+    "Jr_nom": Parameter(6e-5, "kg.m2", "rotor inertia of the controller's model", NOMINAL_RANGES["Jr"]),
+    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model", NOMINAL_RANGES["g"]),
     "ref_shape": Parameter(3, "1", "reference: 0 hover (step in z, psi), 1 circle, 2 figure-eight, 3 helix"),
     "ref_height": Parameter(1.0, "m", "reference altitude (start of the helix)"),
     "ref_radius": Parameter(1.0, "m", "radius of the circle, helix, figure-eight, >= 0"),
@@ -111,8 +113,9 @@ _TABLES: dict[str, dict[str, Parameter]] = {
     },
     "fosmc": {
         **_COMMON,
-        "fo_alpha": Parameter(0.7, "1", "fractional order alpha of s = e' + lambda D^(alpha-1) e, in (0, 1)"),
-        "fo_memory": Parameter(2000, "1", "Grunwald-Letnikov memory [samples], >= 1"),
+        "fo_alpha": Parameter(0.7, "1", "fractional order alpha of s = e' + lambda D^(alpha-1) e, in (0, 1)",
+                              FRACTIONAL_RANGES["alpha"][1]),
+        "fo_memory": Parameter(2000, "1", "Grunwald-Letnikov memory [samples], >= 1", FRACTIONAL_RANGES["memory"][1]),
         **_fractional("z", "m", 8.0, 8.0, 3.0, 0.05),
         **_fractional("psi", "rad", 8.0, 8.0, 3.0, 0.05),
         **_fractional("x", "m", 1.0, 2.0, 0.5, 0.05),
@@ -149,7 +152,7 @@ def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
             value outside its range (naming the parameter).
     """
     p = resolve(_TABLES, kind, values)
-    model = QuadcopterModel(*(p[f"{n}_nom"] for n in ("m", "Ix", "Iy", "Iz", "b", "l", "d", "Jr", "g")))
+    model = trusted(QuadcopterModel, **{n: p[f"{n}_nom"] for n in NOMINAL_RANGES})  # resolve checked them
     reference = FlightReference(*(p[f"ref_{n}"] for n in ("shape", "height", "radius", "period", "climb", "yaw",
                                                           "ramp")))
     check_reference(reference, model.g, p["a_max"])
@@ -164,7 +167,7 @@ def quadcopter_law(kind: str, **values: float | int | bool) -> FlightLaw:
             estimators = FlightEstimators(rbf_settings(p, ("rbf_span_v",)), rate, rate, rate)
         return FlightLaw(model, reference, FixedTimeChannel(level("_z"), reach("_z")),
                          FixedTimeChannel(level("_psi"), reach("_psi")), horizontal, rotors, estimators)
-    fo = lambda c: FractionalGains(p[f"lambda_{c}"], p[f"k_{c}"], p[f"K_{c}"], p[f"boundary_{c}"], p["fo_alpha"],
-                                   p["fo_memory"], name=c)
+    fo = lambda c: trusted(FractionalGains, **{f: p[name.format(c)] for f, (name, _) in FRACTIONAL_RANGES.items()},
+                           name=c)
     horizontal = CascadeHorizontal(model.g, fo("x"), fo("y"), fo("phi"), fo("theta"), p["a_max"])
     return FlightLaw(model, reference, FractionalChannel(fo("z")), FractionalChannel(fo("psi")), horizontal, rotors)
