@@ -18,6 +18,7 @@ import math
 import pytest
 
 from controllers import FixedTimeGains, GainError, RBFSettings, ReachingGains, fixed_time, interval, parameters, rbf
+from controllers.cart_pendulum import law as cart_law
 from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.cart_pendulum.params import parameters as cart_parameters
 from controllers.parameters import AT_LEAST_ONE, G_LOW, NON_NEGATIVE, POSITIVE, Interval, check_value
@@ -83,7 +84,7 @@ def checks(monkeypatch):
         seen[name] += 1
         interval.check_value(name, value, valid, error)
 
-    for module in (parameters, fixed_time, rbf, quadcopter_fosmc, quadcopter_model):
+    for module in (parameters, fixed_time, rbf, cart_law, quadcopter_fosmc, quadcopter_model):
         monkeypatch.setattr(module, "check_value", counting)
     return seen
 

@@ -65,11 +65,13 @@ import numpy as np
 from ..errors import require
 from ..blocks import lqr_gain, saturate
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
+from ..interval import POSITIVE, check_value
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
 from ..shaping import ZeroDynamics, regular_form
 
 __all__ = [
+    "NOMINAL_RANGES",
     "CartPendulumModel",
     "SurfaceTerms",
     "SlidingOutput",
@@ -85,6 +87,12 @@ __all__ = [
 
 Manifold = Callable[[float], PhiValue]
 Reaching = Callable[[float, float], float]  # (Upsilon_1, Upsilon_2) -> wanted Upsilon_2'
+
+
+NOMINAL_RANGES = {"M": POSITIVE, "m": POSITIVE, "l": POSITIVE, "g": POSITIVE}
+"""The valid range of each field of :class:`CartPendulumModel`, the FMU parameter ``<field>_nom``: the one
+declaration, which the controllers' parameter tables and the model's own check read; ``cart_pendulum_law``
+builds the model from resolve's checked values without checking again."""
 
 
 @dataclass(frozen=True)
@@ -104,9 +112,8 @@ class CartPendulumModel:
     g: float = 9.81
 
     def __post_init__(self) -> None:
-        for name in ("M", "m", "l", "g"):
-            value = getattr(self, name)
-            require(f"{name}_nom", value, value > 0.0, "> 0")
+        for name, valid in NOMINAL_RANGES.items():
+            check_value(f"{name}_nom", getattr(self, name), valid)
 
     @property
     def k(self) -> float:

@@ -38,21 +38,22 @@ import math
 
 from ..domain import Domain, Interval
 from ..errors import require
+from ..interval import trusted
 from ..parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, fixed_time_gains,
                           fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
                           resolve, table_of)
 from ..rbf import RBFSettings
 from ..reference import Reference
 from ..shaping import shape_reference
-from .law import CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
+from .law import NOMINAL_RANGES, CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
 
 __all__ = ["KINDS", "parameters", "domain", "cart_pendulum_law"]
 
 _COMMON = {
-    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", POSITIVE),
-    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model", POSITIVE),
-    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model", POSITIVE),
-    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model", POSITIVE),
+    "M_nom": Parameter(2.5, "kg", "nominal cart mass of the controller's model", NOMINAL_RANGES["M"]),
+    "m_nom": Parameter(0.23, "kg", "nominal rod mass of the controller's model", NOMINAL_RANGES["m"]),
+    "l_nom": Parameter(0.36, "m", "nominal rod half-length of the controller's model", NOMINAL_RANGES["l"]),
+    "g_nom": Parameter(9.81, "m/s2", "gravitational acceleration of the controller's model", NOMINAL_RANGES["g"]),
     "x_ref": Parameter(0.0, "m", "constant part of the reference: of the cart position x* (ref_target 0), "
                                  "of the output y* of (43) (ref_target 1)"),
     "ref_target": Parameter(0, "1", "what the reference is for: 0 the cart position x (y* shaped so that x "
@@ -132,7 +133,7 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
             value outside its range (naming the parameter).
     """
     p = resolve(_TABLES, kind, values)
-    model = CartPendulumModel(M=p["M_nom"], m=p["m_nom"], l=p["l_nom"], g=p["g_nom"])
+    model = trusted(CartPendulumModel, **{n: p[f"{n}_nom"] for n in NOMINAL_RANGES})  # resolve checked them
     reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
     require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS, "0 (the cart position x) or 1 (the output y)")
     if p["ref_target"] == CART:
