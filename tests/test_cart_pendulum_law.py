@@ -12,7 +12,8 @@ import pytest
 
 from controllers import GainError, Reference, Shape
 from controllers.fixed_time import PhiValue
-from controllers.cart_pendulum import CartPendulumModel, LQRController, lqr_gain, surface_terms
+from controllers.blocks import lqr_gain
+from controllers.cart_pendulum import CartPendulumModel, LQRController, surface_terms
 from controllers.cart_pendulum.params import cart_pendulum_law
 from fmus.cart_pendulum.physics import CartPendulumParams, dynamics
 

@@ -7,8 +7,8 @@ Pure numpy; the FMU side of this plant is :mod:`fmus.cart_pendulum`.
 """
 
 from . import law, params
-from .law import (CartPendulumModel, LQRController, SlidingLaw, SlidingOutput, SurfaceTerms, linear_smc, lqr_gain,
-                  nstsmc, saturate, surface_terms, twisting)
-from .params import KINDS, cart_pendulum_law, parameters
+from .law import (NOMINAL_RANGES, CartPendulumModel, LQRController, SlidingLaw, SlidingOutput, SurfaceTerms, linear_smc,
+                  nstsmc, surface_terms, twisting)
+from .params import KINDS, cart_pendulum_law, domain, parameters
 
 __all__ = [*law.__all__, *params.__all__]

@@ -81,8 +81,6 @@ __all__ = [
     "linear_smc",
     "twisting",
     "LQRController",
-    "lqr_gain",  # re-exported from controllers.blocks until the designer's templates import it from there
-    "saturate",
 ]
 
 Manifold = Callable[[float], PhiValue]
