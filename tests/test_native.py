@@ -9,6 +9,7 @@ round-trips bit for bit, and a C host without Python that closes the loop.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import os
 import re
@@ -113,9 +114,73 @@ def test_cart_twin_follows_the_pythonfmu_fmu(designs, case):
 
 
 def test_crane_twin_shapes_the_trolleys_sine_as_the_pythonfmu_fmu(designs):
-    """The gantry crane's zero dynamics are a centre (the hanging load): shaped on a sine (its step: refused, below)."""
+    """The gantry crane's zero dynamics are a centre (the hanging load): shaped on a sine (its step: forward, below)."""
     start = {"controller.ref_target": 0, **SINE}
     assert _agree(designs["gantry_crane"], "nstsmc", start) <= _tolerance(start)
+
+
+# A centre's step is shaped forward in time (ns_shaping.c ns_forward_jet, shaping.py ForwardShapedReference): the
+# same RK4 on the same grid, the same generated zero dynamics and psi jet, no FFT, so round-off at most. Measured,
+# native vs pythonfmu over 10 s (gcc, linux64): 0 (bit for bit) on this step and on the 1 m one, FMI 2.0 and 3.0.
+FORWARD_AGREEMENT = 1e-12
+# The description's own step with half its height, 0.5 m in 4 s from ref_start = 1 s: the trolley's error after it
+# is the law's residual, cubic in the height (tests/test_design_shaping.py: 1.95 mm for 1 m).
+CRANE_STEP = {"controller.ref_target": 0, "controller.ref_shape": 2, "controller.ref_amplitude": 0.5,
+              "controller.ref_period": 4.0}
+AFTER_CRANE_STEP = 5.0  # [s]: ref_start + ref_period
+TROLLEY = 1e-3  # [m]: issue 25's bound on |x - x*| after the step
+
+
+@functools.cache
+def crane_step_python(system: Path) -> orc.Result:
+    """The crane's pythonfmu loop on CRANE_STEP, once per session (test_native_fmi3 holds its FMI 3.0 twin to it)."""
+    return _run(system, CRANE_STEP)
+
+
+def worst_relative(a: orc.Result, b: orc.Result) -> float:
+    """max |a - b| over the run, relative to each signal's peak in b (the same names and times)."""
+    assert a.names == b.names and np.array_equal(a.time, b.time)
+    return max(float(np.max(np.abs(np.asarray(a[n]) - np.asarray(b[n]))) / max(np.max(np.abs(np.asarray(b[n]))), 1e-300))
+               for n in b.names)
+
+
+def test_crane_twin_shapes_the_trolleys_step_forward_as_the_pythonfmu_fmu(designs):
+    """ref_target 0 on the crane's smooth step: the twin's loop is the pythonfmu FMU's to FORWARD_AGREEMENT, and its
+    trolley is on x* within TROLLEY after the step (the load keeps the swing the step leaves it)."""
+    d = designs["gantry_crane"]
+    python = crane_step_python(d.systems["nstsmc"])
+    native = _run(d.folder / "native" / d.systems["nstsmc"].name, CRANE_STEP)
+    assert worst_relative(native, python) <= FORWARD_AGREEMENT
+    after = np.asarray(native.time) >= AFTER_CRANE_STEP
+    assert np.max(np.abs(np.asarray(native["plant.x"])[after] - CRANE_STEP["controller.ref_amplitude"])) < TROLLEY
+    assert np.max(np.abs(np.asarray(native["plant.theta"])[after])) > 0.02  # held on x*, the load swings: shaped
+
+
+def test_the_forward_shaped_y_star_is_a_function_of_time_alone(designs, tmp_path):
+    """The memo only caches: y* at t (seen in xi1 = y - y*, the state held) is the same bit for bit whether t is
+    asked first, after a later t (the grid restarts from the step's start) or again; and an FMU state of the step
+    set into an instance shaped for a sine (a series) continues as the instance it came from (ns_restored)."""
+    fmu = designs["gantry_crane"].folder / "native" / "GantryCraneNSTSMC.fmu"
+    (a, av), (b, _), (c, _) = (_open(fmu, name, None, tmp_path / name) for name in ("a", "b", "c"))
+    values = {k.removeprefix("controller."): v for k, v in CRANE_STEP.items()} | {"rbf_on": False}
+    _initialise(a, av, **values)
+    _initialise(b, av, **values)
+    _initialise(c, av, **values | {"ref_shape": 1, "ref_amplitude": 0.3, "ref_period": 5.0})
+    states, outputs = ([av[s].valueReference for s in names] for names in (("x", "v", "theta", "omega"), ("xi1", "F")))
+
+    def at(f, t: float):
+        f.setReal(states, [0.2, 0.1, 0.05, -0.1])
+        f.doStep(t, 1e-3)
+        return f.getReal(outputs)
+
+    times = (3.2, 7.3001, 2.0, 0.5, 7.3001, 12.0)
+    first = {t: at(a, t) for t in sorted(set(times))}
+    assert [at(b, t) for t in times] == [first[t] for t in times]
+    assert first[0.5] != first[2.0]  # before the step y* is x* (0), inside it shaped
+    c.setFMUstate(c.deSerializeFMUstate(a.serializeFMUstate(a.getFMUstate())))
+    assert [at(c, 12.0 + 0.01 * k) for k in range(50)] == [at(a, 12.0 + 0.01 * k) for k in range(50)]
+    for f in (a, b, c):
+        f.freeInstance()
 
 
 def test_saturating_case_saturates(designs):
@@ -347,8 +412,6 @@ def test_inputs_outside_the_domain_discard_the_step_as_the_python_fmu_does(desig
 
 
 SHAPING_REFUSED = {  # example, FMU, what -> (parameters, words of the refusal: shaping.py, regular_form.zero_dynamics)
-    ("gantry_crane", "GantryCraneNSTSMC", "a centre's step"): (
-        {"ref_target": 0, "ref_shape": 2, "ref_amplitude": 1.0, "ref_period": 3.0}, "the zero dynamics are a centre"),
     ("cart_pendulum", "CartPendulumSMC", "a lean too large"): (
         {"ref_target": 0, "ref_shape": 1, "ref_amplitude": 3.0, "ref_period": 2.0}, "the chord iteration diverges"),
     ("tora", "ToraNSTSMC", "refused by the designer"): ({"ref_target": 0}, "ref_target = 0 (the reference is"),

@@ -28,8 +28,9 @@ from fmus import build
 from fmus.native.build import LAYOUTS
 from orchestrator.cli import main
 
-from test_native import (BAD, CART_CASES, STOP, _elf_exports, _macho_exports, _pe_exports,  # noqa: E402  (one table
-                         _python_message, _tolerance)  # of cases, one reader of each binary format)
+from test_native import (BAD, CART_CASES, CRANE_STEP, FORWARD_AGREEMENT, STOP, _elf_exports,  # noqa: E402  (one
+                         _macho_exports, _pe_exports, _python_message, _tolerance,  # table of cases, one reader of
+                         crane_step_python, worst_relative)  # each binary format, one pythonfmu run of the crane)
 
 FMI3_CASES = ("nstsmc, RBF on, force saturating at 20 N", "smc, x* sine", "lqr")
 """Of test_native's cart cases: the RBF estimator held at the limit, a shaped sine reference, the other two laws."""
@@ -64,6 +65,15 @@ def test_fmi3_twin_is_the_fmi2_twin_bit_for_bit_and_follows_the_pythonfmu_fmu(ca
         assert np.array_equal(a, b), signal
         peak = np.max(np.abs(p))
         assert np.max(np.abs(a - p)) <= _tolerance(start) * peak, signal
+
+
+def test_fmi3_crane_twin_shapes_the_step_forward_as_the_pythonfmu_fmu(designs):
+    """The crane's smooth step with ref_target 0 (a centre, shaped forward in time): the FMI 3.0 twin against the
+    pythonfmu FMU within test_native's FORWARD_AGREEMENT (1e-12) of each signal's peak."""
+    d = designs["gantry_crane"]
+    name = d.systems["nstsmc"].name
+    fmi3_twin = _run(designs["gantry_crane", "3.0"].native[0].parent / name, CRANE_STEP)
+    assert worst_relative(fmi3_twin, crane_step_python(d.systems["nstsmc"])) <= FORWARD_AGREEMENT
 
 
 def _variables(fmu: Path) -> list[tuple]:

@@ -21,7 +21,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from controllers import regular_form
-from controllers.design.codegen import _trig_basis, plant_accelerations, zero_dynamics_outputs
+from controllers.design.codegen import _trig_basis, plant_accelerations, psi_jet_outputs, zero_dynamics_outputs
 from controllers.design.derivation import P1, P2, PSI, R, Derivation
 from controllers.parameters import ANY as FINITE, NON_NEGATIVE, POSITIVE, Interval
 
@@ -232,14 +232,34 @@ def _zero_dynamics_functions(der: Derivation, names: _Names) -> list[str]:
     if "_q1dd" not in used:
         body.insert(0, "    (void)_q1dd;")
     r_lines, r_used = _straight_line([(n, e) for n, e, _ in rest], names)
+    jet = _psi_jet_function(der, names)
     return ["/* z'' while q_1 moves on x*(t): x = (x*, x*', z, z'), _q1dd = x*'' (reference shaping, ns_shaping.c) */",
             "static double zero_dynamics(const double *p, const double *x, double _q1dd)", "{",
             *_unused(body, used, names, "px"), "}", "",
             "/* a^2 of the linearised zero dynamics: > 0 a saddle, < 0 a centre */",
             "static double zero_dynamics_rest(const double *p)", "{",
             *_unused(names.unpack(r_used) + r_lines + ["    return _a2;"], r_used, names, "p"), "}", "",
+            *jet,
             f"static const ns_zero_dynamics model_zero_dynamics = {{psi, zero_dynamics, zero_dynamics_rest, "
-            f"{_number(float(der.plant.equilibrium[-1]))}}};", ""]
+            f"{_number(float(der.plant.equilibrium[-1]))}, {'psi_jet' if jet else 'NULL'}}};", ""]
+
+
+def _psi_jet_function(der: Derivation, names: _Names) -> list[str]:
+    """``psi_jet(p, arg, out)``: codegen.py's ``psi_jet`` (one cse over ``psi_jet_outputs``), arg in the order of
+    ``der.zero.arguments``; nothing where there is no jet (shaping refused, or psi_1 by quadrature)."""
+    outputs = psi_jet_outputs(der)
+    if not outputs:
+        return []
+    lines, used = _straight_line([(n, e) for n, e, _ in outputs], names)
+    arguments = [names.c_names.get(s.name, s.name) for s in der.zero.arguments]
+    unpack = [f"    const double {n} = arg[{i}];" for i, n in enumerate(arguments) if n in used]
+    body = names.unpack(used - set(arguments)) + unpack + lines + [f"    out[{i}] = {n};" for i, (n, _, _) in
+                                                                    enumerate(outputs)]
+    names_text = ", ".join(arguments)
+    return [f"/* psi_1(z(t)) and its four time derivatives along the zero dynamics, arg = ({names_text}):",
+            " * a centre's step shaped forward in time (ns_shaping.c ns_forward_jet) */",
+            "static void psi_jet(const double *p, const double *arg, double *out)", "{",
+            *_unused(body, used | {"arg"}, names, "p"), "}", ""]
 
 
 def _lqr_functions(der: Derivation, names: _Names) -> list[str]:

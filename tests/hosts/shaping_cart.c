@@ -34,7 +34,7 @@ static double a2(const double *p) { return -dpsi(p, 0.0) / p[1]; }
 
 int main(int argc, char **argv)
 {
-    static const ns_zero_dynamics cart = {psi, accel, a2, 0.0};
+    static const ns_zero_dynamics cart = {psi, accel, a2, 0.0, NULL};  /* the rod has no psi jet here */
     ns_reference ref;
     ns_shaped *s;
     double p[2], jet[NS_ORDER + 1];

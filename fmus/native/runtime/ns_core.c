@@ -135,9 +135,10 @@ static int plant_step(ns_instance *in, double t, double dt)
 
 #define STEP_SMOOTHNESS 6  /* controllers/reference.py: the smooth step is C6 */
 
-static void reference(const ns_instance *in, double t, double r[5])
+static void reference(ns_instance *in, double t, double r[5])
 {
     if (in->shaped != NULL) ns_shaped_jet(in->shaped, &in->s.ref, t, r);
+    else if (in->s.forward.on) ns_forward_jet(&in->s.forward, &in->s.ref, in->m->zero_dynamics, in->s.p, t, r);
     else ns_reference_jet(&in->s.ref, t, r);
 }
 
@@ -154,7 +155,9 @@ static int shape(ns_instance *in)
     char error[NS_MESSAGE];
     ns_shaped_free(in->shaped);
     in->shaped = NULL;
+    memset(&in->s.forward, 0, sizeof in->s.forward);
     if (!wants_shaping(in)) return NS_OK;
+    if (ns_forward_start(&in->s.forward, &in->s.ref, in->m->zero_dynamics, in->s.p)) return NS_OK;
     in->shaped = ns_shape(&in->s.ref, in->m->zero_dynamics, in->s.p, error, sizeof error);
     if (in->shaped == NULL) {
         ns_logf(in, NS_ERROR, "%s: %s", in->name, error);
@@ -182,6 +185,12 @@ int ns_restored(ns_instance *in)
 {
     int ready = in->s.phase == NS_STEP || in->s.phase == NS_TERMINATED;
     if (in->m->kind == NS_PLANT) return NS_OK;
+    if (ready && in->s.forward.on && in->m->zero_dynamics != NULL && in->m->zero_dynamics->jet != NULL) {
+        /* a centre's step: the state's memo came with it, a cache of its own x* and p; nothing to shape */
+        ns_shaped_free(in->shaped);
+        in->shaped = NULL;
+        return NS_OK;
+    }
     if (ready && wants_shaping(in) && in->shaped != NULL && memcmp(&in->shaped_ref, &in->s.ref, sizeof in->s.ref) == 0
         && memcmp(in->shaped_p, in->s.p, sizeof in->shaped_p) == 0)
         return NS_OK;

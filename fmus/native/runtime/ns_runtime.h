@@ -88,15 +88,24 @@ typedef struct {
 } ns_reference;
 
 /* What shaping needs of a plant (controllers/regular_form.py zero_dynamics, from the generated
- * zero_dynamics and zero_dynamics_rest), at the nominal parameters p: psi_1(z) of (4); z'' while q_1
- * moves on x*(t), x = (x*, x*', z, z'), q1dd = x*''; a^2 (> 0 a saddle, < 0 a centre); and z at rest,
- * from which the grid solves for w = z - z*. */
+ * zero_dynamics, zero_dynamics_rest and psi_jet), at the nominal parameters p: psi_1(z) of (4); z'' while q_1
+ * moves on x*(t), x = (x*, x*', z, z'), q1dd = x*''; a^2 (> 0 a saddle, < 0 a centre); z at rest,
+ * from which the grid solves for w = z - z*; and psi_1(z(t)) with its four time derivatives along the zero
+ * dynamics, arg = (z, z', x*, x*', x*'', x*''', x*''''), for a centre's step (NULL: psi_1 has no closed form). */
 typedef struct {
     double (*psi)(const double *p, double z);
     double (*accel)(const double *p, const double *x, double q1dd);
     double (*a2)(const double *p);
     double rest;
+    void (*jet)(const double *p, const double *arg, double out[NS_ORDER + 1]);
 } ns_zero_dynamics;
+
+/* A centre's step shaped forward in time (ns_shaping.c, controllers/shaping.py ForwardShapedReference): RK4 on
+ * the grid t_j = start + j step from rest, and the memo of its last grid point (j, w = z - z*, w'). */
+typedef struct {
+    int on;            /* 0: not this shaping */
+    double step, j, w, dw;
+} ns_forward;
 
 /* y* shaped so that q1 follows x* (ns_shaping.c): allocated by ns_shape, released by ns_shaped_free */
 typedef struct ns_shaped ns_shaped;
@@ -154,6 +163,10 @@ typedef struct {
     double u_eq;
     double time;               /* the last communication point (FMI 3.0's independent variable) */
     ns_reference ref;          /* the reference of the parameters (x* with ref_target 0, else y*) */
+    /* a centre's step: its memo changes as time advances, so it lives here. It is a cache (the shaped y*(t) is a
+     * pure function of t, ref and p, which travel with it): an FMU state copies it harmlessly, and a state set
+     * back to an earlier t only restarts the grid from the step's start. */
+    ns_forward forward;
 } ns_state;
 
 typedef void (*ns_logger)(void *instance, int status, const char *category, const char *message);
@@ -253,6 +266,10 @@ void ns_reference_jet(const ns_reference *r, double t, double out[NS_ORDER + 1])
 /* NULL on failure, the reason (shaping.py's GainError text) in error */
 ns_shaped *ns_shape(const ns_reference *ref, const ns_zero_dynamics *zd, const double *p, char *error, size_t size);
 void ns_shaped_jet(const ns_shaped *s, const ns_reference *ref, double t, double out[NS_ORDER + 1]);
+/* 1: ref is a centre's step that ns_forward_jet shapes (f started from rest); 0: it is not (f->on = 0) */
+int ns_forward_start(ns_forward *f, const ns_reference *ref, const ns_zero_dynamics *zd, const double *p);
+void ns_forward_jet(ns_forward *f, const ns_reference *ref, const ns_zero_dynamics *zd, const double *p, double t,
+                    double out[NS_ORDER + 1]);  /* advances the memo; allocates nothing */
 double ns_shaped_tilt(const ns_shaped *s);
 int ns_shaped_points(const ns_shaped *s);
 int ns_shaped_modes(const ns_shaped *s);

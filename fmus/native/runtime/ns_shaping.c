@@ -10,6 +10,11 @@
  * radix-2 one: a native FMU links nothing but libc and libm. Every buffer is allocated by
  * ns_shape (at exitInitializationMode) and released by ns_shaped_free; ns_shaped_jet, which a
  * step calls, allocates nothing.
+ *
+ * A centre's step (a^2 < 0, the hanging load) has no bounded z* at rest on both sides: it is shaped
+ * forward in time instead (ns_forward_jet, shaping.py ForwardShapedReference), z* from rest by RK4
+ * on a fixed grid from the step's start, with the plant's psi jet; its memo is in the caller's
+ * ns_forward, nothing allocated.
  */
 #include "ns_runtime.h"
 
@@ -31,6 +36,7 @@
 #define KEEP 1e-17
 #define MAX_POINTS 65536
 #define POINTS_PER_CONSTANT 16.0
+#define STEPS_PER_CONSTANT 256.0
 #define ANCHOR 16  /* ns_shaped_jet: modes per libm cos and sin (the rest by rotation: a step's 1024 modes cost 64) */
 
 /* ---- references: controllers/reference.py ---- */
@@ -349,8 +355,14 @@ static ns_shaped *series(grid *g, const ns_zero_dynamics *zd, const double *p, d
     return s;
 }
 
+/* shaping.py _forward: a centre's moving reference that is not a sine is shaped forward in time */
+static int forward(const ns_reference *ref, double a2)
+{
+    return a2 < 0.0 && ref->shape != 1 && ref->shape != 0 && ref->amplitude != 0.0;
+}
+
 /* shaping.py refusal: why ref cannot be shaped on these zero dynamics (0: it can) */
-static int refused(const ns_reference *ref, double a2, char *error, size_t size)
+static int refused(const ns_reference *ref, const ns_zero_dynamics *zd, double a2, char *error, size_t size)
 {
     char value[40];
     if (!(isfinite(a2) && a2 != 0.0)) {
@@ -358,11 +370,11 @@ static int refused(const ns_reference *ref, double a2, char *error, size_t size)
         snprintf(error, size, "reference shaping: a^2 of the zero dynamics must be finite and != 0, received %s", value);
         return 1;
     }
-    if (a2 < 0.0 && ref->shape != 1 && ref->shape != 0) {
-        snprintf(error, size, "reference shaping: the zero dynamics are a centre (a^2 < 0: an undamped swing), which "
-                 "no step of the actuated coordinate leaves at rest: holding it on x* would keep the swing the move "
-                 "leaves; expected ref_shape 0 or 1 (a sine) with ref_target = 0, or ref_target = 1, received "
-                 "ref_shape = %d", ref->shape);
+    if (forward(ref, a2) && zd->jet == NULL) {
+        snprintf(error, size, "reference shaping: the zero dynamics are a centre (a^2 < 0: a swing), whose target on "
+                 "a step is integrated forward from rest and needs psi_1's time derivatives along it, which this plant "
+                 "does not give (psi_1 has no closed form); expected ref_shape 0 or 1 (a sine) with ref_target = 0, "
+                 "or ref_target = 1, received ref_shape = %d", ref->shape);
         return 1;
     }
     return 0;
@@ -374,7 +386,12 @@ ns_shaped *ns_shape(const ns_reference *ref, const ns_zero_dynamics *zd, const d
     int periodic, points, solved;
     char value[40], other[40];
     grid g;
-    if (refused(ref, a2, error, size)) return NULL;
+    if (refused(ref, zd, a2, error, size)) return NULL;
+    if (forward(ref, a2)) {  /* ShapedReference's own refusal: the core asks ns_forward_start first */
+        snprintf(error, size, "reference shaping: a centre's step has no bounded target at rest on both sides of it; "
+                 "its causal one is ns_forward_jet's");
+        return NULL;
+    }
     a = sqrt(fabs(a2));
     periodic = ref->shape == 1;
     if (periodic) { first = ref->start; length = ref->period; }
@@ -468,4 +485,66 @@ void ns_shaped_free(ns_shaped *s)
     free(s->omega);
     free(s->coef);
     free(s);
+}
+
+/* ---- a centre's step, forward in time: shaping.py ForwardShapedReference ---- */
+
+/* ForwardShapedReference._rk4: one classical RK4 step of (w, w') from t over h, x* from its jet at t, t + h/2, t + h */
+static void forward_rk4(const ns_reference *ref, const ns_zero_dynamics *zd, const double *p, double t, double h,
+                        double *w, double *dw)
+{
+    double begin[NS_ORDER + 1], middle[NS_ORDER + 1], end[NS_ORDER + 1], z = *w, dz = *dw, a1, a2, a3, a4, v2, v3, v4;
+    ns_reference_jet(ref, t + 0.0 * h, begin);
+    ns_reference_jet(ref, t + 0.5 * h, middle);
+    ns_reference_jet(ref, t + 1.0 * h, end);
+    a1 = accel(zd, p, z, dz, begin[0], begin[1], begin[2]);
+    v2 = dz + 0.5 * h * a1;
+    a2 = accel(zd, p, z + 0.5 * h * dz, v2, middle[0], middle[1], middle[2]);
+    v3 = dz + 0.5 * h * a2;
+    a3 = accel(zd, p, z + 0.5 * h * v2, v3, middle[0], middle[1], middle[2]);
+    v4 = dz + h * a3;
+    a4 = accel(zd, p, z + h * v3, v4, end[0], end[1], end[2]);
+    *w = z + h / 6.0 * (dz + 2.0 * v2 + 2.0 * v3 + v4);
+    *dw = dz + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+}
+
+int ns_forward_start(ns_forward *f, const ns_reference *ref, const ns_zero_dynamics *zd, const double *p)
+{
+    double a2 = zd->a2(p);
+    memset(f, 0, sizeof *f);
+    if (!(isfinite(a2) && forward(ref, a2) && zd->jet != NULL)) return 0;
+    f->on = 1;
+    f->step = sqrt(-a2) / STEPS_PER_CONSTANT;
+    return 1;
+}
+
+/* ForwardShapedReference.derivatives: y*^(n) = x*^(n) - psi^(n) at the grid's (z*(t), z*'(t)): whole steps from the
+ * memo's grid point (from the start if t is before it), then one partial step of t - t_j, so the same t gives the
+ * same numbers bit for bit whatever was asked before it. */
+void ns_forward_jet(ns_forward *f, const ns_reference *ref, const ns_zero_dynamics *zd, const double *p, double t,
+                    double out[NS_ORDER + 1])
+{
+    double start = ref->start, h = f->step, j, grid, w, dw, arg[NS_ORDER + 3], psi[NS_ORDER + 1];
+    int n;
+    ns_reference_jet(ref, t, out);
+    if (t <= start) return;
+    j = floor((t - start) / h);
+    if (!isfinite(j)) {  /* no grid point to stop at (shaping.py: OverflowError): the law reports it non-finite */
+        for (n = 0; n <= NS_ORDER; n++) out[n] = NAN;
+        return;
+    }
+    if (!(f->j <= j)) { f->j = 0.0; f->w = 0.0; f->dw = 0.0; }
+    while (f->j < j) {
+        forward_rk4(ref, zd, p, start + f->j * h, h, &f->w, &f->dw);
+        f->j += 1.0;
+    }
+    grid = start + j * h;
+    w = f->w;
+    dw = f->dw;
+    if (t > grid) forward_rk4(ref, zd, p, grid, t - grid, &w, &dw);
+    arg[0] = zd->rest + w;
+    arg[1] = dw;
+    for (n = 0; n <= NS_ORDER; n++) arg[2 + n] = out[n];
+    zd->jet(p, arg, psi);
+    for (n = 0; n <= NS_ORDER; n++) out[n] = out[n] - psi[n];
 }
