@@ -11,6 +11,7 @@ sources/buildDescription.xml, a state machine that refuses calls out of turn.
 from __future__ import annotations
 
 import ctypes
+import functools
 import shutil
 import subprocess
 import zipfile
@@ -25,7 +26,7 @@ from fmpy.model_description import read_build_description
 
 import orchestrator as orc
 from fmus import build
-from fmus.native.build import LAYOUTS
+from fmus.native.build import LAYOUTS, build_twin
 from orchestrator.cli import main
 
 from test_native import (BAD, CART_CASES, CRANE_STEP, FORWARD_AGREEMENT, STOP, _elf_exports,  # noqa: E402  (one
@@ -67,13 +68,24 @@ def test_fmi3_twin_is_the_fmi2_twin_bit_for_bit_and_follows_the_pythonfmu_fmu(ca
         assert np.max(np.abs(a - p)) <= _tolerance(start) * peak, signal
 
 
-def test_fmi3_crane_twin_shapes_the_step_forward_as_the_pythonfmu_fmu(designs):
-    """The crane's smooth step with ref_target 0 (a centre, shaped forward in time): the FMI 3.0 twin against the
-    pythonfmu FMU within test_native's FORWARD_AGREEMENT (1e-12) of each signal's peak."""
+def test_fmi3_crane_twin_shapes_the_step_forward_as_the_pythonfmu_fmu(designs, tmp_path):
+    """The crane's smooth step with ref_target 0 (a centre, shaped forward in time): the FMI 3.0 NSTSMC twin, closing
+    the loop with the FMI 2.0 plant twin, against the pythonfmu loop within test_native's FORWARD_AGREEMENT (1e-12)
+    of each signal's peak. Only the controller is built in FMI 3.0 (one build, not the design's four): the shaping
+    is the controller's, and the plant twin is the same C in either version (test_fmi3_twin_is_the_fmi2_twin...)."""
     d = designs["gantry_crane"]
-    name = d.systems["nstsmc"].name
-    fmi3_twin = _run(designs["gantry_crane", "3.0"].native[0].parent / name, CRANE_STEP)
-    assert worst_relative(fmi3_twin, crane_step_python(d.systems["nstsmc"])) <= FORWARD_AGREEMENT
+    pythonfmu = next(f for f in d.fmus if f.stem == "GantryCraneNSTSMC")
+    twin = build_twin(d.derived, "nstsmc", pythonfmu, tmp_path, fmi_version="3.0",
+                      adapter=functools.partial(d.derived.adapter, "nstsmc"))
+    system = d.folder / "native" / d.systems["nstsmc"].name
+    text = system.read_text()
+    for name, path in (("GantryCraneNSTSMC.fmu", twin), ("GantryCrane.fmu", system.parent / "GantryCrane.fmu")):
+        assert f'fmu = "{name}"' in text
+        text = text.replace(f'fmu = "{name}"', f"fmu = {str(path)!r}")
+    (tmp_path / system.name).write_text(text)
+    assert read_model_description(str(twin)).fmiVersion == "3.0"
+    mixed = _run(tmp_path / system.name, CRANE_STEP)
+    assert worst_relative(mixed, crane_step_python(d.systems["nstsmc"])) <= FORWARD_AGREEMENT
 
 
 def _variables(fmu: Path) -> list[tuple]:
