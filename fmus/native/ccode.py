@@ -2,7 +2,8 @@
 
 What it writes is only what differs between plants: the plant's right-hand side, psi_1, the
 three stages of the sliding chain (stage 1: psi, y, xi, xi'; stage 2: varpi, Upsilon_1;
-stage 3: Upsilon_1', E, Upsilon_2, a, b, d, Fbar_n, Gbar_n), the linearisation and u*, all
+stage 3: Upsilon_1', E, Upsilon_2, a, b, d, Fbar_n, Gbar_n), the linearisation and u*, the
+zero dynamics for reference shaping (and a centre's psi jet, for its step), all
 from the same sympy expressions as the Python modules (sympy's C99 printer after ``cse``),
 and the tables: every variable of the pythonfmu twin's model description (so the two FMUs
 have one list of variables), the checks in the order the Python FMU makes them, the roles the
