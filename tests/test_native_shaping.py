@@ -99,7 +99,7 @@ def test_the_native_step_is_the_c6_step():
 
 REFUSALS = {  # name -> (x*, g): shaping.py's GainError, in the C's words too
     "a lean too large to hold": (Reference(0.0, Shape.SINE, 3.0, 2.0), G),
-    "a centre's step": (Reference(0.0, Shape.SMOOTH_STEP, 0.2, 3.0), -G),
+    "a centre's step without a psi jet": (Reference(0.0, Shape.SMOOTH_STEP, 0.2, 3.0), -G),  # neither side gives one
     "a step too short for the largest grid": (Reference(0.0, Shape.SMOOTH_STEP, 1e-4, 0.02), G),
     "a sine at a centre's resonance": (Reference(0.0, Shape.SINE, 0.01, 2.0 * math.pi * math.sqrt(4.0 * L / 3.0 / G)),
                                        -G),
