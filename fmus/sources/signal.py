@@ -33,18 +33,14 @@ PARAMETERS = {
 
 
 class SignalAdapter:
-    """The behaviour of the Signal FMU around :class:`controllers.reference.Reference`.
-
-    Args:
-        slave: the FMU object, in its ``__init__``.
-        kit: the FMI version's variable registration (``fmus.fmi.FMI2``, ``fmus.fmi3.FMI3``).
+    """The Signal FMU's behaviour: it registers ``y`` and :data:`PARAMETERS` on ``slave`` (the FMU
+    object, in its ``__init__``) through ``kit`` (``fmus.fmi.FMI2`` or ``fmus.fmi3.FMI3``), and
+    evaluates a :class:`controllers.reference.Reference` built from them.
     """
 
     def __init__(self, slave: Any, kit: Kit) -> None:
-        self._slave = slave
-        self._signal: Reference | None = None
-        self._time = 0.0  # [s] the last communication point (the experiment's start until the first step)
-        self._out = 0.0
+        self._slave, self._signal = slave, None  # the Reference, once initialize() has built it
+        self._time, self._out = 0.0, 0.0  # [s] the last communication point (t0 until the first step), y there
         kit.real(slave, "y", "output", 0.0, "1", "the signal at the last communication point, in the unit of what is "
                                                  "connected",
                  getter=lambda: self._out)
