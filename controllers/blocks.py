@@ -1,13 +1,89 @@
-"""Building blocks every plant's laws use, whatever the plant: saturation and the LQR gain.
+"""Building blocks every plant's laws use, whatever the plant: saturation and the LQR gain, and the baselines' settings.
 
+The settings objects (:class:`InputLimit`, :class:`LinearGains`, :class:`LQRWeights`) declare their
+fields' ranges beside them (the parameter tables' rows read them) and check each field when built
+in Python; an FMU builds them with :func:`controllers.interval.trusted` from the values
+:func:`controllers.parameters.resolve` checked, so a value meets the check once either way.
 Pure numpy, so that they travel in the controller FMUs.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["saturate", "lqr_gain"]
+from .interval import NON_NEGATIVE, POSITIVE, check_value
+
+__all__ = ["LIMIT", "LINEAR_RANGES", "LQR_RANGES", "InputLimit", "LinearGains", "LQRWeights", "saturate", "lqr_gain"]
+
+LIMIT = NON_NEGATIVE
+"""The valid range of an input limit (``F_max``, a designed plant's ``<u>_max``); 0: none."""
+LINEAR_RANGES = {"lambda1": POSITIVE, "lambda2": POSITIVE, "k": POSITIVE, "q": NON_NEGATIVE, "boundary": POSITIVE}
+"""The valid range of each field of :class:`LinearGains`, the FMU parameter of the same name."""
+LQR_RANGES = {"q": NON_NEGATIVE, "r": POSITIVE}
+"""The valid range of :class:`LQRWeights`' state weights (each ``q_<state>``) and input weight (``r_<input>``)."""
+
+
+@dataclass(frozen=True)
+class InputLimit:
+    """|u| <= value; 0: no limit.
+
+    Attributes:
+        value: the limit [unit of the input], >= 0.
+        name: the FMU parameter it is (for the message), e.g. ``F_max``.
+    """
+
+    value: float = 0.0
+    name: str = "F_max"
+
+    def __post_init__(self) -> None:
+        check_value(self.name, self.value, LIMIT)
+
+    def __call__(self, u: float) -> float:
+        """``u`` clipped to the limit (:func:`saturate`)."""
+        return saturate(u, self.value)
+
+
+@dataclass(frozen=True)
+class LinearGains:
+    """The linear SMC's gains: varpi_1 = xi' + lambda1 xi, Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1,
+    Upsilon_2' = -k sat(Upsilon_2 / boundary) - q Upsilon_2 (ranges: :data:`LINEAR_RANGES`)."""
+
+    lambda1: float = 1.0
+    lambda2: float = 2.0
+    k: float = 3.0
+    q: float = 1.0
+    boundary: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name, valid in LINEAR_RANGES.items():
+            check_value(name, getattr(self, name), valid)
+
+
+@dataclass(frozen=True)
+class LQRWeights:
+    """The LQR's weights Q = diag(q), R = r, named as the FMU parameters ``q_<state>`` and ``r_<input>``.
+
+    Attributes:
+        q: one weight per state, in the order of ``states``, each >= 0.
+        r: the input weight, > 0.
+        states: the states' names (the cart's x, v, theta, omega).
+        input: the input's name (the cart's F).
+    """
+
+    q: tuple[float, ...] = (10.0, 1.0, 100.0, 1.0)
+    r: float = 0.1
+    states: tuple[str, ...] = ("x", "v", "theta", "omega")
+    input: str = "F"
+
+    def __post_init__(self) -> None:
+        if len(self.q) != len(self.states):
+            raise ValueError(f"LQR state weights: expected {len(self.states)} (one per state {', '.join(self.states)}), "
+                             f"received {len(self.q)}")
+        for name, value in zip(self.states, self.q):
+            check_value(f"q_{name}", value, LQR_RANGES["q"])
+        check_value(f"r_{self.input}", self.r, LQR_RANGES["r"])
 
 
 def saturate(value: float, limit: float) -> float:

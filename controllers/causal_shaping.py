@@ -54,6 +54,7 @@ from typing import Protocol
 import numpy as np
 
 from .errors import require
+from .interval import POSITIVE, check_value
 from .reference import ORDER
 
 __all__ = ["Jet", "CausalShapedReference", "InputShapedReference", "input_filter", "input_error_amplitude"]
@@ -194,15 +195,26 @@ class InputShapedReference:
         order: n, at least 8 (y*'''' proper); the FMUs use :data:`INPUT_ORDER`, other orders are for studies.
 
     Raises:
-        GainError: a2 < 0, tau not > 0 or order < 8 (named).
+        GainError: a2 < 0, tau not > 0 (as the FMU parameter ``ref_tau``) or order < 8 (named).
     """
 
     def __init__(self, a2: float, tau: float = DEFAULT_INPUT_TAU, offset: float = 0.0,
                  order: int = INPUT_ORDER) -> None:
         require("a^2 of the zero dynamics", a2, math.isfinite(a2) and a2 >= 0.0, ">= 0 (0: no shaping)")
-        require("ref_tau", tau, math.isfinite(tau) and tau > 0.0, "> 0 and finite [s]")
+        check_value("ref_tau", tau, POSITIVE)
         lowest = ORDER + 2 + INPUT_EXACT
         require("order", order, order >= lowest, f">= {lowest} (the highest derivative y*'''' proper)")
+        self._build(a2, tau, offset, order)
+
+    @classmethod
+    def trusted(cls, a2: float, tau: float, offset: float) -> InputShapedReference:
+        """The FMUs' reference (order :data:`INPUT_ORDER`) from values already checked, not checked again: ``tau``
+        and ``offset`` by :func:`controllers.parameters.resolve`, ``a2`` the zero dynamics' of a checked model, or 0."""
+        reference = cls.__new__(cls)
+        reference._build(a2, tau, offset, INPUT_ORDER)
+        return reference
+
+    def _build(self, a2: float, tau: float, offset: float, order: int) -> None:
         self.a2, self.tau, self.offset, self.order = float(a2), float(tau), float(offset), int(order)
         n = self.order
         # z^(k) = e[k] . d (plus x*_k for k = 0: the differences of a constant vanish), d = (d_1 .. d_n), d_0 = 0.

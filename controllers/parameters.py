@@ -21,16 +21,17 @@ from .errors import GainError, closest
 from .fixed_time import FIXED_TIME_RANGES, REACHING_RANGES, FixedTimeGains, ReachingGains
 from .interval import ANY, AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Interval, check_value, trusted
 from .rbf import G_LOW, RBF_NODES, RBF_RANGES, RBF_SPAN, RBFSettings
+from .reference import SHAPES, Reference, trusted_reference
 
 __all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES",
            "REFERENCE_SHAPES_OR_INPUT", "G_LOW",
            "BINARY", "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
-           "reaching_gains", "rbf_parameters", "rbf_settings"]
+           "reaching_gains", "rbf_parameters", "rbf_settings", "reference"]
 
 # The named ranges ANY .. AT_LEAST_ONE (controllers.interval) and RBF_NODES, G_LOW (controllers.rbf)
 # are here too, for the tables that read them.
-REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
+REFERENCE_SHAPES = SHAPES
 """The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
 REFERENCE_SHAPES_OR_INPUT = Interval(0.0, 3.0, low_open=False, high_open=False)
 """``ref_shape`` of a controller that can take its reference as an FMU input too, 3 (the hand-written cart
@@ -66,6 +67,9 @@ def resolve(tables: Mapping[str, Mapping[str, Parameter]], kind: str,
             values: Mapping[str, float | int | bool]) -> dict[str, float | int | bool]:
     """Every parameter of ``kind``: the given values, defaults for the rest, each checked against its declaration.
 
+    An Integer parameter (an int default) takes integers only: what its range cannot say, so that the
+    objects built from it (a :class:`~controllers.reference.Shape`, ``ref_target``'s 0 or 1) need no check.
+
     Raises:
         GainError: an unknown kind, an unknown name (with the closest valid names), or a value
             outside its declared range (naming the parameter, the value and the range).
@@ -78,6 +82,8 @@ def resolve(tables: Mapping[str, Mapping[str, Parameter]], kind: str,
     for name, par in table.items():
         if not isinstance(par.default, bool):
             check_value(name, resolved[name], par.valid)
+            if isinstance(par.default, int) and resolved[name] != int(resolved[name]):
+                raise GainError(f"{name} must be an integer, received {resolved[name]!r}")
     return resolved
 
 
@@ -160,6 +166,13 @@ def rbf_parameters(on: str, nodes: str, spans: Mapping[str, tuple[float, str, st
         "rbf_g_low": Parameter(d.g_low, "1", f"lower bound of {ratio}, in (0, 1]", ranges["g_low"]),
         "rbf_g_high": Parameter(d.g_high, "1", f"upper bound of {ratio}, >= 1", ranges["g_high"]),
     }
+
+
+def reference(values: Mapping[str, float | int | bool], offset: str) -> Reference:
+    """The scalar reference of the ``ref_*`` parameters and the constant part ``offset`` from ``values`` that
+    :func:`resolve` checked (not checked again: ``ref_shape`` is an integer of :data:`REFERENCE_SHAPES`)."""
+    return trusted_reference(values[offset], values["ref_shape"], values["ref_amplitude"], values["ref_period"],
+                             values["ref_start"])
 
 
 def rbf_settings(values: Mapping[str, float | int | bool], spans: Sequence[str]) -> RBFSettings:

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 from .errors import require
+from .interval import POSITIVE, Interval, check_value, trusted
 
-__all__ = ["Shape", "Reference"]
+__all__ = ["SHAPES", "Shape", "Reference", "trusted_reference"]
 
 ORDER = 4  # highest derivative any law of this package needs (the cart-pendulum's y*'''' in (52))
 STEP_SMOOTHNESS = 6  # the smooth step's derivatives up to this order vanish at both ends (default)
@@ -36,6 +37,10 @@ class Shape(IntEnum):
     CONSTANT = 0
     SINE = 1
     SMOOTH_STEP = 2
+
+
+SHAPES = Interval(0.0, float(max(Shape)), low_open=False, high_open=False)
+"""The range of a :class:`Shape`'s integer (an FMU's ``ref_shape`` row: its integers are the shapes)."""
 
 
 @dataclass(frozen=True)
@@ -61,8 +66,9 @@ class Reference:
     smoothness: int = STEP_SMOOTHNESS
 
     def __post_init__(self) -> None:
+        # Built in Python; an FMU's reference comes from its checked ref_* rows (controllers.parameters.reference).
         require("shape", self.shape, self.shape in tuple(Shape), f"one of {[int(s) for s in Shape]}")
-        require("period", self.period, self.period > 0.0, "> 0")
+        check_value("period", self.period, POSITIVE)
         require("smoothness", self.smoothness, self.smoothness >= ORDER, f">= {ORDER}")
         object.__setattr__(self, "shape", Shape(self.shape))
 
@@ -95,3 +101,11 @@ class Reference:
             out.append(a * total / T**order)
         out[0] += self.offset
         return tuple(out)
+
+
+def trusted_reference(offset: float, shape: int, amplitude: float, period: float, start: float = 0.0,
+                      smoothness: int = STEP_SMOOTHNESS) -> Reference:
+    """A :class:`Reference` from values checked already (an FMU's ``ref_*`` rows, another reference's own fields),
+    not checked again; ``shape`` is one of :class:`Shape`'s integers."""
+    return trusted(Reference, offset=offset, shape=Shape(shape), amplitude=amplitude, period=period, start=start,
+                   smoothness=smoothness)

@@ -31,20 +31,20 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
-from .blocks import lqr_gain, saturate
-from .errors import GainError, require
+from .blocks import LIMIT, LINEAR_RANGES, LQR_RANGES, InputLimit, LinearGains, LQRWeights, lqr_gain, saturate
+from .errors import GainError
 from .fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law
 from .interval import trusted
-from .parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES, Parameter, check_value, fixed_time_gains,
+from .parameters import (BINARY, POSITIVE, REFERENCE_SHAPES, Parameter, check_value, fixed_time_gains,
                          fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
-                         resolve, table_of)
+                         reference as checked_reference, resolve, table_of)
 from .rbf import RBFEstimator, RBFSettings
 from .reference import Reference, Shape
 from .shaping import ZeroDynamics, shape_reference
 
 __all__ = ["QUADRATURE_NODES", "KINDS", "REF_TARGETS", "gauss_legendre", "parameter_type", "model", "zero_dynamics",
-           "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "tables", "parameters",
-           "law", "per_second"]
+           "SlidingOutput", "SlidingLaw", "nstsmc", "linear_smc", "LQROutput", "LQRController", "states", "lqr_weights",
+           "input_limit", "tables", "parameters", "law", "per_second"]
 
 QUADRATURE_NODES = 5
 """Gauss-Legendre points per panel of :func:`gauss_legendre` (the designer's error bound assumes it)."""
@@ -161,16 +161,15 @@ class SlidingLaw:
         manifold: phi_1 with its derivatives.
         attractor: phi_2 with its derivatives.
         reaching: Upsilon_2 -> the Upsilon_2' asked for.
-        u_max: input limit |u| <= u_max; 0: none.
+        limit: the input limit (:class:`~controllers.blocks.InputLimit`, named ``<u>_max``); its default: none.
         exact: divide by b + d (singular where it vanishes) instead of b (the paper's (52)).
         estimator: the RBF estimator, or None for the nominal model.
     """
 
     def __init__(self, laws: ModuleType, params: Any, reference: Reference, manifold: Manifold, attractor: Manifold,
-                 reaching: Callable[[float], float], u_max: float = 0.0, exact: bool = False,
+                 reaching: Callable[[float], float], limit: InputLimit = InputLimit(), exact: bool = False,
                  estimator: RBFEstimator | None = None) -> None:
-        require(f"{laws.INPUT[0]}_max", u_max, u_max >= 0.0, ">= 0 (0: no saturation)")
-        self.laws, self.params, self.reference, self.u_max, self.exact = laws, params, reference, u_max, exact
+        self.laws, self.params, self.reference, self.limit, self.exact = laws, params, reference, limit, exact
         self.manifold, self.attractor, self.reaching, self.estimator = manifold, attractor, reaching, estimator
 
     def step(self, t: float, state: Sequence[float], dt: float) -> SlidingOutput:
@@ -191,7 +190,7 @@ class SlidingLaw:
             h = estimator.features((state[2], state[3]))
             f_hat, g_hat = estimator.estimate(h, fbar_n, gbar_n)
         asked = (zdd - f_hat) / g_hat  # (5): z'' = Fbar_n + Gbar_n U
-        u = saturate(asked, self.u_max)
+        u = self.limit(asked)
         if estimator is not None and u == asked:
             estimator.update(h, ups2, b, u, dt)  # (39), with the input applied
         return SlidingOutput(u, y, xi, dxi, varpi, ups1, dups1, e, ups2, wanted, b, d, zdd, fbar_n, gbar_n, f_hat,
@@ -199,24 +198,22 @@ class SlidingLaw:
 
 
 def nstsmc(laws: ModuleType, params: Any, reference: Reference, manifold: FixedTimeGains, attractor: FixedTimeGains,
-           reaching: ReachingGains, u_max: float = 0.0, exact: bool = False,
+           reaching: ReachingGains, limit: InputLimit = InputLimit(), exact: bool = False,
            rbf: RBFSettings | None = None) -> SlidingLaw:
     """The paper's fixed-time NSTSMC (8)-(17) for the plant ``laws``; with ``rbf``, the RBF estimator (29)-(39) on (z, z')."""
     return SlidingLaw(laws, params, reference, lambda s: phi(s, manifold), lambda s: phi(s, attractor),
-                      lambda s: reaching_law(s, reaching), u_max, exact,
+                      lambda s: reaching_law(s, reaching), limit, exact,
                       RBFEstimator(rbf) if rbf is not None else None)
 
 
-def linear_smc(laws: ModuleType, params: Any, reference: Reference, lambda1: float, lambda2: float, k: float, q: float,
-               boundary: float, u_max: float = 0.0) -> SlidingLaw:
+def linear_smc(laws: ModuleType, params: Any, reference: Reference, gains: LinearGains,
+               limit: InputLimit = InputLimit()) -> SlidingLaw:
     """Linear SMC on the same chain: phi_1 = lambda1 s, phi_2 = lambda2 s,
     Upsilon_2' = -k sat(Upsilon_2 / boundary) - q Upsilon_2 (boundary layer of half-width ``boundary``)."""
-    for name, value in (("lambda1", lambda1), ("lambda2", lambda2), ("k", k), ("boundary", boundary)):
-        require(name, value, value > 0.0, "> 0")
-    require("q", q, q >= 0.0, ">= 0")
+    lambda1, lambda2, k, q, boundary = gains.lambda1, gains.lambda2, gains.k, gains.q, gains.boundary
     return SlidingLaw(laws, params, reference, lambda s: PhiValue(lambda1 * s, lambda1, 0.0),
                       lambda s: PhiValue(lambda2 * s, lambda2, 0.0),
-                      lambda s: -k * saturate(s / boundary, 1.0) - q * s, u_max)
+                      lambda s: -k * saturate(s / boundary, 1.0) - q * s, limit)
 
 
 class LQROutput(NamedTuple):
@@ -228,23 +225,16 @@ class LQROutput(NamedTuple):
 
 class LQRController:
     """LQR on the linearisation at the equilibrium: U = U* - K e, e = (q1 - y*, q1' - y*', qn - qn*, qn'),
-    Q = diag(q), R = r."""
+    Q = diag(q), R = r (``weights``: :func:`lqr_weights` names them as the plant's states and input)."""
 
-    def __init__(self, laws: ModuleType, params: Any, reference: Reference, q: Sequence[float], r: float,
-                 u_max: float = 0.0) -> None:
-        rates = [name for name, rate, _, _ in laws.COORDINATES for name in (name, rate)]
-        if len(q) != 4:
-            raise ValueError(f"LQR state weights: expected 4 (one per state {', '.join(rates)}), received {len(q)}")
-        for name, value in zip(rates, q):
-            require(f"q_{name}", value, value >= 0.0, ">= 0")
-        require(f"r_{laws.INPUT[0]}", r, r > 0.0, "> 0")
-        require(f"{laws.INPUT[0]}_max", u_max, u_max >= 0.0, ">= 0 (0: no saturation)")
+    def __init__(self, laws: ModuleType, params: Any, reference: Reference, weights: LQRWeights,
+                 limit: InputLimit = InputLimit()) -> None:
         a, b, u_eq = laws.linearisation(params)
-        self.reference, self.u_max, self.u_eq = reference, u_max, float(u_eq)
+        self.reference, self.limit, self.u_eq = reference, limit, float(u_eq)
         self.target = laws.EQUILIBRIUM[2]
         self.gain = tuple(float(k) for k in lqr_gain(np.array(a, dtype=float).reshape(4, 4),
-                                                     np.array(b, dtype=float).reshape(4, 1), np.diag(q),
-                                                     np.array([[r]]))[0])
+                                                     np.array(b, dtype=float).reshape(4, 1), np.diag(weights.q),
+                                                     np.array([[weights.r]]))[0])
 
     def step(self, t: float, state: Sequence[float], dt: float) -> LQROutput:
         """Sample the state at t; the input is held over [t, t + dt]."""
@@ -253,7 +243,23 @@ class LQRController:
         k1, k2, k3, k4 = self.gain
         e0 = q1 - r0
         u = self.u_eq - (k1 * e0 + k2 * (q1d - r1) + k3 * (qn - self.target) + k4 * qnd)
-        return LQROutput(saturate(u, self.u_max), e0)
+        return LQROutput(self.limit(u), e0)
+
+
+def states(laws: ModuleType) -> tuple[str, str, str, str]:
+    """The plant's four states, in the LQR's order: q_1, q_1', z, z'."""
+    (q1, q1d, _, _), (z, zd, _, _) = laws.COORDINATES
+    return q1, q1d, z, zd
+
+
+def lqr_weights(laws: ModuleType, q: Sequence[float], r: float) -> LQRWeights:
+    """The LQR's weights for the plant ``laws``, named ``q_<state>``, ``r_<input>`` as its FMU's parameters; checked."""
+    return LQRWeights(tuple(q), r, states(laws), laws.INPUT[0])
+
+
+def input_limit(laws: ModuleType, value: float) -> InputLimit:
+    """The input limit ``value`` of the plant ``laws``, named ``<input>_max`` as its FMU's parameter; checked."""
+    return InputLimit(value, f"{laws.INPUT[0]}_max")
 
 
 def _default_refusal(laws: ModuleType) -> str:
@@ -300,7 +306,7 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
         "ref_amplitude": Parameter(ref["ref_amplitude"], y_unit, "sine amplitude or smooth-step height"),
         "ref_period": Parameter(ref["ref_period"], "s", "sine period or smooth-step duration, > 0", POSITIVE),
         "ref_start": Parameter(ref["ref_start"], "s", "time at which the sine or the step begins"),
-        f"{u}_max": Parameter(0.0, u_unit, f"input saturation |{u}| <= {u}_max; 0: none", NON_NEGATIVE),
+        f"{u}_max": Parameter(0.0, u_unit, f"input saturation |{u}| <= {u}_max; 0: none", LIMIT),
     }
 
     def fixed_time(suffix: str, what: str, values: Mapping[str, float]) -> dict[str, Parameter]:
@@ -320,20 +326,21 @@ def tables(laws: ModuleType) -> dict[str, dict[str, Parameter]]:
     s = gains["smc"]
     states = ((q1, q1_unit), (q1d, per_second(q1_unit)), (z, z_unit), (zd, per_second(z_unit)))
     lqr = {f"q_{name}": Parameter(w, f"1/({unit})2" if unit != "1" else "1", f"LQR state weight on {name} - {name}*",
-                                  NON_NEGATIVE)
+                                  LQR_RANGES["q"])
            for (name, unit), w in zip(states, gains["lqr"]["q"])}
-    lqr[f"r_{u}"] = Parameter(gains["lqr"]["r"], f"1/({u_unit})2", f"LQR input weight on {u}, > 0", POSITIVE)
+    lqr[f"r_{u}"] = Parameter(gains["lqr"]["r"], f"1/({u_unit})2", f"LQR input weight on {u}, > 0", LQR_RANGES["r"])
     return {
         "nstsmc": {**common, **fixed_time("1", "manifold varpi (8)", gains["manifold"]),
                    **fixed_time("2", "attractor Upsilon_2 (15)", gains["attractor"]), **reaching, **rbf_rows},
         "smc": {**common,
-                "lambda1": Parameter(s["lambda1"], "1/s", "linear manifold varpi = xi' + lambda1 xi, > 0", POSITIVE),
+                "lambda1": Parameter(s["lambda1"], "1/s", "linear manifold varpi = xi' + lambda1 xi, > 0",
+                                     LINEAR_RANGES["lambda1"]),
                 "lambda2": Parameter(s["lambda2"], "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0",
-                                     POSITIVE),
-                "k": Parameter(s["k"], "1/s2", "switching gain of the saturated reaching law, > 0", POSITIVE),
-                "q": Parameter(s["q"], "1/s", "proportional gain of the reaching law, >= 0", NON_NEGATIVE),
+                                     LINEAR_RANGES["lambda2"]),
+                "k": Parameter(s["k"], "1/s2", "switching gain of the saturated reaching law, > 0", LINEAR_RANGES["k"]),
+                "q": Parameter(s["q"], "1/s", "proportional gain of the reaching law, >= 0", LINEAR_RANGES["q"]),
                 "boundary": Parameter(s["boundary"], "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0",
-                                      POSITIVE)},
+                                      LINEAR_RANGES["boundary"])},
         "lqr": {**common, **lqr},
     }
 
@@ -351,20 +358,19 @@ def law(laws: ModuleType, kind: str, **values: float | int | bool) -> SlidingLaw
             (named as the FMU parameter).
     """
     p = resolve(tables(laws), kind, values)
-    params = trusted(_model_type(laws), **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})  # resolve checked them
-    reference = Reference(p["y_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
-    require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS,
-            f"0 (the coordinate {laws.COORDINATES[0][0]}) or 1 (the output y)")
+    # resolve checked every value once (ref_target is an Integer in BINARY: 0 or 1); what is built from them trusts it.
+    params = trusted(_model_type(laws), **{name: p[f"{name}_nom"] for name in laws.PARAMETERS})
+    reference = checked_reference(p, "y_ref")
     if p["ref_target"] == Q1:
         reference = shape_reference(reference, zero_dynamics(laws, params))
-    (q1, q1d, _, _), (z, zd, _, _) = laws.COORDINATES
+    q1, q1d, z, zd = names = states(laws)
     u = laws.INPUT[0]
-    u_max = p[f"{u}_max"]
+    limit = trusted(InputLimit, value=p[f"{u}_max"], name=f"{u}_max")
     if kind == "nstsmc":
         rbf = rbf_settings(p, (f"rbf_span_{z}", f"rbf_span_{zd}")) if p["rbf_on"] else None
         return nstsmc(laws, params, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""),
-                      u_max, rbf=rbf)
+                      limit, rbf=rbf)
     if kind == "smc":
-        return linear_smc(laws, params, reference, p["lambda1"], p["lambda2"], p["k"], p["q"], p["boundary"], u_max)
-    weights = tuple(p[f"q_{name}"] for name in (q1, q1d, z, zd))
-    return LQRController(laws, params, reference, weights, p[f"r_{u}"], u_max)
+        return linear_smc(laws, params, reference, trusted(LinearGains, **{g: p[g] for g in LINEAR_RANGES}), limit)
+    weights = trusted(LQRWeights, q=tuple(p[f"q_{name}"] for name in names), r=p[f"r_{u}"], states=names, input=u)
+    return LQRController(laws, params, reference, weights, limit)

@@ -9,12 +9,14 @@ closed-loop run; and, for tracking, the derivation property of the generated cha
 
 import math
 import random
+from dataclasses import asdict
 
 import numpy as np
 import pytest
 import sympy as sp
 
 from controllers import Reference, Shape
+from controllers.blocks import LinearGains
 from controllers.cart_pendulum import CartPendulumModel, LQRController
 from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.design import derive, import_generated, load, write_modules
@@ -116,9 +118,8 @@ def test_generated_law_gives_the_hand_written_force_along_a_run(design, kind):
     g = plant.gains
     law = {
         "nstsmc": lambda: rf.nstsmc(laws, model, plant.reference, g.manifold, g.attractor, g.reaching),
-        "smc": lambda: rf.linear_smc(laws, model, plant.reference, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q,
-                                     g.smc.boundary),
-        "lqr": lambda: rf.LQRController(laws, model, plant.reference, g.lqr.q, g.lqr.r),
+        "smc": lambda: rf.linear_smc(laws, model, plant.reference, LinearGains(**asdict(g.smc))),
+        "lqr": lambda: rf.LQRController(laws, model, plant.reference, rf.lqr_weights(laws, g.lqr.q, g.lqr.r)),
     }[kind]()
     run = run_hand(kind)
     ours = np.array([law.step(t, s, STEP).u for t, s in zip(run.time[:-1], run.states[:-1])])
@@ -162,7 +163,7 @@ def test_tracking_chain_leaves_exactly_the_documented_terms(design, friction, fo
     if form == "paper":
         law = rf.nstsmc(laws, model, TRACKING, g.manifold, g.attractor, g.reaching)
     else:
-        law = rf.linear_smc(laws, model, TRACKING, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q, g.smc.boundary)
+        law = rf.linear_smc(laws, model, TRACKING, LinearGains(**asdict(g.smc)))
     run = simulate_closed_loop(law.step, lambda o: o.u, gen_plant.dynamics, params, (0.5, 0.0, 0.3, 0.0),
                                step_size=STEP, n_steps=3000, max_substep=STEP)
     assert np.max(np.abs(run.states[:, 2])) < 1.2  # the checks run inside the operating region

@@ -13,10 +13,13 @@ Regulation from (0.5 m, 0.3 rad), and tracking from rest at the origin, where th
 is the reference's: a sine and a smooth step (controllers/reference.py).
 """
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 
 from controllers import Reference, Shape
+from controllers.blocks import LinearGains
 from controllers import regular_form as rf
 from controllers.design import derive, import_generated, load, write_modules
 from orchestrator.engine.simulator import Simulator
@@ -46,9 +49,10 @@ def generated(tmp_path_factory):
 def generated_law(kind, plant, laws, reference, f_max):
     # The description's gains and RBF settings (the FMUs' defaults), on the test's reference itself.
     g, model = plant.gains, rf.model(laws)
+    limit = rf.input_limit(laws, f_max)
     if kind == "nstsmc":
-        return rf.nstsmc(laws, model, reference, g.manifold, g.attractor, g.reaching, f_max, rbf=g.rbf)
-    return rf.linear_smc(laws, model, reference, g.smc.lambda1, g.smc.lambda2, g.smc.k, g.smc.q, g.smc.boundary, f_max)
+        return rf.nstsmc(laws, model, reference, g.manifold, g.attractor, g.reaching, limit, rbf=g.rbf)
+    return rf.linear_smc(laws, model, reference, LinearGains(**asdict(g.smc)), limit)
 
 
 @pytest.fixture(scope="module")

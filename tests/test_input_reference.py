@@ -176,7 +176,7 @@ def test_a_jump_passes_as_a_pulse_of_about_a2_over_2_T2_times_its_height():
 
 
 def test_refusals_name_the_value_and_samples_run_forward():
-    with pytest.raises(GainError, match="ref_tau must be > 0 and finite"):
+    with pytest.raises(GainError, match=r"^ref_tau must be > 0, received 0\.0$"):
         InputShapedReference(A2, 0.0)
     with pytest.raises(GainError, match="a\\^2"):
         InputShapedReference(-A2)

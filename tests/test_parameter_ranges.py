@@ -17,7 +17,11 @@ import math
 
 import pytest
 
-from controllers import FixedTimeGains, GainError, RBFSettings, ReachingGains, fixed_time, interval, parameters, rbf
+from controllers import (FixedTimeGains, GainError, RBFSettings, ReachingGains, Reference, blocks, causal_shaping,
+                         fixed_time, interval, parameters, rbf, reference)
+from controllers.blocks import InputLimit, LinearGains, LQRWeights
+from controllers.causal_shaping import InputShapedReference
+from controllers.cart_pendulum import TwistingGains
 from controllers.cart_pendulum import law as cart_law
 from controllers.cart_pendulum.params import cart_pendulum_law
 from controllers.cart_pendulum.params import parameters as cart_parameters
@@ -86,18 +90,27 @@ def checks(monkeypatch):
         seen[name] += 1
         interval.check_value(name, value, valid, error)
 
-    for module in (parameters, fixed_time, rbf, cart_law, quadcopter_fosmc, quadcopter_model):
+    for module in (parameters, fixed_time, rbf, blocks, reference, causal_shaping, cart_law, quadcopter_fosmc,
+                   quadcopter_model):
         monkeypatch.setattr(module, "check_value", counting)
     return seen
 
 
-@pytest.mark.parametrize("law, table, kind", [(cart_pendulum_law, cart_parameters, "nstsmc"),
-                                              (quadcopter_law, quadcopter_parameters, "nstsmc"),
-                                              (quadcopter_law, quadcopter_parameters, "fosmc")],
-                         ids=["cart-pendulum", "quadcopter", "quadcopter-fosmc"])
-def test_an_fmus_values_are_checked_once_on_the_way_to_the_law(checks, law, table, kind):
+@pytest.mark.parametrize("law, table, kind, values", [
+    (cart_pendulum_law, cart_parameters, "nstsmc", {"rbf_on": True}),
+    (cart_pendulum_law, cart_parameters, "nstsmc", {"ref_shape": 3}),  # the input reference: ref_tau
+    (cart_pendulum_law, cart_parameters, "smc", {"ref_shape": 1, "ref_amplitude": 0.1}),  # a shaped sine
+    (cart_pendulum_law, cart_parameters, "twisting", {"ref_target": 1, "ref_shape": 2}),
+    (cart_pendulum_law, cart_parameters, "lqr", {}),
+    (quadcopter_law, quadcopter_parameters, "nstsmc", {"rbf_on": True}),
+    (quadcopter_law, quadcopter_parameters, "fosmc", {})],
+    ids=["cart-pendulum", "cart-pendulum-input", "cart-pendulum-smc", "cart-pendulum-twisting", "cart-pendulum-lqr",
+         "quadcopter", "quadcopter-fosmc"])
+def test_an_fmus_values_are_checked_once_on_the_way_to_the_law(checks, law, table, kind, values):
+    # Every check_value call of the way is counted (the laws' gains, limits and references included): a second
+    # check of any value, or a check of something that is no row, fails this.
     rows = table(kind)
-    law(kind, **({"rbf_on": True} if "rbf_on" in rows else {}))  # resolve, then the objects built from its values
+    law(kind, **values)  # resolve, then the objects built from its values
     declared = [name for name, par in rows.items() if not isinstance(par.default, bool)]
     assert checks == dict.fromkeys(declared, 1)
 
@@ -106,9 +119,17 @@ def test_gains_and_settings_built_in_python_check_each_field_once(checks):
     FixedTimeGains(1.0, 1.0, 1.2, 0.6, 0.05, 1.5, name="2")
     ReachingGains(1.0, 1.0, 1.2, 0.6, name="_z")
     RBFSettings(spans=(0.5, 2.0))
+    LinearGains()
+    TwistingGains()
+    LQRWeights()
+    InputLimit(5.0)
+    Reference(period=2.0)
+    InputShapedReference(0.05, 0.01)
     fields = ([f"{g}2" for g in fixed_time.FIXED_TIME_RANGES] + [f"{g}_bar_z" for g in fixed_time.REACHING_RANGES]
               + ["rbf span 0", "rbf span 1"] + [f"rbf_{f}" for f in rbf.RBF_RANGES])
-    assert checks == dict.fromkeys(fields, 1)
+    assert checks == dict.fromkeys(fields, 1) | {"lambda1": 2, "lambda2": 1, "k": 1, "q": 1, "boundary": 1, "r1": 1,
+                                                "r2": 1, "q_x": 1, "q_v": 1, "q_theta": 1, "q_omega": 1, "r_F": 1,
+                                                "F_max": 1, "period": 1, "ref_tau": 1}  # lambda1: the SMC's, the twisting's
 
 
 BUILT_IN_PYTHON = {  # a bad value of each object's fields, as a Python user builds the object
@@ -118,19 +139,30 @@ BUILT_IN_PYTHON = {  # a bad value of each object's fields, as a Python user bui
     "rbf_nodes": lambda v: RBFSettings(spans=(0.5, 2.0), nodes=v),
     "rbf_g_low": lambda v: RBFSettings(spans=(0.5, 2.0), g_low=v),
     "rbf_sigma": lambda v: RBFSettings(spans=(0.5, 2.0), sigma=v),
+    "F_max": lambda v: InputLimit(v),
+    "boundary": lambda v: LinearGains(boundary=v),
+    "r2": lambda v: TwistingGains(r2=v),
+    "q_theta": lambda v: LQRWeights(q=(10.0, 1.0, v, 1.0)),
+    "r_F": lambda v: LQRWeights(r=v),
+    "ref_tau": lambda v: InputShapedReference(0.05, v),
 }
+KIND = {"boundary": "smc", "r2": "twisting", "q_theta": "lqr", "r_F": "lqr"}  # the rest: the NSTSMC's
+
 
 
 @pytest.mark.parametrize("name, value, words", [
     ("alpha1", -1.0, r"> 0"), ("eps2", 2.0, r"in \(1, 2\)"), ("mu_bar", 1.0, r"> 1"),
     ("rbf_nodes", 17, r"in \[1, 16\]"), ("rbf_g_low", 0.0, r"in \(0, 1\]"), ("rbf_sigma", math.nan, r">= 0"),
+    ("F_max", -1.0, r">= 0"), ("boundary", 0.0, r"> 0"), ("r2", math.inf, r"> 0"), ("q_theta", -1.0, r">= 0"),
+    ("r_F", 0.0, r"> 0"), ("ref_tau", 0.0, r"> 0"),
 ])
 def test_a_bad_gain_is_refused_alike_in_python_and_by_the_fmus_check(name, value, words):
     expected = rf"^{name} must be {words}, received {value!r}$"
     with pytest.raises(GainError, match=expected):
         BUILT_IN_PYTHON[name](value)
     with pytest.raises(GainError, match=expected):
-        cart_pendulum_law("nstsmc", rbf_on=True, **{name: value})
+        kind = KIND.get(name, "nstsmc")  # with the RBF estimator and the input reference, whose rows these are
+        cart_pendulum_law(kind, **({"rbf_on": True, "ref_shape": 3} if kind == "nstsmc" else {}), **{name: value})
 
 
 def orchestrate(capsys, *argv):

@@ -7,8 +7,8 @@ Pure numpy; the FMU side of this plant is :mod:`fmus.cart_pendulum`.
 """
 
 from . import law, params
-from .law import (NOMINAL_RANGES, CartPendulumModel, LQRController, SlidingLaw, SlidingOutput, SurfaceTerms, linear_smc,
-                  nstsmc, surface_terms, twisting)
+from .law import (NOMINAL_RANGES, TWISTING_RANGES, CartPendulumModel, LQRController, SlidingLaw, SlidingOutput,
+                  SurfaceTerms, TwistingGains, linear_smc, nstsmc, surface_terms, twisting)
 from .params import KINDS, cart_pendulum_law, domain, parameters
 
 __all__ = [*law.__all__, *params.__all__]

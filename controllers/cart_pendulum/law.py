@@ -63,7 +63,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..errors import require
-from ..blocks import lqr_gain, saturate
+from ..blocks import InputLimit, LinearGains, LQRWeights, lqr_gain, saturate
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
 from ..interval import POSITIVE, check_value
 from ..rbf import RBFEstimator, RBFSettings
@@ -72,7 +72,9 @@ from ..shaping import ZeroDynamics, regular_form
 
 __all__ = [
     "NOMINAL_RANGES",
+    "TWISTING_RANGES",
     "CartPendulumModel",
+    "TwistingGains",
     "SurfaceTerms",
     "SlidingOutput",
     "SlidingLaw",
@@ -91,6 +93,24 @@ NOMINAL_RANGES = {"M": POSITIVE, "m": POSITIVE, "l": POSITIVE, "g": POSITIVE}
 """The valid range of each field of :class:`CartPendulumModel`, the FMU parameter ``<field>_nom``: the one
 declaration, which the controllers' parameter tables and the model's own check read; ``cart_pendulum_law``
 builds the model from resolve's checked values without checking again."""
+
+
+TWISTING_RANGES = {"lambda1": POSITIVE, "r1": POSITIVE, "r2": POSITIVE}
+"""The valid range of each field of :class:`TwistingGains`, the FMU parameter of the same name (r1 > r2 is
+:func:`twisting`'s check, on every path)."""
+
+
+@dataclass(frozen=True)
+class TwistingGains:
+    """The twisting law's gains: varpi_1 = xi' + lambda1 xi, Upsilon_1'' = -r1 sign(Upsilon_1) - r2 sign(Upsilon_1')."""
+
+    lambda1: float = 1.0
+    r1: float = 10.0
+    r2: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name, valid in TWISTING_RANGES.items():
+            check_value(name, getattr(self, name), valid)
 
 
 @dataclass(frozen=True)
@@ -236,16 +256,15 @@ class SlidingLaw:
         attractor: Manifold,
         reaching: Reaching,
         estimator: RBFEstimator | None = None,
-        f_max: float = 0.0,
+        limit: InputLimit = InputLimit(),
     ) -> None:
-        require("F_max", f_max, f_max >= 0.0, ">= 0 (0: no saturation)")
         self.model = model
         self.reference = reference
         self.manifold = manifold
         self.attractor = attractor
         self.reaching = reaching
         self.estimator = estimator
-        self.f_max = f_max
+        self.limit = limit
 
     def sliding_variables(
         self, t: float, state: tuple[float, float, float, float]
@@ -268,7 +287,7 @@ class SlidingLaw:
             f_hat, g_hat = self.estimator.estimate(h, f_hat, g_hat)
         centrifugal = self.model.centrifugal(theta, omega)
         asked = (theta_dd - f_hat) / g_hat - centrifugal
-        F = saturate(asked, self.f_max)
+        F = self.limit(asked)
         U = F + centrifugal
         if self.estimator is not None and F == asked:
             # (39) only while the law's own input is applied: under F_max, Upsilon_2 leaves the
@@ -285,7 +304,7 @@ def nstsmc(
     attractor: FixedTimeGains,
     reaching: ReachingGains,
     rbf: RBFSettings | None = None,
-    f_max: float = 0.0,
+    limit: InputLimit = InputLimit(),
 ) -> SlidingLaw:
     """The paper's fixed-time NSTSMC (47)-(52), with the RBF estimator (29)-(39) if ``rbf``."""
     return SlidingLaw(
@@ -295,28 +314,22 @@ def nstsmc(
         lambda s: phi(s, attractor),
         lambda _ups1, ups2: reaching_law(ups2, reaching),
         RBFEstimator(rbf) if rbf is not None else None,
-        f_max,
+        limit,
     )
 
 
 def linear_smc(
     model: CartPendulumModel,
     reference: Reference,
-    lambda1: float,
-    lambda2: float,
-    k: float,
-    q: float,
-    boundary: float,
-    f_max: float = 0.0,
+    gains: LinearGains,
+    limit: InputLimit = InputLimit(),
 ) -> SlidingLaw:
     """Conventional SMC: linear surfaces on (44) and a saturated reaching law.
 
     varpi_1 = xi' + lambda1 xi, Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, and
     Upsilon_2' = -k sat(Upsilon_2 / boundary) - q Upsilon_2 (boundary layer of half-width ``boundary``).
     """
-    for name, value in (("lambda1", lambda1), ("lambda2", lambda2), ("k", k), ("boundary", boundary)):
-        require(name, value, value > 0.0, "> 0")
-    require("q", q, q >= 0.0, ">= 0")
+    lambda1, lambda2, k, q, boundary = gains.lambda1, gains.lambda2, gains.k, gains.q, gains.boundary
     return SlidingLaw(
         model,
         reference,
@@ -324,17 +337,15 @@ def linear_smc(
         lambda s: PhiValue(lambda2 * s, lambda2, 0.0),
         lambda _ups1, ups2: -k * saturate(ups2 / boundary, 1.0) - q * ups2,
         None,
-        f_max,
+        limit,
     )
 
 
 def twisting(
     model: CartPendulumModel,
     reference: Reference,
-    lambda1: float,
-    r1: float,
-    r2: float,
-    f_max: float = 0.0,
+    gains: TwistingGains,
+    limit: InputLimit = InputLimit(),
 ) -> SlidingLaw:
     """Twisting second-order SMC on Upsilon_1 (representative of Riachy et al. [21]).
 
@@ -342,9 +353,8 @@ def twisting(
     algorithm asks Upsilon_1'' = -r1 sign(Upsilon_1) - r2 sign(Upsilon_1'), r1 > r2 > 0.
     With phi_2 = 0, Upsilon_2 = Upsilon_1', so the shared law carries it out.
     """
-    require("lambda1", lambda1, lambda1 > 0.0, "> 0")
-    require("r2", r2, r2 > 0.0, "> 0")
-    require("r1", r1, r1 > r2, f"> r2 = {r2}")
+    lambda1, r1, r2 = gains.lambda1, gains.r1, gains.r2
+    require("r1", r1, r1 > r2, f"> r2 = {r2}")  # what no range says: the gains' ranges are theirs
     return SlidingLaw(
         model,
         reference,
@@ -352,7 +362,7 @@ def twisting(
         lambda _s: PhiValue(0.0, 0.0, 0.0),
         lambda ups1, ups2: -r1 * sign(ups1) - r2 * sign(ups2),
         None,
-        f_max,
+        limit,
     )
 
 
@@ -367,7 +377,7 @@ class LQROutput(NamedTuple):
 class LQRController:
     """LQR on the linearisation of (42) about the upright equilibrium, with reference feed-forward.
 
-    F = F* - K (s - s*), s = (x, v, theta, omega), K for the weights Q = diag(q), R = r; s* and
+    F = F* - K (s - s*), s = (x, v, theta, omega), K for the weights Q = diag(q), R = r (``weights``); s* and
     F* hold the linearised y = x + (4l/3) theta on y* (:meth:`state_reference`), so the LQR
     tracks the output the sliding laws track; for a constant reference F = -K (s - s*) alone.
     """
@@ -376,18 +386,14 @@ class LQRController:
         self,
         model: CartPendulumModel,
         reference: Reference,
-        q: tuple[float, float, float, float],
-        r: float,
-        f_max: float = 0.0,
+        weights: LQRWeights = LQRWeights(),
+        limit: InputLimit = InputLimit(),
     ) -> None:
-        for name, value in zip(("q_x", "q_v", "q_theta", "q_omega"), q):
-            require(name, value, value >= 0.0, ">= 0")
-        require("r_F", r, r > 0.0, "> 0")
-        require("F_max", f_max, f_max >= 0.0, ">= 0 (0: no saturation)")
         self.model = model
         self.reference = reference
-        self.f_max = f_max
-        self.gain = tuple(float(k) for k in lqr_gain(*self.linearisation(model), np.diag(q), np.array([[r]]))[0])
+        self.limit = limit
+        self.gain = tuple(float(k) for k in lqr_gain(*self.linearisation(model), np.diag(weights.q),
+                                                     np.array([[weights.r]]))[0])
 
     @staticmethod
     def linearisation(model: CartPendulumModel) -> tuple[np.ndarray, np.ndarray]:
@@ -420,4 +426,4 @@ class LQRController:
         target, feedforward = self.state_reference(t)
         F = feedforward - sum(k * (s - s_ref) for k, s, s_ref in zip(self.gain, state, target))
         xi = self.model.transformed_position(state[0], state[2]) - self.reference.derivatives(t)[0]
-        return LQROutput(saturate(F, self.f_max), state[0] - target[0], xi)
+        return LQROutput(self.limit(F), state[0] - target[0], xi)

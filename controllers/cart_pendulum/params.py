@@ -37,16 +37,16 @@ from __future__ import annotations
 import math
 
 from ..domain import Domain, Interval
-from ..errors import require
+from ..blocks import LIMIT, LINEAR_RANGES, LQR_RANGES, InputLimit, LinearGains, LQRWeights
 from ..causal_shaping import DEFAULT_INPUT_TAU, InputShapedReference
 from ..interval import trusted
-from ..parameters import (BINARY, NON_NEGATIVE, POSITIVE, REFERENCE_SHAPES_OR_INPUT, Parameter, fixed_time_gains,
+from ..parameters import (BINARY, POSITIVE, REFERENCE_SHAPES_OR_INPUT, Parameter, fixed_time_gains,
                           fixed_time_parameters, rbf_parameters, rbf_settings, reaching_gains, reaching_parameters,
-                          resolve, table_of)
+                          reference, resolve, table_of)
 from ..rbf import RBFSettings
-from ..reference import Reference
 from ..shaping import shape_reference
-from .law import NOMINAL_RANGES, CartPendulumModel, LQRController, SlidingLaw, linear_smc, nstsmc, twisting
+from .law import (NOMINAL_RANGES, TWISTING_RANGES, CartPendulumModel, LQRController, SlidingLaw, TwistingGains,
+                  linear_smc, nstsmc, twisting)
 
 __all__ = ["KINDS", "REFERENCE_INPUT", "parameters", "domain", "cart_pendulum_law"]
 
@@ -66,7 +66,7 @@ _COMMON = {
     "ref_start": Parameter(0.0, "s", "time at which the sine or the step begins"),
     "ref_tau": Parameter(DEFAULT_INPUT_TAU, "s", "time constant T of the filter that makes the input reference's "
                                                 "derivatives (ref_shape 3), > 0", POSITIVE),
-    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none", NON_NEGATIVE),
+    "F_max": Parameter(0.0, "N", "force saturation |F| <= F_max; 0: none", LIMIT),
 }
 
 _RBF = rbf_parameters(
@@ -86,25 +86,27 @@ _TABLES: dict[str, dict[str, Parameter]] = {
     },
     "smc": {
         **_COMMON,
-        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", POSITIVE),
-        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0", POSITIVE),
-        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0", POSITIVE),
-        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0", NON_NEGATIVE),
-        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0", POSITIVE),
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", LINEAR_RANGES["lambda1"]),
+        "lambda2": Parameter(2.0, "1/s", "linear surface Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1, > 0",
+                             LINEAR_RANGES["lambda2"]),
+        "k": Parameter(3.0, "1/s2", "switching gain of the saturated reaching law, > 0", LINEAR_RANGES["k"]),
+        "q": Parameter(1.0, "1/s", "proportional gain of the reaching law, >= 0", LINEAR_RANGES["q"]),
+        "boundary": Parameter(0.1, "1/s", "boundary-layer half-width of sat(Upsilon_2 / boundary), > 0",
+                              LINEAR_RANGES["boundary"]),
     },
     "twisting": {
         **_COMMON,
-        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", POSITIVE),
-        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2", POSITIVE),
-        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0", POSITIVE),
+        "lambda1": Parameter(1.0, "1/s", "linear manifold varpi_1 = xi' + lambda1 xi, > 0", TWISTING_RANGES["lambda1"]),
+        "r1": Parameter(10.0, "1/s2", "twisting gain on sign(Upsilon_1), > r2", TWISTING_RANGES["r1"]),
+        "r2": Parameter(5.0, "1/s2", "twisting gain on sign(Upsilon_1'), > 0", TWISTING_RANGES["r2"]),
     },
     "lqr": {
         **_COMMON,
-        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*", NON_NEGATIVE),
-        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'", NON_NEGATIVE),
-        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta", NON_NEGATIVE),
-        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega", NON_NEGATIVE),
-        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0", POSITIVE),
+        "q_x": Parameter(10.0, "1/m2", "LQR state weight on x - x*", LQR_RANGES["q"]),
+        "q_v": Parameter(1.0, "s2/m2", "LQR state weight on v - x*'", LQR_RANGES["q"]),
+        "q_theta": Parameter(100.0, "1/rad2", "LQR state weight on theta", LQR_RANGES["q"]),
+        "q_omega": Parameter(1.0, "s2/rad2", "LQR state weight on omega", LQR_RANGES["q"]),
+        "r_F": Parameter(0.1, "1/N2", "LQR input weight on F, > 0", LQR_RANGES["r"]),
     },
 }
 
@@ -138,25 +140,26 @@ def cart_pendulum_law(kind: str, **values: float | int | bool) -> SlidingLaw | L
             value outside its range (naming the parameter).
     """
     p = resolve(_TABLES, kind, values)
-    model = trusted(CartPendulumModel, **{n: p[f"{n}_nom"] for n in NOMINAL_RANGES})  # resolve checked them
-    require("ref_target", p["ref_target"], p["ref_target"] in REF_TARGETS, "0 (the cart position x) or 1 (the output y)")
+    # resolve checked every value once (ref_target is an Integer in BINARY: 0 or 1); what is built from them trusts it.
+    model = trusted(CartPendulumModel, **{n: p[f"{n}_nom"] for n in NOMINAL_RANGES})
     if p["ref_shape"] == REFERENCE_INPUT:  # known up to t only: the causal linearised shaping
         a2 = model.zero_dynamics().a2 if p["ref_target"] == CART else 0.0  # 0: y* = F x*, unshaped
-        reference = InputShapedReference(a2, p["ref_tau"], p["x_ref"])
+        ref = InputShapedReference.trusted(a2, p["ref_tau"], p["x_ref"])
     else:
-        reference = Reference(p["x_ref"], p["ref_shape"], p["ref_amplitude"], p["ref_period"], p["ref_start"])
+        ref = reference(p, "x_ref")
         if p["ref_target"] == CART:
-            reference = shape_reference(reference, model.zero_dynamics())
-    f_max = p["F_max"]
+            ref = shape_reference(ref, model.zero_dynamics())
+    limit = trusted(InputLimit, value=p["F_max"], name="F_max")
     if kind == "nstsmc":
         rbf = None
         if p["rbf_on"]:
             rbf = rbf_settings(p, ("rbf_span_theta", "rbf_span_omega"))
-        return nstsmc(model, reference, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""), rbf,
-                      f_max)
+        return nstsmc(model, ref, fixed_time_gains(p, "1"), fixed_time_gains(p, "2"), reaching_gains(p, ""), rbf,
+                      limit)
     if kind == "smc":
-        return linear_smc(model, reference, p["lambda1"], p["lambda2"], p["k"], p["q"], p["boundary"], f_max)
+        return linear_smc(model, ref, trusted(LinearGains, **{g: p[g] for g in LINEAR_RANGES}), limit)
     if kind == "twisting":
-        return twisting(model, reference, p["lambda1"], p["r1"], p["r2"], f_max)
-    q = (p["q_x"], p["q_v"], p["q_theta"], p["q_omega"])
-    return LQRController(model, reference, q, p["r_F"], f_max)
+        return twisting(model, ref, trusted(TwistingGains, **{g: p[g] for g in TWISTING_RANGES}), limit)
+    states = ("x", "v", "theta", "omega")
+    weights = trusted(LQRWeights, q=tuple(p[f"q_{s}"] for s in states), r=p["r_F"], states=states, input="F")
+    return LQRController(model, ref, weights, limit)

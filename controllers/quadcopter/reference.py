@@ -9,7 +9,7 @@ from functools import cached_property, lru_cache
 from typing import NamedTuple
 
 from ..errors import require
-from ..reference import Reference, Shape
+from ..reference import Reference, Shape, trusted_reference
 
 __all__ = ["Jet", "FlightShape", "FlightSample", "FlightReference", "check_reference"]
 
@@ -82,13 +82,13 @@ class FlightReference:
 
     @cached_property
     def _parts(self) -> tuple[Reference, Reference, Reference]:
-        """The envelope and the x, y sines as scalar references."""
-        R, T = self.radius, self.period
-        envelope = Reference(0.0, Shape.SMOOTH_STEP, 1.0, self.ramp, smoothness=4)  # C4: nothing shapes it
+        """The envelope and the x, y sines as scalar references (of this one's checked values: not checked again)."""
+        R, T, part = self.radius, self.period, trusted_reference
+        envelope = part(0.0, Shape.SMOOTH_STEP, 1.0, self.ramp, smoothness=4)  # C4: nothing shapes it
         if self.shape is FlightShape.FIGURE_EIGHT:
-            return envelope, Reference(0.0, Shape.SINE, R, T), Reference(0.0, Shape.SINE, 0.5 * R, 0.5 * T)
+            return envelope, part(0.0, Shape.SINE, R, T), part(0.0, Shape.SINE, 0.5 * R, 0.5 * T)
         # R (1 - cos(w t)) = R - R sin(w (t + T/4)): a sine started a quarter period early.
-        return envelope, Reference(0.0, Shape.SINE, R, T), Reference(R, Shape.SINE, -R, T, -0.25 * T)
+        return envelope, part(0.0, Shape.SINE, R, T), part(R, Shape.SINE, -R, T, -0.25 * T)
 
     def sample(self, t: float) -> FlightSample:
         """The reference and its derivatives at t >= 0."""
