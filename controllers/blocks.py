@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .interval import NON_NEGATIVE, POSITIVE, check_value
+from .interval import NON_NEGATIVE, POSITIVE, check_fields, check_value
 
 __all__ = ["LIMIT", "LINEAR_RANGES", "LQR_RANGES", "InputLimit", "LinearGains", "LQRWeights", "saturate", "lqr_gain"]
 
@@ -57,8 +57,7 @@ class LinearGains:
     boundary: float = 0.1
 
     def __post_init__(self) -> None:
-        for name, valid in LINEAR_RANGES.items():
-            check_value(name, getattr(self, name), valid)
+        check_fields(self, LINEAR_RANGES)
 
 
 @dataclass(frozen=True)

@@ -15,13 +15,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TypeVar
 
 from .errors import GainError
 
-__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "check_value", "refusal", "trusted"]
+__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "check_value", "check_fields", "refusal",
+           "trusted"]
 
 T = TypeVar("T")
 
@@ -110,6 +111,13 @@ def check_value(name: str, value: object, valid: Interval,
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in valid:
         raise error(name, value, valid) if error else GainError(refusal(name, value, valid))
+
+
+def check_fields(obj: object, ranges: Mapping[str, Interval], name: str = "{}") -> None:
+    """:func:`check_value` of each field of ``obj`` that ``ranges`` declares, named ``name.format(field)``
+    (the FMU parameter's name, e.g. ``"{}_nom"``): a typed object's own check, in declaration order."""
+    for field, valid in ranges.items():
+        check_value(name.format(field), getattr(obj, field), valid)
 
 
 def trusted(cls: type[T], **fields: object) -> T:

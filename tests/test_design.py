@@ -363,23 +363,27 @@ def test_generated_nstsmc_with_rbf_gives_the_hand_written_force_under_saturation
 ZERO_DYNAMICS_RTOL = 1e-14  # of the peak: the generated and the hand-written zero dynamics, the same formula rounded apart
 
 
-def test_a_designed_fmus_values_are_checked_once_on_the_way_to_the_law(design, monkeypatch):
-    # Issue 27: resolve checks each; the nominal model, the gains and the RBF settings built from them do not again.
+@pytest.mark.parametrize("kind, values", [("nstsmc", {"rbf_on": True, "ref_target": 1}), ("smc", {"ref_target": 1}),
+                                          ("lqr", {"ref_target": 1})])
+def test_a_designed_fmus_values_are_checked_once_on_the_way_to_the_law(design, monkeypatch, kind, values):
+    # Issue 27: resolve checks each; the nominal model, the gains, the limit, the reference and the RBF settings
+    # built from them do not again.
     from collections import Counter
 
-    from controllers import fixed_time, interval, parameters, rbf
+    from controllers import blocks, fixed_time, interval, parameters, rbf, reference
 
     laws = design[3]
-    seen = Counter()
+    seen, check = Counter(), interval.check_value
 
     def counting(name, value, valid, error=None):
         seen[name] += 1
-        interval.check_value(name, value, valid, error)
+        check(name, value, valid, error)
 
-    for module in (parameters, fixed_time, rbf, rf):
+    rf.tables(laws)  # built once per plant, its defaults checked then: not on the way to a law
+    for module in (interval, parameters, fixed_time, rbf, rf, blocks, reference):
         monkeypatch.setattr(module, "check_value", counting)
-    rf.law(laws, "nstsmc", rbf_on=True, ref_target=1)
-    declared = [name for name, par in rf.parameters(laws, "nstsmc").items() if not isinstance(par.default, bool)]
+    rf.law(laws, kind, **values)
+    declared = [name for name, par in rf.parameters(laws, kind).items() if not isinstance(par.default, bool)]
     assert seen == dict.fromkeys(declared, 1)
 
 

@@ -79,20 +79,25 @@ def test_a_value_outside_its_declaration_is_named_as_the_user_sets_it():
         cart_pendulum_law("smc", ref_shape=4)
     with pytest.raises(GainError, match=r"^ref_tau must be > 0, received 0\.0$"):
         cart_pendulum_law("smc", ref_shape=3, ref_tau=0.0)
+    with pytest.raises(GainError, match=r"^ref_shape must be an integer, received 1\.5$"):  # an Integer row
+        cart_pendulum_law("smc", ref_shape=1.5)
+    with pytest.raises(GainError, match=r"^ref_target must be an integer, received 0\.5$"):
+        cart_pendulum_law("lqr", ref_target=0.5)
 
 
 @pytest.fixture
 def checks(monkeypatch):
     """The names the one check sees, counted: the check as each module that calls it holds it."""
-    seen = collections.Counter()
+    seen, check = collections.Counter(), interval.check_value
 
     def counting(name, value, valid, error=None):
         seen[name] += 1
-        interval.check_value(name, value, valid, error)
+        check(name, value, valid, error)
 
-    for module in (parameters, fixed_time, rbf, blocks, reference, causal_shaping, cart_law, quadcopter_fosmc,
-                   quadcopter_model):
-        monkeypatch.setattr(module, "check_value", counting)
+    for module in (interval, parameters, fixed_time, rbf, blocks, reference, causal_shaping, cart_law, quadcopter_fosmc,
+                   quadcopter_model):  # interval: its check_fields
+        if hasattr(module, "check_value"):
+            monkeypatch.setattr(module, "check_value", counting)
     return seen
 
 

@@ -65,7 +65,7 @@ import numpy as np
 from ..errors import require
 from ..blocks import InputLimit, LinearGains, LQRWeights, lqr_gain, saturate
 from ..fixed_time import FixedTimeGains, PhiValue, ReachingGains, phi, reaching_law, sign
-from ..interval import POSITIVE, check_value
+from ..interval import POSITIVE, check_fields
 from ..rbf import RBFEstimator, RBFSettings
 from ..reference import Reference
 from ..shaping import ZeroDynamics, regular_form
@@ -109,8 +109,7 @@ class TwistingGains:
     r2: float = 5.0
 
     def __post_init__(self) -> None:
-        for name, valid in TWISTING_RANGES.items():
-            check_value(name, getattr(self, name), valid)
+        check_fields(self, TWISTING_RANGES)
 
 
 @dataclass(frozen=True)
@@ -130,8 +129,7 @@ class CartPendulumModel:
     g: float = 9.81
 
     def __post_init__(self) -> None:
-        for name, valid in NOMINAL_RANGES.items():
-            check_value(f"{name}_nom", getattr(self, name), valid)
+        check_fields(self, NOMINAL_RANGES, "{}_nom")
 
     @property
     def k(self) -> float:
