@@ -52,6 +52,7 @@ from fmus import designed_adapter
 from fmus.build import build_script, replace_text
 from fmus.builder.scripts import Declaration, render
 from fmus.native.build import NativeBuildError, build_twin
+from fmus.native.fmi3 import twin_description
 
 __all__ = ["DesignError", "NativeBuildError", "Design", "KINDS", "SETTLED_FOR", "default_folder", "design",
            "build_native", "native_texts", "native_twins", "SHIPPED_NATIVE", "native_dist", "Progress"]
@@ -384,7 +385,8 @@ def build_native(p: _Plant, folder: Path, pythonfmus: tuple[Path, ...], platform
     native.mkdir(parents=True, exist_ok=True)
     for rel, text in native_texts(p, folder.as_posix()).items():
         replace_text(native / rel, text)
-    return tuple(build_twin(p, kind, fmu, native, platforms, fmi_version, partial(p.adapter, kind))
+    return tuple(build_twin(p, kind, fmu, native, platforms, fmi_version,
+                            twin_description(partial(p.adapter, kind), fmu) if fmi_version == "3.0" else None)
                  for kind, fmu in zip(KINDS.values(), pythonfmus))
 
 

@@ -27,6 +27,7 @@ from fmpy.model_description import read_build_description
 import orchestrator as orc
 from fmus import build
 from fmus.native.build import LAYOUTS, build_twin
+from fmus.native.fmi3 import twin_description
 from orchestrator.cli import main
 
 from test_native import (BAD, CART_CASES, CRANE_STEP, FORWARD_AGREEMENT, STOP, _elf_exports,  # noqa: E402  (one
@@ -76,7 +77,7 @@ def test_fmi3_crane_twin_shapes_the_step_forward_as_the_pythonfmu_fmu(designs, t
     d = designs["gantry_crane"]
     pythonfmu = next(f for f in d.fmus if f.stem == "GantryCraneNSTSMC")
     twin = build_twin(d.derived, "nstsmc", pythonfmu, tmp_path, fmi_version="3.0",
-                      adapter=functools.partial(d.derived.adapter, "nstsmc"))
+                      fmi3_description=twin_description(functools.partial(d.derived.adapter, "nstsmc"), pythonfmu))
     system = d.folder / "native" / d.systems["nstsmc"].name
     text = system.read_text()
     for name, path in (("GantryCraneNSTSMC.fmu", twin), ("GantryCrane.fmu", system.parent / "GantryCrane.fmu")):

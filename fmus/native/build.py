@@ -2,7 +2,8 @@
 
 :func:`build_twin` writes one native FMU beside nothing else: its model description is the
 pythonfmu twin's (the same variables, written from the same Python declarations; FMI 3.0:
-through the project's FMI 3.0 route, :mod:`fmus.native.fmi3`) with the capabilities of the C
+the one its caller wrote through the project's FMI 3.0 route, :mod:`fmus.native.fmi3`: this module
+imports no FMU wrapper, it knows the FMU's sources and the runtime) with the capabilities of the C
 runtime; its sources are the generated ``model.c`` (:mod:`fmus.native.ccode`), the runtime
 (``fmus/native/runtime/``: the core and the version's entry points) and the FMI headers fmpy
 ships, listed in the FMI 2.0 ``<SourceFiles>`` or FMI 3.0 ``sources/buildDescription.xml``; its
@@ -24,12 +25,11 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, NamedTuple, Sequence
 from xml.etree import ElementTree
 
 import fmpy
 
-from fmus.native import fmi3
 from fmus.native.ccode import model_source
 
 __all__ = ["RUNTIME", "PLATFORMS", "FMI_VERSIONS", "LAYOUTS", "host_platform", "build_twin", "build_model",
@@ -155,7 +155,7 @@ def _model_description(xml: bytes, guid: str, fmi_version: str = "2.0") -> bytes
 
 
 def build_twin(p: Any, kind: str | None, pythonfmu: Path, dest: Path, platforms: Sequence[str] = (),
-               fmi_version: str = "2.0", adapter: Callable[[Any, Any], Any] | None = None) -> Path:
+               fmi_version: str = "2.0", fmi3_description: bytes | None = None) -> Path:
     """Build the native twin of the pythonfmu FMU ``pythonfmu`` into ``dest`` (same file name).
 
     Args:
@@ -166,7 +166,7 @@ def build_twin(p: Any, kind: str | None, pythonfmu: Path, dest: Path, platforms:
         platforms: platforms besides the host's to cross-compile for (keys of the version's
             :data:`LAYOUTS` platforms).
         fmi_version: the twin's FMI version, ``"2.0"`` or ``"3.0"``.
-        adapter: FMI 3.0: ``adapter(slave, kit)``, the FMU's adapter, which registers its variables
+        fmi3_description: FMI 3.0: the twin's model description, written from the FMU's adapter
             (:func:`fmus.native.fmi3.model_description`).
 
     Raises:
@@ -177,9 +177,9 @@ def build_twin(p: Any, kind: str | None, pythonfmu: Path, dest: Path, platforms:
     with zipfile.ZipFile(pythonfmu) as z:
         xml = z.read("modelDescription.xml")
     if fmi_version == "3.0":
-        if adapter is None:
-            raise ValueError(f"{identifier}: an FMI 3.0 twin needs the FMU's adapter for its model description")
-        xml = fmi3.model_description(adapter, xml)
+        if fmi3_description is None:
+            raise ValueError(f"{identifier}: an FMI 3.0 twin needs its model description (fmus.native.fmi3)")
+        xml = fmi3_description
     files = _runtime_files(fmi_version)
     draft = model_source(p, kind, md.modelVariables, "", identifier)
     digest = hashlib.sha256(draft.encode() + b"".join(files[n] for n in sorted(files)) + xml).hexdigest()

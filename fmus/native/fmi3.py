@@ -12,6 +12,8 @@ author, default experiment) are the FMI 2.0 twin's.
 
 from __future__ import annotations
 
+import zipfile
+from pathlib import Path
 from typing import Any, Callable
 from xml.etree import ElementTree
 
@@ -21,7 +23,7 @@ from fmus.builder.archive import complete_model_description, generation_time
 from fmus.fmi3 import FMI3, independent_time
 from fmus.slave import Kit
 
-__all__ = ["model_description", "CAPABILITIES"]
+__all__ = ["model_description", "twin_description", "CAPABILITIES"]
 
 CAPABILITIES = (("needsExecutionTool", "false"), ("canHandleVariableCommunicationStepSize", "true"),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"), ("canGetAndSetFMUState", "true"),
@@ -30,6 +32,13 @@ CAPABILITIES = (("needsExecutionTool", "false"), ("canHandleVariableCommunicatio
                 ("hasEventMode", "false"), ("providesIntermediateUpdate", "false"),
                 ("canReturnEarlyAfterIntermediateUpdate", "false"), ("providesEvaluateDiscreteStates", "false"))
 """The CoSimulation attributes of an FMI 3.0 native twin (what ns_fmi3.c provides)."""
+
+
+def twin_description(adapter: Callable[[Any, Kit], Any], pythonfmu: Path) -> bytes:
+    """:func:`model_description` of the FMI 3.0 twin of the pythonfmu FMU ``pythonfmu`` (FMI 2.0), for
+    :func:`fmus.native.build.build_twin`."""
+    with zipfile.ZipFile(pythonfmu) as z:
+        return model_description(adapter, z.read("modelDescription.xml"))
 
 
 def model_description(adapter: Callable[[Any, Kit], Any], fmi2_xml: bytes) -> bytes:
