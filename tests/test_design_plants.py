@@ -1,6 +1,7 @@
 """Three new plants from description files: they pass the class checks, and the generated
 plant and NSTSMC close the loop in-process from each file's non-trivial initial state."""
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +15,16 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "controllers" / "design" / "exa
 STEP = 1e-3
 
 
-def closed_loop(name, seconds, tmp_path):
+@functools.cache
+def derived(name):
+    """(description, derivation) of a shipped example, derived once for this file's tests (seconds of sympy each);
+    read, never changed."""
     plant = load(EXAMPLES / f"{name}.toml")
-    der = derive(plant)
+    return plant, derive(plant)
+
+
+def closed_loop(name, seconds, tmp_path):
+    plant, der = derived(name)
     plant_path, law_path = write_modules(der, tmp_path)
     gen_plant, laws = import_generated(plant_path), import_generated(law_path)
     g = plant.gains
@@ -67,8 +75,7 @@ def test_class_checks_pass_with_the_expected_transformation(name, psi):
     # y at the centre of mass, the wheel pendulum's is linear (constant inertia matrix).
     import sympy as sp
 
-    plant = load(EXAMPLES / f"{name}.toml")
-    der = derive(plant)
+    plant, der = derived(name)
     assert der.psi.closed is not None
     f = sp.lambdify([der.q[-1]], der.psi.closed.subs(plant.parameter_defaults()), "numpy")
     grid = np.linspace(-1.2, 1.2, 13)
@@ -84,8 +91,7 @@ def test_tracking_feedforward_divides_by_phi_at_rest(name):
 
     from controllers.design.derivation import R
 
-    plant = load(EXAMPLES / f"{name}.toml")
-    der = derive(plant)
+    plant, der = derived(name)
     s = der.sliding
     assert sp.simplify(der.phi_rest - abs(der.s0)) == 0
     assert float(der.phi_rest.subs(plant.parameter_defaults())) > 0.0
