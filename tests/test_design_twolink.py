@@ -174,10 +174,11 @@ def test_a_failed_numerical_check_is_an_internal_error_and_writes_nothing(tmp_pa
     assert not out.exists()
 
 
-def test_a_closed_form_psi_on_a_complex_branch_is_not_taken():
+def test_a_closed_form_psi_on_a_complex_branch_is_not_taken(designs):
     # sympy's antiderivative of the pendubot's G_1/G_n is complex for theta2 > theta3 (logs of
-    # complex numbers where the real form is an atan); the designer takes the quadrature.
-    der = derive(load(EXAMPLES / "pendubot.toml"))
+    # complex numbers where the real form is an atan); the designer takes the quadrature. The
+    # derivation is the one `orchestrate design` made of the shipped file (conftest's designs).
+    der = designs["pendubot"].derived.der
     assert der.psi.closed is None and der.psi.error_bound <= 1e-12 * max(1.0, 1.5 * 1.2)
 
 
