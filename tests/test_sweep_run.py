@@ -37,6 +37,9 @@ SOURCES = Path(__file__).parent / "fmus"
 ORCHESTRATE = [sys.executable, "-m", "orchestrator.cli"]  # for sweeps that a test kills
 POLL = 0.01  # s between looks at a running sweep's folder
 PATIENCE = 120.0  # s before a test gives up waiting for a sweep
+# Runs of the Ctrl-C test's sweep: its 2 workers had finished 3 or 4 when the interrupt landed (40 runs of the test on
+# a loaded machine), so 20 still leave the resume most of the sweep; 40 only lengthened the resume.
+INTERRUPTED_RUNS = 20
 
 CART = """
 name = "cart"
@@ -279,9 +282,10 @@ def worker_processes(parent: int) -> set[psutil.Process]:
 
 
 def interrupt_and_resume(work: Path, out: str) -> None:
-    """Ctrl-C a 40-run sweep after its third record; check what is kept, then finish it."""
+    """Ctrl-C a sweep of INTERRUPTED_RUNS runs after its third record; check what is kept, then finish it."""
     # Runs of 10 s simulated take long enough that a poller starved by the sweep still interrupts it midway.
-    (work / f"{out}.toml").write_text(faulty([0] * 40, stop=10.0, extra="[executor]\nworkers = 2"))
+    n = INTERRUPTED_RUNS
+    (work / f"{out}.toml").write_text(faulty([0] * n, stop=10.0, extra="[executor]\nworkers = 2"))
     # As from a terminal: a shell's background job (``pytest &``) would hand the sweep an ignored SIGINT.
     sweep = subprocess.Popen([*ORCHESTRATE, f"{out}.toml", "--out", out], cwd=work,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -295,11 +299,12 @@ def interrupt_and_resume(work: Path, out: str) -> None:
     _, err = sweep.communicate(timeout=PATIENCE)
     manifest = read_manifest(work / out)
     finished = manifest["counts"]["ok"] + manifest["counts"]["failed"]
+    print(f"interrupted after {finished} of {n} runs")
     assert sweep.returncode == 130 and "interrupted; the finished runs are kept" in err, err
-    assert manifest["status"] == "interrupted" and 3 <= finished < 40 and records(work / out) == finished
+    assert manifest["status"] == "interrupted" and 3 <= finished < n and records(work / out) == finished
     assert len(workers) == 2 and not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
     done = orchestrate(f"{out}.toml", "--out", out, cwd=work)
-    assert f"({40 - finished} run{'' if 40 - finished == 1 else 's'} now" in done.stdout and records(work / out) == 40
+    assert f"({n - finished} run{'' if n - finished == 1 else 's'} now" in done.stdout and records(work / out) == n
 
 
 def test_ctrl_c_stops_the_sweep_at_once_and_keeps_every_finished_run(work: Path, engine: str) -> None:
