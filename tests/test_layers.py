@@ -86,18 +86,18 @@ WRAPPERS = ("fmus.fmi", "fmus.fmi3", "fmus.native.fmi3")
 """The FMU wrapper modules: pythonfmu's and pythonfmu3's registration kits, the FMI 3.0 twin's description writer."""
 
 
-@pytest.mark.parametrize("builder", ["fmus.build", "fmus.builder.scripts", "fmus.builder.archive", "fmus.builder.binary",
-                                     "fmus.native.build"])
-def test_the_builders_import_no_fmu_wrapper(builder: str) -> None:
+def test_the_builders_import_no_fmu_wrapper() -> None:
     # Issue 27 part 5: the build layer knows the FMU sources and the runtime, not one wrapper (late imports too).
     graph = import_graph(("fmus", "controllers"))
-    reached, todo = set(), [builder]
-    while todo:
-        for target in graph.get(todo.pop(), ()):
-            if target not in reached:
-                reached.add(target)
-                todo.append(target)
-    assert not reached & set(WRAPPERS), f"{builder} imports {sorted(reached & set(WRAPPERS))}; expected no wrapper"
+    for builder in ("fmus.build", "fmus.builder.scripts", "fmus.builder.archive", "fmus.builder.binary",
+                    "fmus.native.build"):
+        reached, todo = set(), [builder]
+        while todo:
+            for target in graph.get(todo.pop(), ()):
+                if target not in reached:
+                    reached.add(target)
+                    todo.append(target)
+        assert not reached & set(WRAPPERS), f"{builder} imports {sorted(reached & set(WRAPPERS))}; expected no wrapper"
 
 
 def test_a_worker_process_loads_no_builder_no_pythonfmu_and_no_analysis_stack() -> None:
