@@ -66,9 +66,9 @@ def _agree(design, kind: str, start: dict, holds: bool = False) -> float:
     native, native_failed = _outcome(design.folder / "native" / design.systems[kind].name, start)
     assert not holds or failed is None, f"the loop failed at t = {failed} s"
     if failed is not None:
-        # A loop that diverges (the TORA's default SMC and LQR gains do, within 0.2 s) amplifies
-        # any round-off exponentially: both must fail, the twin no later (it checks its domain at
-        # every step, ns_core.c, and may refuse before the plant overflows); values are not compared.
+        # A loop that diverges amplifies any round-off exponentially: both must fail, the twin no
+        # later (it checks its domain at every step, ns_core.c, and may refuse before the plant
+        # overflows); values are not compared.
         assert native_failed is not None and native_failed <= failed
         return 0.0
     assert native_failed is None
@@ -129,23 +129,7 @@ def test_saturating_case_saturates(designs):
 @pytest.mark.parametrize("example", ["gantry_crane", "tora", "inertia_wheel_pendulum", "pendubot", "acrobot"])
 @pytest.mark.parametrize("kind", ["nstsmc", "smc", "lqr"])
 def test_every_example_twin_follows_its_pythonfmu_fmu(designs, example, kind):
-    assert _agree(designs[example], kind, {}) <= AGREEMENT
-
-
-# With their default gains the SMC and the LQR lose several plants from the files' initial states, and
-# both FMUs fail at one step (above): the pendubot's SMC, the acrobot's SMC and LQR (from 0.05 rad), the
-# inertia wheel's SMC; the TORA's and the inertia wheel's default LQRs are unstable sampled at 1 ms
-# (closed-loop poles to 3.3e4 rad/s on the wheel). Nearer the upright, or with a heavier input weight,
-# they hold the plant for the 10 s and the values are compared too. (The TORA's SMC fails from any start tried.)
-HELD = {"pendubot smc": {"plant.q10": 0.02}, "acrobot smc": {"plant.q10": 0.005}, "acrobot lqr": {"plant.q10": 0.005},
-        "inertia_wheel_pendulum smc": {"plant.theta0": 0.05}, "inertia_wheel_pendulum lqr": {"controller.r_tau": 1e3},
-        "tora lqr": {"controller.r_tau": 10.0}}
-
-
-@pytest.mark.parametrize("case", HELD)
-def test_the_twins_follow_their_pythonfmu_fmus_where_the_laws_hold(designs, case):
-    example, kind = case.split()
-    assert _agree(designs[example], kind, HELD[case], holds=True) <= AGREEMENT
+    assert _agree(designs[example], kind, {}, holds=True) <= AGREEMENT  # each holds its plant (test_design_examples.py)
 
 
 def _variables(fmu: Path):
