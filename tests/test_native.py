@@ -34,8 +34,8 @@ RUNTIME = Path(designer.__file__).resolve().parent / "native" / "runtime"
 # of each signal's peak over the run (issue 23). Measured after the C stages took the Python laws' per-stage
 # cse and the build -fno-builtin-pow (fmus/native/build.py): every NSTSMC and SMC twin 0 (bit for bit, 10 s and
 # 40 s, gcc on linux64); the LQRs, since both gains end in Newton's steps to the Riccati solution (ns_numeric.c),
-# 6.3e-16 (cart), 6.4e-16 (crane), 1.5e-13 (pendubot; 4.0e-9 before), 2.3e-13 (acrobot), 5.5e-15 (TORA) and
-# 1.2e-14 (inertia wheel), the last three from HELD's starts.
+# 6.3e-16 (cart), 2.1e-15 (crane), 1.5e-13 (pendubot; 4.0e-9 before), 2.5e-13 (acrobot), 6.4e-16 (TORA) and
+# 2.8e-16 (inertia wheel), each from its file's start with its file's gains.
 AGREEMENT = 1e-9
 # With ref_target 0 and a moving x* the twin's y* is shaped by ns_shaping.c, whose FFT is not numpy's: the shaped
 # jets agree to round-off (tests/test_native_shaping.py), not bit for bit. Measured, native vs pythonfmu: at most
@@ -55,7 +55,7 @@ def _outcome(system: Path, start: dict) -> tuple[orc.Result, float | None]:
 
     try:
         return _run(system, start), None
-    except SimulationError as err:  # a diverging loop (the TORA's default SMC gains): both must fail alike
+    except SimulationError as err:  # a diverging loop: both must fail alike
         return err.result, err.time
 
 
