@@ -2,7 +2,8 @@
 
 What it writes is only what differs between plants: the plant's right-hand side, psi_1, the
 three stages of the sliding chain (stage 1: psi, y, xi, xi'; stage 2: varpi, Upsilon_1;
-stage 3: Upsilon_1', E, Upsilon_2, a, b, d, Fbar_n, Gbar_n), the linearisation and u*, all
+stage 3: Upsilon_1', E, Upsilon_2, a, b, d, Fbar_n, Gbar_n), the linearisation and u*, the
+zero dynamics for reference shaping (and a centre's psi jet, for its step), all
 from the same sympy expressions as the Python modules (sympy's C99 printer after ``cse``),
 and the tables: every variable of the pythonfmu twin's model description (so the two FMUs
 have one list of variables), the checks in the order the Python FMU makes them, the roles the
@@ -21,7 +22,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from controllers import regular_form
-from controllers.design.codegen import _trig_basis, plant_accelerations, zero_dynamics_outputs
+from controllers.design.codegen import _trig_basis, plant_accelerations, psi_jet_outputs, zero_dynamics_outputs
 from controllers.design.derivation import P1, P2, PSI, R, Derivation
 from controllers.parameters import ANY as FINITE, NON_NEGATIVE, POSITIVE, Interval
 
@@ -232,14 +233,34 @@ def _zero_dynamics_functions(der: Derivation, names: _Names) -> list[str]:
     if "_q1dd" not in used:
         body.insert(0, "    (void)_q1dd;")
     r_lines, r_used = _straight_line([(n, e) for n, e, _ in rest], names)
+    jet = _psi_jet_function(der, names)
     return ["/* z'' while q_1 moves on x*(t): x = (x*, x*', z, z'), _q1dd = x*'' (reference shaping, ns_shaping.c) */",
             "static double zero_dynamics(const double *p, const double *x, double _q1dd)", "{",
             *_unused(body, used, names, "px"), "}", "",
             "/* a^2 of the linearised zero dynamics: > 0 a saddle, < 0 a centre */",
             "static double zero_dynamics_rest(const double *p)", "{",
             *_unused(names.unpack(r_used) + r_lines + ["    return _a2;"], r_used, names, "p"), "}", "",
+            *jet,
             f"static const ns_zero_dynamics model_zero_dynamics = {{psi, zero_dynamics, zero_dynamics_rest, "
-            f"{_number(float(der.plant.equilibrium[-1]))}}};", ""]
+            f"{_number(float(der.plant.equilibrium[-1]))}, {'psi_jet' if jet else 'NULL'}}};", ""]
+
+
+def _psi_jet_function(der: Derivation, names: _Names) -> list[str]:
+    """``psi_jet(p, arg, out)``: codegen.py's ``psi_jet`` (one cse over ``psi_jet_outputs``), arg in the order of
+    ``der.zero.arguments``; nothing where there is no jet (shaping refused, or psi_1 by quadrature)."""
+    outputs = psi_jet_outputs(der)
+    if not outputs:
+        return []
+    lines, used = _straight_line([(n, e) for n, e, _ in outputs], names)
+    arguments = [names.c_names.get(s.name, s.name) for s in der.zero.arguments]
+    unpack = [f"    const double {n} = arg[{i}];" for i, n in enumerate(arguments) if n in used]
+    body = names.unpack(used - set(arguments)) + unpack + lines + [f"    out[{i}] = {n};" for i, (n, _, _) in
+                                                                    enumerate(outputs)]
+    names_text = ", ".join(arguments)
+    return [f"/* psi_1(z(t)) and its four time derivatives along the zero dynamics, arg = ({names_text}):",
+            " * a centre's step shaped forward in time (ns_shaping.c ns_forward_jet) */",
+            "static void psi_jet(const double *p, const double *arg, double *out)", "{",
+            *_unused(body, used | {"arg"}, names, "p"), "}", ""]
 
 
 def _lqr_functions(der: Derivation, names: _Names) -> list[str]:
@@ -257,27 +278,27 @@ def _lqr_functions(der: Derivation, names: _Names) -> list[str]:
             *_unused(names.unpack(u_used) + u_lines + ["    return _u_eq;"], u_used, names, "p"), "}", ""]
 
 
-def _row(vr: int, style: str, label: str, valid: Interval, expected: str | None = None) -> str:
+def _row(vr: int, label: str, valid: Interval, expected: str | None = None) -> str:
     """One ns_check: the value at ``vr`` must lie in ``valid`` (always finite, as Interval.__contains__)."""
     low, high = valid.low, valid.high
     bounds = (f"{int(math.isfinite(low))}, {int(valid.low_open)}, {int(math.isfinite(high))}, {int(valid.high_open)}, "
               f"{_number(low if math.isfinite(low) else 0.0)}, {_number(high if math.isfinite(high) else 0.0)}")
     words = valid.expected() if expected is None else expected
-    return f"    {{{vr}, {style}, {_string(label)}, {_string(words)}, {bounds}}},"
+    return f"    {{{vr}, {_string(label)}, {_string(words)}, {bounds}}},"
 
 
 def _checks(p: Any, kind: str | None, vr: dict[str, int]) -> list[str]:
     """The checks in the order the Python FMU makes them, from the one declaration (the laws' ``PARAMETERS`` and
     :func:`controllers.regular_form.tables`): fmus/slave.py PlantAdapter, fmus/controller_adapter.py and
-    controllers.parameters.resolve, which words a refusal as :func:`controllers.parameters.check_value`."""
+    controllers.parameters.resolve, every refusal in the one wording (:func:`controllers.interval.refusal`)."""
     laws = p.laws
     if kind is None:  # PlantAdapter.initialize: the parameters' dataclass, the initial state, max_substep
-        rows = [_row(vr[name], "NS_REQUIRE", name, par.valid) for name, par in laws.PARAMETERS.items()]
-        rows += [_row(vr[f"{name}0"], "NS_INTERVAL", f"{name}0", FINITE) for name, _, _ in p.states]
-        return rows + [_row(vr["max_substep"], "NS_INTERVAL", "max_substep", POSITIVE)]
+        rows = [_row(vr[name], name, par.valid) for name, par in laws.PARAMETERS.items()]
+        rows += [_row(vr[f"{name}0"], f"{name}0", FINITE) for name, _, _ in p.states]
+        return rows + [_row(vr["max_substep"], "max_substep", POSITIVE)]
     # ControllerAdapter.initialize's own check, then resolve's over the kind's table (Booleans unchecked)
-    rows = [_row(vr["sample_period"], "NS_REQUIRE", "sample_period", NON_NEGATIVE, ">= 0 and finite (0: every step)")]
-    return rows + [_row(vr[name], "NS_REQUIRE", name, par.valid)
+    rows = [_row(vr["sample_period"], "sample_period", NON_NEGATIVE, ">= 0 and finite (0: every step)")]
+    return rows + [_row(vr[name], name, par.valid)
                    for name, par in regular_form.tables(laws)[kind].items() if not isinstance(par.default, bool)]
 
 
@@ -349,7 +370,7 @@ def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, 
         '#include "ns_runtime.h"', "", "#include <math.h>", "",
         *functions,
         f"static const ns_variable model_variables[{len(rows)}] = {{", *rows, "};", "",
-        f"static const ns_check model_checks[{max(1, len(checks))}] = {{", *(checks or ["    {0, 0, \"\", \"\", 0, 0, 0, 0, 0.0, 0.0},"]), "};", "",
+        f"static const ns_check model_checks[{max(1, len(checks))}] = {{", *(checks or ["    {0, \"\", \"\", 0, 0, 0, 0, 0.0, 0.0},"]), "};", "",
         f"static const int model_state[{len(state_names)}] = {{{', '.join(str(vr[n]) for n in state_names)}}};",
         f"static const int model_initial[{len(state_names)}] = {{{', '.join(str(vr[f'{n}0']) if kind is None else '-1' for n in state_names)}}};",
         f"static const int model_param[{max(1, len(params))}] = {{{', '.join(map(str, params)) or '-1'}}};",
