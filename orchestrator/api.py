@@ -17,6 +17,8 @@ results folder, raised before anything runs or is written;
 partial result; :class:`~orchestrator.errors.OutputError` (an ``OSError``) when results
 cannot be written (a folder turned read-only, a full disk), keeping what was written. A sweep's failed runs raise nothing, as the CLI's exit status 1 stops
 nothing: they are the summary's rows with ``status == "failed"`` and the reason in ``error``.
+A failed ``[checks]`` bound raises nothing either (the CLI's exit status 3):
+``results.checks().passed`` is False and ``results.checks()`` prints the CLI's table.
 Ctrl-C (the notebook's *Interrupt*) raises ``KeyboardInterrupt`` and keeps every finished run;
 ``run()`` again finishes the rest.
 
@@ -47,6 +49,7 @@ from .engine.layout import check_record
 from .engine.result import Result
 from .errors import ConfigError, counted
 from .paths import output_path
+from .results.checks import CheckReport, Checking, checking, manifest_checking
 from .results.folder import read_run, read_summary
 from .results.schema import CANDIDATES, RUNS, TUNE_RESULT, read_manifest, run_stem
 from .plan.sweep import SweepPlan, load_sweep, prepare
@@ -147,6 +150,8 @@ class Results:
         ConfigError: ``folder`` has no readable manifest.json: it is not a results folder.
     """
 
+    _checking: Checking | None = None  # the file's [checks] as Sweep.run or Tuning.run made them ready
+
     def __init__(self, folder: PathLike) -> None:
         self.folder = Path(folder)
         self.manifest: dict[str, Any] = read_manifest(self.folder)
@@ -197,6 +202,25 @@ class Results:
             raise ConfigError(f"{self.folder}: run {run} has not finished; expected a finished run (run the sweep "
                               f"again to finish it)")
         return read_run(self.folder, run)
+
+    def checks(self) -> CheckReport:
+        """The verdicts of the file's ``[checks]`` on this folder: what ``orchestrate FILE.toml`` prints and exits with.
+
+        The checks are those of the file that :meth:`Sweep.run` or :meth:`Tuning.run` ran, with
+        the reference folder read before the runs; for a folder opened with
+        :func:`read_results`, those of the file as last run into it (its manifest's text, its
+        reference folder relative to the file's folder as the manifest names it). A failed
+        check raises nothing, as a failed run does not: ``.passed`` says whether every run
+        finished and every check holds (the CLI's exit status 0), ``.failures`` lists what
+        did not, each with its measured ``value``, ``bound`` and ``run``; ``str()`` is the
+        CLI's table, ``.to_frame()`` a DataFrame, ``.write_junit(path)`` the ``--junit`` file.
+
+        Raises:
+            ConfigError: the sweep has not finished, or (opened from disk) the recorded
+                file no longer loads or its reference folder is unusable.
+        """
+        ready = self._checking if self._checking is not None else manifest_checking(self.manifest)
+        return ready.judge(self.folder)
 
     def report(self, signals: str | Sequence[str] | None = None) -> list[Path]:
         """Write ``plots/*.png`` and ``report.html`` (``orchestrate report``); return the report's figures.
@@ -304,7 +328,8 @@ class Sweep:
         """The expanded runs: ``run``, ``system`` and the swept values, one row per run (the manifest's table)."""
         return pd.DataFrame([{"run": run.id, "system": run.system, **run.values} for run in self.plan.runs])
 
-    def run(self, workers: int | None = None, *, fresh: bool = False, progress: bool = True) -> Results:
+    def run(self, workers: int | None = None, *, fresh: bool = False, progress: bool = True,
+            junit: PathLike | None = None) -> Results:
         """Run every unfinished run and write the results folder (``orchestrate FILE.toml``).
 
         Args:
@@ -313,22 +338,27 @@ class Sweep:
             fresh: delete the folder's earlier results and start over (``--fresh``); without
                 it, the runs already finished there are kept and only the others run.
             progress: show progress on stderr (the notebook widget in Jupyter).
+            junit: write the JUnit XML report of the file's ``[checks]`` there (``--junit``).
 
         Returns:
-            The results folder.
+            The results folder; ``.checks()`` holds the verdicts of the file's ``[checks]``.
 
         Raises:
-            TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not a bool.
-            ConfigError: ``workers`` < 1, or the folder holds another sweep or is in use.
+            TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not
+                a bool, ``junit`` not a path.
+            ConfigError: ``workers`` < 1, the folder holds another sweep or is in use, ``junit``
+                cannot be written, or the ``[checks.reference]`` folder is missing or of other
+                runs: all before any run.
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept.
         """
         from .execution.sweep import run_sweep  # late: the executors import Dask
 
         workers, fresh, progress = _workers(workers), _flag(fresh, "fresh"), _flag(progress, "progress")
+        ready = checking(self.plan, _path(junit, "junit", optional=True), "junit")
         with _progress(progress) as stream:
             run_sweep(self.plan, fresh=fresh, workers=workers, stream=stream)
-        return Results(self.out)
+        return _judged(self.out, ready, junit)
 
 
 class Tuning:
@@ -363,29 +393,45 @@ class Tuning:
         """The tuned parameters' values without tuning: candidate 0."""
         return dict(self.plan.defaults)
 
-    def run(self, workers: int | None = None, *, fresh: bool = False, progress: bool = True) -> Results:
+    def run(self, workers: int | None = None, *, fresh: bool = False, progress: bool = True,
+            junit: PathLike | None = None) -> Results:
         """Tune (``orchestrate tune FILE``), re-using the runs recorded in the folder, and write its results.
 
         Args:
             workers: worker processes; None means the file's ``[executor] workers``, else every core.
             fresh: delete the folder's earlier results and start over.
             progress: show one line per batch of runs on stderr.
+            junit: write the JUnit XML report of the file's ``[checks]`` there (``--junit``).
 
         Returns:
-            The results folder; ``.tune["best"]`` is the best candidate, ``.candidates`` all of them.
+            The results folder; ``.tune["best"]`` is the best candidate, ``.candidates`` all of
+            them, ``.checks()`` the verdicts of ``[checks]`` on the best candidate's scenarios.
 
         Raises:
-            TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not a bool.
-            ConfigError: ``workers`` < 1, or the folder holds another sweep or tuning or is in use.
+            TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not
+                a bool, ``junit`` not a path.
+            ConfigError: ``workers`` < 1, the folder holds another sweep or tuning or is in use,
+                ``junit`` cannot be written, or the ``[checks.reference]`` folder is unusable:
+                all before any run.
             OutputError: a result could not be written; every finished run is kept.
             KeyboardInterrupt: interrupted; every finished run is kept, and a re-run resumes.
         """
         from .execution.tune import run_tune
 
         workers, fresh, progress = _workers(workers), _flag(fresh, "fresh"), _flag(progress, "progress")
+        ready = checking(self.plan, _path(junit, "junit", optional=True), "junit")
         with _progress(progress) as stream:
             run_tune(self.plan, fresh=fresh, workers=workers, stream=stream)
-        return Results(self.out)
+        return _judged(self.out, ready, junit)
+
+
+def _judged(folder: Path, ready: Checking, junit: PathLike | None) -> Results:
+    """The results folder of a finished session, holding the file's checks; its JUnit report written if asked."""
+    results = Results(folder)
+    results._checking = ready
+    if junit is not None:
+        results.checks().write_junit(junit)
+    return results
 
 
 def read_sweep(path: PathLike, out: PathLike | None = None) -> Sweep:

@@ -37,7 +37,7 @@ import os
 import sys
 import time
 import tomllib
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from importlib.metadata import version
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -58,9 +58,7 @@ from .system.loader import load_system
 from .system.model import System
 
 if TYPE_CHECKING:
-    import pandas as pd
-
-    from .plan.checks import Checks
+    from .results.checks import Checking
 
 __all__ = ["COMMANDS", "DONE", "FAILED", "BAD_INPUT", "INTERRUPTED", "TERMINATED", "Terminated", "main"]
 
@@ -357,13 +355,13 @@ def _export(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from .api import read_sweep
     from .execution.sweep import run_sweep
+    from .results.checks import checking
 
     if not args.sweep.endswith(".toml") and not Path(args.sweep).is_file():
         raise ConfigError(f"{args.sweep!r} is neither a command ({', '.join(COMMANDS)}) nor a sweep file; "
                           f"expected a command or a .toml file")
     plan = read_sweep(args.sweep, None if args.out is None else output_path(args.out, "--out")).plan
-    reference = _before_checks(plan.spec.path, plan.spec.checks, args.junit,
-                               {f"run {run.id}": run.values for run in plan.runs})
+    ready = checking(plan, args.junit)  # before the runs: a bad --junit or reference costs none
     with _kept(plan.out, "finish the sweep"):
         outcome = run_sweep(plan, fresh=args.fresh, workers=args.workers)
     print(f"{plan.spec.name}: {counted(outcome.total, 'run')}, {outcome.ok} ok, {outcome.failed} failed "
@@ -372,38 +370,23 @@ def _sweep(args: argparse.Namespace) -> int:
         failed = outcome.summary.loc[outcome.summary["status"] == "failed", "run"].tolist()
         shown = ", ".join(map(str, failed[:20])) + (", ..." if len(failed) > 20 else "")
         print(f"orchestrate: failed runs: {shown} (reasons in the 'error' column of summary.csv)", file=sys.stderr)
-    return _after_checks(plan.spec.checks, plan.spec.name, outcome.out, reference, args.junit, bool(outcome.failed))
+    return _after_checks(ready, outcome.out, args.junit, bool(outcome.failed))
 
 
-def _before_checks(path: Path, checks: Checks, junit: str | None,
-                   runs: Mapping[str, Mapping[str, object]]) -> pd.DataFrame | None:
-    """Check --junit's target and read the reference folder of ``[checks]``, before any run."""
-    from .results.checks import read_reference
+def _after_checks(ready: Checking, folder: Path, junit: str | None, failed: bool) -> int:
+    """Judge ``[checks]`` on the finished folder, print the table, write --junit; the exit status."""
+    from .plan.checks import CHECK_FAILED
 
+    report = ready.judge(folder)
+    if report.results:
+        print(report.table())
     if junit is not None:
-        check_file_target(junit, "--junit", "checks.xml")
-    try:
-        return read_reference(checks, runs)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-
-
-def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFrame | None, junit: str | None,
-                  failed: bool) -> int:
-    """Evaluate ``[checks]`` on the finished folder, print the table, write --junit; the exit status."""
-    from .results.checks import check_folder, folder_rows, write_junit
-    from .plan.checks import CHECK_FAILED, finished, format_table
-
-    results = check_folder(checks, folder, reference) if checks else []
-    if results:
-        print(format_table(results))
-    if junit is not None:
-        print(f"JUnit report: {write_junit(Path(junit), name, finished(folder_rows(folder)) + results, folder)}")
+        print(f"JUnit report: {report.write_junit(junit)}")
     if failed:
         return FAILED
-    if not all(result.passed for result in results):
-        print(f"orchestrate: {sum(not r.passed for r in results)} check results failed (exit status {CHECK_FAILED}); "
-              f"the results are kept in {folder}", file=sys.stderr)
+    if not all(result.passed for result in report.results):
+        print(f"orchestrate: {sum(not r.passed for r in report.results)} check results failed (exit status "
+              f"{CHECK_FAILED}); the results are kept in {folder}", file=sys.stderr)
         return CHECK_FAILED
     return DONE
 
@@ -411,11 +394,10 @@ def _after_checks(checks: Checks, name: str, folder: Path, reference: pd.DataFra
 def _tune(args: argparse.Namespace) -> int:
     from .api import read_tune
     from .execution.tune import run_tune
+    from .results.checks import checking
 
     plan = read_tune(args.file, None if args.out is None else output_path(args.out, "--out")).plan
-    checks = plan.spec.sweep.checks
-    reference = _before_checks(plan.spec.sweep.path, checks, args.junit,
-                               {f"scenario tune-{j}": scenario.values for j, scenario in enumerate(plan.scenarios)})
+    ready = checking(plan, args.junit)
     with _kept(plan.out, "resume the tuning"):
         outcome = run_tune(plan, fresh=args.fresh, workers=args.workers)
     best, default = outcome.best, outcome.default
@@ -430,7 +412,7 @@ def _tune(args: argparse.Namespace) -> int:
     print(f"results in {outcome.out}")
     if not best.score.feasible:
         print(f"orchestrate: no feasible candidate: {best.score.reason}", file=sys.stderr)
-    return _after_checks(checks, plan.spec.sweep.name, outcome.out, reference, args.junit, not best.score.feasible)
+    return _after_checks(ready, outcome.out, args.junit, not best.score.feasible)
 
 
 def _export_ssp(args: argparse.Namespace) -> int:

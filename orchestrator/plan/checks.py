@@ -149,7 +149,10 @@ class CheckResult:
         run: the run it is about (``run 3``, ``scenario tune-0``), or None for a check over all runs.
         passed: whether it holds.
         message: the measured value and the bound (for a failure: why it failed).
-        value: the measured value (for a reference check: the worst ratio to its limit).
+        value: the measured value (for a reference check: the worst ratio of a metric to its
+            limit; NaN for ``run finishes``).
+        bound: what ``value`` is held to: ``<= 6``, ``in [0.1, 6]``, ``<= 1`` for a reference
+            check's ratio, ``""`` for ``run finishes``.
     """
 
     check: str
@@ -157,6 +160,7 @@ class CheckResult:
     passed: bool
     message: str
     value: float
+    bound: str = ""
 
 
 def parse_checks(value: object, columns: Sequence[str], base: Path) -> Checks:
@@ -279,14 +283,14 @@ def evaluate(checks: Checks, rows: pd.DataFrame, reference: pd.DataFrame | None 
             message = f"{bound.over} of {bound.metric} over {len(values)} runs = {_number(value)}, expected " \
                       f"{bound.bound}" + ("" if passed or not math.isnan(value) else
                                           " (NaN: a run failed or did not settle)")
-            results.append(CheckResult(bound.label, None, passed, message, value))
+            results.append(CheckResult(bound.label, None, passed, message, value, bound.bound))
             continue
         for label in rows.index:
             value = _value(rows, label, bound.metric)
             passed = bound.holds(value)
             measured = _why(rows, label, bound.metric) if math.isnan(value) else f"{bound.metric} = {_number(value)}"
             results.append(CheckResult(bound.label, label, passed, f"{label}: {measured}, expected {bound.bound}",
-                                       value))
+                                       value, bound.bound))
     if checks.reference is not None and reference is not None:
         results += _compare(checks.reference, rows, reference)
     return results
@@ -314,7 +318,7 @@ def _compare(reference: Reference, rows: pd.DataFrame, old: pd.DataFrame) -> lis
         message = f"{label}: " + ("; ".join(worse) if worse else
                                   f"{len(reference.metrics)} metrics within {reference.rtol:.4g} relative of the "
                                   f"reference")
-        results.append(CheckResult(reference.label, label, not worse, message, worst))
+        results.append(CheckResult(reference.label, label, not worse, message, worst, "<= 1"))
     return results
 
 
