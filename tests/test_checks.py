@@ -1,4 +1,5 @@
-"""``[checks]``: loading, the pass/fail verdicts and exit status 3, the JUnit report, resume, orchestrator.testing.
+"""``[checks]``: loading, the pass/fail verdicts and exit status 3, the JUnit report, resume, orchestrator.testing,
+and the Python API's verdicts (``Results.checks()``), which are the CLI's.
 
 One small sweep (the NSTSMC from theta0 = 0.1 and 0.3 rad, 8 s) is run once per module; its
 settling times (4.72 s and 5.30 s at band 1e-3) put a 5 s bound between the two runs.
@@ -14,6 +15,7 @@ import pandas as pd
 import pytest
 from lxml import etree
 
+import orchestrator as orc
 from orchestrator.cli import main
 from orchestrator.errors import ConfigError
 from orchestrator.plan.checks import CHECK_FAILED
@@ -304,6 +306,10 @@ def test_a_tunings_checks_judge_its_best_candidate(tmp_path: Path, capsys: pytes
     settling = summary.loc[summary["candidate"] == candidate, "plant.theta.settling_time"].item()
     assert f"objective {settling:.6g}" in best  # one scenario: the objective is its settling time
     assert f"failed: scenario tune-0: plant.theta.settling_time = {settling:.4g}, expected <= 1" in text
+    # The API resumes the tuning (nothing runs) and gives the same verdicts and JUnit report.
+    report = orc.read_tune(path, out=out).run(progress=False, junit=tmp_path / "api.xml").checks()
+    assert str(report) in text and _xml(tmp_path / "api.xml") == _xml(tmp_path / "t.xml")
+    assert [(r.run, r.value, r.passed) for r in report.failures] == [("scenario tune-0", settling, False)]
     # The same bound above the best settling time passes, read back from the folder (the checks change no result).
     path.write_text(TUNE.format(name="tuned", bound=settling + 0.01), encoding="utf-8")
     assert main(["tune", str(path), "--out", str(out)]) == 0
@@ -321,3 +327,70 @@ def test_a_failed_run_exits_1_and_the_junit_report_says_why(tmp_path: Path, caps
     assert set(failed) == {("falls.run 1", "run finishes"), ("falls.run 1", "plant.theta.settling_time <= 6")}
     assert "controller: theta = 1.58 at t = 0.0 s is outside the controller's domain" in \
         failed[("falls.run 1", "run finishes")]
+
+
+# -- the Python API ------------------------------------------------------------------------------
+
+def _xml(path: Path) -> tuple:
+    """A JUnit file as nested (tag, attributes but times, text) tuples: what a CI reader reads of it."""
+    def node(element: etree._Element) -> tuple:
+        attributes = {k: v for k, v in element.attrib.items() if k not in ("time", "timestamp")}
+        return element.tag, attributes, (element.text or "").strip(), tuple(node(child) for child in element)
+    return node(etree.parse(str(path)).getroot())
+
+
+def test_the_api_gives_the_cli_verdicts_and_junit_report(done: Path, capsys: pytest.CaptureFixture) -> None:
+    path = _failing(done, "api")
+    assert main([str(path), "--out", str(done / "api"), "--junit", str(done / "api-cli.xml")]) == 3
+    printed = capsys.readouterr().out
+    results = orc.read_sweep(path, out=done / "api").run(progress=False, junit=done / "api-py.xml")  # runs nothing
+    report = results.checks()
+    assert str(report) in printed and str(report).startswith("checks: 1 of 2 passed (1 failed result)")
+    assert _xml(done / "api-py.xml") == _xml(done / "api-cli.xml")
+    settling = _summary(done / "base")["plant.theta.settling_time"][1]
+    assert not report.passed
+    [failed] = report.failures
+    assert (failed.check, failed.run, failed.value, failed.bound) == \
+        ("plant.theta.settling_time <= 5", "run 1", settling, "<= 5")
+    assert failed.message == f"run 1: plant.theta.settling_time = {settling:.4g}, expected <= 5"
+    frame = report.to_frame()
+    assert frame["passed"].tolist() == [True, True, True, False, True, True]  # 2 runs finish, 2 x 2 checks
+    # A folder opened from disk is judged by the file as last run into it (the manifest's text).
+    pd.testing.assert_frame_equal(orc.read_results(done / "api").checks().to_frame(), frame)
+
+
+def test_the_api_reads_the_reference_before_the_runs_and_compares_as_the_cli(
+        done: Path, capsys: pytest.CaptureFixture) -> None:
+    other = done / "api-other.toml"
+    other.write_text(SWEEP.format(name="api-other", checks='[checks.reference]\nfolder = "base"').replace(
+        "[0.1, 0.3]", "[0.1, 0.2]"), encoding="utf-8")
+    sweep = orc.read_sweep(other, out=done / "api-other")
+    with pytest.raises(ConfigError, match=r"api-other.toml: \[checks.reference\] folder .*run 1 has plant.theta0 = "
+                                          r"0.3, this file 0.2; expected a results folder of the same runs"):
+        sweep.run(progress=False)
+    assert not (done / "api-other").exists()  # refused before any run
+    # A reference whose run 1 settled 10 % sooner: the same verdicts through the API, the CLI and the folder.
+    for folder in ("api-reference", "api-same"):
+        shutil.copytree(done / "base", done / folder)
+    summary = _summary(done / "api-reference")
+    summary.loc[1, "plant.theta.settling_time"] /= 1.1
+    summary.to_parquet(done / "api-reference" / "summary.parquet", index=False)
+    same = _write(done, "api-same", '[checks.reference]\nfolder = "api-reference"\nrtol = 0.05')
+    report = orc.read_sweep(same, out=done / "api-same").run(progress=False).checks()
+    assert main([str(same), "--out", str(done / "api-same")]) == 3
+    assert str(report) in capsys.readouterr().out
+    [failed] = report.failures
+    assert failed.run == "run 1" and failed.bound == "<= 1" and failed.value == pytest.approx(1.1 / 1.05, rel=1e-12)
+    pd.testing.assert_frame_equal(orc.read_results(done / "api-same").checks().to_frame(), report.to_frame())
+
+
+def test_the_api_refuses_a_bad_checks_key_and_junit_target_naming_them(done: Path) -> None:
+    with pytest.raises(ConfigError, match=r"bad-key.toml: unknown key 'maximum' in \[checks\] "
+                                          r"'plant.theta.settling_time'; did you mean 'max'"):
+        orc.read_sweep(_write(done, "bad-key", '[checks]\n"plant.theta.settling_time" = { maximum = 6.0 }'))
+    sweep = orc.read_sweep(_write(done, "api-junit", ""), out=done / "api-junit")
+    with pytest.raises(ConfigError, match=r"junit .* is a folder; expected a file name, e.g. checks.xml"):
+        sweep.run(progress=False, junit=done)  # a folder, not a file
+    with pytest.raises(TypeError, match=r"junit: expected a path"):
+        sweep.run(progress=False, junit=3)
+    assert not (done / "api-junit").exists()

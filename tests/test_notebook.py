@@ -46,6 +46,10 @@ def test_the_example_notebook_runs_headless_and_matches_the_cli(tmp_path: Path) 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.chdir(tmp_path), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         assert main(["notebook-sweep.toml", "--out", "cli", "--workers", "1"]) == 0, err.getvalue()
+    checks = cells["checks = results.checks()"]  # the file's [checks]: the CLI's table, and they pass
+    printed = "".join(out["text"] for out in checks.get("outputs", []) if out["output_type"] == "stream")
+    assert printed.startswith("checks: 2 of 2 passed\n") and printed.strip() in out.getvalue()
+    assert outputs(checks, "text/plain") == ["True"]
     ours, cli = pd.read_parquet(tmp_path / "results" / "notebook" / "summary.parquet"), \
         pd.read_parquet(tmp_path / "cli" / "summary.parquet")
     pd.testing.assert_frame_equal(ours.drop(columns="wall_time"), cli.drop(columns="wall_time"), check_exact=True)

@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..errors import ConfigError
+from ..errors import ConfigError, counted
 from ..paths import check_file_target
 from ..plan.checks import CheckResult, Checks, checked_rows, evaluate, finished, format_table, match_reference
 from ..plan.sweep import SweepPlan, parse_sweep
@@ -106,7 +106,7 @@ def write_junit(path: Path, name: str, results: Sequence[CheckResult], folder: P
     return Path(path)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class CheckReport:
     """The verdicts of a file's ``[checks]`` on a finished results folder: ``orchestrate``'s table and JUnit report.
 
@@ -140,6 +140,13 @@ class CheckReport:
 
     def __str__(self) -> str:
         return self.table()
+
+    def __repr__(self) -> str:
+        checks = list(dict.fromkeys(r.check for r in self.results))
+        held = sum(all(r.passed for r in self.results if r.check == c) for c in checks)
+        ran = sum(r.passed for r in self.runs)
+        return (f"CheckReport({self.name!r}: {held} of {counted(len(checks), 'check')} passed, {ran} of "
+                f"{counted(len(self.runs), 'run')} finished{'' if self.passed else '; FAILED'})")
 
     def to_frame(self) -> pd.DataFrame:
         """The verdicts as a DataFrame: ``check``, ``run``, ``passed``, ``value``, ``bound``, ``message``."""
