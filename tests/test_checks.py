@@ -310,6 +310,7 @@ def test_a_tunings_checks_judge_its_best_candidate(tmp_path: Path, capsys: pytes
     report = orc.read_tune(path, out=out).run(progress=False, junit=tmp_path / "api.xml").checks()
     assert str(report) in text and _xml(tmp_path / "api.xml") == _xml(tmp_path / "t.xml")
     assert [(r.run, r.value, r.passed) for r in report.failures] == [("scenario tune-0", settling, False)]
+    pd.testing.assert_frame_equal(orc.read_results(out).checks().to_frame(), report.to_frame())  # from the manifest
     # The same bound above the best settling time passes, read back from the folder (the checks change no result).
     path.write_text(TUNE.format(name="tuned", bound=settling + 0.01), encoding="utf-8")
     assert main(["tune", str(path), "--out", str(out)]) == 0
@@ -389,7 +390,7 @@ def test_the_api_refuses_a_bad_checks_key_and_junit_target_naming_them(done: Pat
                                           r"'plant.theta.settling_time'; did you mean 'max'"):
         orc.read_sweep(_write(done, "bad-key", '[checks]\n"plant.theta.settling_time" = { maximum = 6.0 }'))
     sweep = orc.read_sweep(_write(done, "api-junit", ""), out=done / "api-junit")
-    with pytest.raises(ConfigError, match=r"junit .* is a folder; expected a file name, e.g. checks.xml"):
+    with pytest.raises(ConfigError, match=r"junit .* is a folder; expected a file name, e.g. .*checks.xml"):
         sweep.run(progress=False, junit=done)  # a folder, not a file
     with pytest.raises(TypeError, match=r"junit: expected a path"):
         sweep.run(progress=False, junit=3)
