@@ -341,7 +341,9 @@ class Sweep:
             junit: write the JUnit XML report of the file's ``[checks]`` there (``--junit``).
 
         Returns:
-            The results folder; ``.checks()`` holds the verdicts of the file's ``[checks]``.
+            The results folder; ``.checks()`` holds the verdicts of the file's ``[checks]``. A
+            failed check raises nothing (``.checks().passed`` is False), as a failed run does not:
+            the caller keeps the results in hand and decides what a failure means.
 
         Raises:
             TypeError: ``workers`` is not a whole number or None, ``fresh`` or ``progress`` not
