@@ -22,7 +22,8 @@ from .fixed_time import FIXED_TIME_RANGES, REACHING_RANGES, FixedTimeGains, Reac
 from .interval import ANY, AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Interval, check_value, trusted
 from .rbf import G_LOW, RBF_NODES, RBF_RANGES, RBF_SPAN, RBFSettings
 
-__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES", "G_LOW",
+__all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_NODES", "REFERENCE_SHAPES",
+           "REFERENCE_SHAPES_OR_INPUT", "G_LOW",
            "BINARY", "Parameter",
            "check_value", "table_of", "resolve", "fixed_time_parameters", "reaching_parameters", "fixed_time_gains",
            "reaching_gains", "rbf_parameters", "rbf_settings"]
@@ -31,6 +32,9 @@ __all__ = ["Interval", "ANY", "POSITIVE", "NON_NEGATIVE", "AT_LEAST_ONE", "RBF_N
 # are here too, for the tables that read them.
 REFERENCE_SHAPES = Interval(0.0, 2.0, low_open=False, high_open=False)
 """The scalar references' ``ref_shape``: :class:`controllers.reference.Shape`."""
+REFERENCE_SHAPES_OR_INPUT = Interval(0.0, 3.0, low_open=False, high_open=False)
+"""``ref_shape`` of a controller that can take its reference as an FMU input too, 3 (the hand-written cart
+controllers: :data:`controllers.cart_pendulum.params.REFERENCE_INPUT`)."""
 BINARY = Interval(0.0, 1.0, low_open=False, high_open=False)
 """An Integer switch of 0 or 1 (e.g. the cart's ``ref_target``)."""
 
