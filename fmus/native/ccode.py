@@ -319,6 +319,22 @@ def _roles(p: Any, kind: str | None, vr: dict[str, int]) -> dict[str, int]:
     return {role: vr[names[role]] for role in ROLES if names[role] in vr and role != "NS_MAX_SUBSTEP"}
 
 
+# The last derivation's functions, plant's and controllers': a design generates model.c twice per twin
+# (draft and final) for each of its kinds and FMI versions, and the cse of the same expressions was
+# most of a design's time. Keyed by identity and holding the derivation, so the key cannot be reused.
+_LAST: list[Any] = [None, {}]
+
+
+def _functions(der: Derivation, names: _Names, plant: bool) -> list[str]:
+    """The plant's (``plant``) or the controllers' C functions of ``der``, made once per derivation."""
+    if _LAST[0] is not der:
+        _LAST[:] = [der, {}]
+    made: dict[bool, list[str]] = _LAST[1]
+    if plant not in made:
+        made[plant] = _plant_functions(der, names) if plant else _sliding_functions(der, names)
+    return made[plant]
+
+
 def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, identifier: str) -> str:
     """``model.c`` of one native FMU.
 
@@ -341,7 +357,7 @@ def model_source(p: Any, kind: str | None, variables: Sequence[Any], guid: str, 
         value = start if start is not None else (float(v.start) if v.start is not None else 0.0)
         rows.append(f"    {{{_string(v.name)}, {_TYPES[v.type]}, {_CAUSALITY[v.causality]}, {_number(value)}}},")
     state_names = [name for name, _, _ in p.states]
-    functions = _plant_functions(der, names) if kind is None else _sliding_functions(der, names)
+    functions = _functions(der, names, kind is None)
     roles = _roles(p, kind, vr)
     role_rows = ", ".join(str(roles.get(r, -1)) for r in ROLES)
     if kind is None:
