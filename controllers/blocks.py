@@ -50,11 +50,11 @@ class LinearGains:
     """The linear SMC's gains: varpi_1 = xi' + lambda1 xi, Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1,
     Upsilon_2' = -k sat(Upsilon_2 / boundary) - q Upsilon_2 (ranges: :data:`LINEAR_RANGES`)."""
 
-    lambda1: float = 1.0
-    lambda2: float = 2.0
-    k: float = 3.0
-    q: float = 1.0
-    boundary: float = 0.1
+    lambda1: float = 1.0  # [1/s] the manifold's slope
+    lambda2: float = 2.0  # [1/s] the second level's slope
+    k: float = 3.0  # [unit of Upsilon_2 / s] the switching gain
+    q: float = 1.0  # [1/s] the proportional reaching gain
+    boundary: float = 0.1  # [unit of Upsilon_2] the boundary layer's half-width
 
     def __post_init__(self) -> None:
         check_fields(self, LINEAR_RANGES)
