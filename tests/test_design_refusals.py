@@ -107,6 +107,15 @@ CASES = {
                                          r"gains\.rbf: rbf_nodes must be in \[1, 16\], received 17"),
     "gain out of range": (EXAMPLE + "\n[gains.nstsmc]\neta1 = 1.5\n", DescriptionError,
                           r"gains\.nstsmc: eta1 must be in \(0, 1\), received 1\.5"),
+    "SMC gain out of range": (EXAMPLE + "\n[gains.smc]\nk = -3.0\n", DescriptionError,
+                              r"gains\.smc: k must be > 0, received -3\.0"),
+    "LQR weight out of range": (EXAMPLE + "\n[gains.lqr]\nq = [1.0, 0.0, -2.0, 0.0]\n", DescriptionError,
+                                r"gains\.lqr: q_theta must be >= 0, received -2\.0"),
+    "LQR input weight out of range": (EXAMPLE + "\n[gains.lqr]\nr = 0.0\n", DescriptionError,
+                                      r"gains\.lqr: r_F must be > 0, received 0\.0"),
+    "LQR weights of the wrong length": (EXAMPLE + "\n[gains.lqr]\nq = [1.0, 2.0]\n", DescriptionError,
+                                        r"gains\.lqr\.q: expected a list of 4 weights \(one per state x, v, theta, omega\), "
+                                        r"received \[1\.0, 2\.0\]"),
     # class conditions
     "more than one input": (edit("[input]", "[[input]]") .replace("[parameters.M]", '[[input]]\nname = "T"\nunit = "N m"\n'
                                                                    'kind = "torque"\nacts_on = "theta"\n\n[parameters.M]', 1),

@@ -55,6 +55,7 @@ from typing import Any, Mapping
 
 import sympy as sp
 
+from ..blocks import LinearGains, LQRWeights
 from ..cart_pendulum.params import parameters as cart_pendulum_table
 from ..errors import GainError
 from ..fixed_time import FixedTimeGains, ReachingGains
@@ -66,7 +67,7 @@ from .limits import check_description, check_name
 from .units import Dim, parse_unit
 
 __all__ = [
-    "Coordinate", "Input", "Parameter", "Lagrangian", "Direct", "LinearSMCGains", "LQRWeights",
+    "Coordinate", "Input", "Parameter", "Lagrangian", "Direct",
     "Gains", "PlantDescription", "EXAMPLES", "examples", "load", "loads",
 ]
 
@@ -150,26 +151,6 @@ class Direct:
 
 
 @dataclass(frozen=True)
-class LinearSMCGains:
-    """Linear SMC with a boundary layer: varpi = xi' + lambda1 xi, Upsilon_2 = Upsilon_1' + lambda2 Upsilon_1,
-    Upsilon_2' = -k sat(Upsilon_2 / boundary) - q Upsilon_2."""
-
-    lambda1: float
-    lambda2: float
-    k: float
-    q: float
-    boundary: float
-
-
-@dataclass(frozen=True)
-class LQRWeights:
-    """Q = diag(q) on (q - q*, q' - q*'), R = r on the input."""
-
-    q: tuple[float, ...]
-    r: float
-
-
-@dataclass(frozen=True)
 class Gains:
     """The gains of the three designs (the cart-pendulum's defaults where the file is silent).
 
@@ -180,8 +161,8 @@ class Gains:
     manifold: FixedTimeGains
     attractor: FixedTimeGains
     reaching: ReachingGains
-    smc: LinearSMCGains
-    lqr: LQRWeights
+    smc: LinearGains
+    lqr: LQRWeights  # Q = diag(q) on (q - q*, q' - q*'), R = r on the input
     rbf: RBFSettings | None  # None: no [gains.rbf] table, the NSTSMC uses the nominal model only
 
 
@@ -329,7 +310,7 @@ def _fixed_time(table: dict, level: str, where: str) -> FixedTimeGains:
     return FixedTimeGains(*values, name=level)
 
 
-def _gains(raw: Any, n: int) -> Gains:
+def _gains(raw: Any, states: tuple[str, ...], input_name: str) -> Gains:
     t = _keys(raw if raw is not None else {}, "gains", (), ("nstsmc", "smc", "lqr", "rbf"))
     cp_n, cp_s, cp_l = (cart_pendulum_table(k) for k in ("nstsmc", "smc", "lqr"))
     ft = tuple(f"{g}{lv}" for lv in "12" for g in ("alpha", "beta", "mu", "eta", "rho", "eps"))
@@ -343,20 +324,21 @@ def _gains(raw: Any, n: int) -> Gains:
         reaching = ReachingGains(*(_number(nst.get(k, cp_n[k].default), f"gains.nstsmc.{k}") for k in reach))
     except GainError as e:
         raise DescriptionError(f"gains.nstsmc: {e}") from None
-    s = LinearSMCGains(*(_number(smc.get(k, cp_s[k].default), f"gains.smc.{k}") for k in ("lambda1", "lambda2", "k", "q", "boundary")))
-    for k in ("lambda1", "lambda2", "k", "boundary"):
-        if not getattr(s, k) > 0:
-            raise DescriptionError(f"gains.smc.{k}: expected > 0, received {getattr(s, k)!r}")
-    if s.q < 0:
-        raise DescriptionError(f"gains.smc.q: expected >= 0, received {s.q!r}")
-    default_q = [cp_l[k].default for k in ("q_x", "q_v", "q_theta", "q_omega")] if n == 2 else [1.0] * (2 * n)
+    try:  # the baselines' own settings objects check them, in the FMU parameters' words
+        s = LinearGains(*(_number(smc.get(k, cp_s[k].default), f"gains.smc.{k}") for k in ("lambda1", "lambda2", "k", "q", "boundary")))
+    except GainError as e:
+        raise DescriptionError(f"gains.smc: {e}") from None
+    n = len(states)
+    default_q = [cp_l[k].default for k in ("q_x", "q_v", "q_theta", "q_omega")] if n == 4 else [1.0] * n
     q = lqr.get("q", default_q)
-    if not isinstance(q, list) or len(q) != 2 * n:
-        raise DescriptionError(f"gains.lqr.q: expected a list of {2 * n} weights (one per state "
-                               f"q_1, q_1', ..., q_n, q_n'), received {q!r}")
-    weights = LQRWeights(tuple(_number(v, "gains.lqr.q") for v in q), _number(lqr.get("r", cp_l["r_F"].default), "gains.lqr.r"))
-    if min(weights.q) < 0 or not weights.r > 0:
-        raise DescriptionError(f"gains.lqr: expected every q >= 0 and r > 0, received q = {list(weights.q)}, r = {weights.r}")
+    if not isinstance(q, list) or len(q) != n:
+        raise DescriptionError(f"gains.lqr.q: expected a list of {n} weights (one per state "
+                               f"{', '.join(states)}), received {q!r}")
+    try:
+        weights = LQRWeights(tuple(_number(v, "gains.lqr.q") for v in q), _number(lqr.get("r", cp_l["r_F"].default), "gains.lqr.r"),
+                             states, input_name)
+    except GainError as e:
+        raise DescriptionError(f"gains.lqr: {e}") from None
     return Gains(manifold, attractor, reaching, s, weights, _rbf(t["rbf"], cp_n) if "rbf" in t else None)
 
 
@@ -481,7 +463,7 @@ def loads(text: str, source: str = "<string>") -> PlantDescription:
     if not stop_time > 1.0:  # the check judges the run's last second
         raise DescriptionError(f"stop_time: expected a run length > 1 s, received {stop_time!r}")
     plant = PlantDescription(name, _string(top, "description", source, ""), coords, inp, params, dynamics, equilibrium,
-                             initial, _reference(top.get("reference")), _gains(top.get("gains"), len(coords)), source,
+                             initial, _reference(top.get("reference")), _gains(top.get("gains"), state_names, inp.name), source,
                              stop_time, "gains" in top)
     check_description(plant)
     return plant
