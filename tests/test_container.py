@@ -46,7 +46,9 @@ def test_the_container_is_a_valid_fmu_with_the_loops_interface(container):
     assert variables["plant.x"].get("causality") == "output" and variables["controller.F"].get("causality") == "output"
     assert variables["plant.x0"].get("causality") == "parameter"
     assert variables["plant.x0"].find("Real").get("start") == "0.5"  # the system's start value
-    assert not [n for n, v in variables.items() if v.get("causality") == "input"]  # a closed loop
+    # A closed loop: the one input no connection feeds is the controller's run-time reference
+    # (used only with ref_shape = 3), exposed so the container stays drivable.
+    assert [n for n, v in variables.items() if v.get("causality") == "input"] == ["controller.ref_input"]
 
 
 @pytest.mark.parametrize("overrides", [{}, {"plant.x0": -1.0, "controller.rbf_on": False}], ids=["default", "set"])
