@@ -24,6 +24,7 @@ form (52); ``exact``: divided by b + d), U = (z'' - Fbar_n)/Gbar_n (5), saturate
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from functools import lru_cache
 from types import ModuleType
@@ -171,6 +172,15 @@ class SlidingLaw:
                  estimator: RBFEstimator | None = None) -> None:
         self.laws, self.params, self.reference, self.limit, self.exact = laws, params, reference, limit, exact
         self.manifold, self.attractor, self.reaching, self.estimator = manifold, attractor, reaching, estimator
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> SlidingLaw:
+        # An FMU state (fmus.slave.keep_state) deep-copies the law; the generated module is code, shared
+        # by every copy (a module cannot be copied), the rest is the law's state.
+        memo[id(self.laws)] = self.laws
+        copied = object.__new__(type(self))
+        memo[id(self)] = copied
+        copied.__dict__.update(copy.deepcopy(self.__dict__, memo))
+        return copied
 
     def step(self, t: float, state: Sequence[float], dt: float) -> SlidingOutput:
         """Sample the state at t; the input is held over [t, t + dt]; the estimator (if any) adapts."""

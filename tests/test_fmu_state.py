@@ -153,3 +153,38 @@ def test_two_loops_in_one_simulator_match_one_loop_each_and_rerun_identically(bu
             owner = "controller" if name == "F" else "plant"
             np.testing.assert_array_equal(together[f"{owner}_{tag}.{name}"], alone[f"{owner}.{name}"])
             np.testing.assert_array_equal(again[f"{owner}_{tag}.{name}"], alone[f"{owner}.{name}"])
+
+
+@pytest.mark.parametrize("kind", [1, 3], ids=["nstsmc", "lqr"])
+def test_a_designed_controllers_roll_back_reruns_bit_identical(designs, tmp_path, kind):
+    """The designed crane's controller (pythonfmu) saves and restores its law: its state, not its generated module."""
+    path = designs["gantry_crane"].fmus[kind]
+    md = read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=str(tmp_path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="controller")
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    inputs, output = [vrs[n] for n in STATES], vrs[md.outputs[0].variable.name]
+
+    def run(first, last):  # a swinging load fed in open loop: the law's state moves with it
+        out = []
+        for k in range(first, last):
+            t = k * STEP
+            fmu.setReal(inputs, [0.1 * math.sin(t), 0.1 * math.cos(t), 0.2 * math.cos(3.0 * t), -0.6 * math.sin(3.0 * t)])
+            fmu.doStep(t, STEP)
+            out.append(fmu.getReal([output])[0])
+        return np.array(out)
+
+    run(0, SAVE_AT)
+    saved = fmu.getFMUstate()
+    first = run(SAVE_AT, RUN_TO)
+    fmu.setFMUstate(saved)
+    second = run(SAVE_AT, RUN_TO)
+    fmu.freeFMUstate(saved)
+    fmu.terminate()
+    fmu.freeInstance()
+    assert np.abs(first).max() > 0
+    np.testing.assert_array_equal(second, first)
