@@ -87,6 +87,13 @@ def test_a_bad_rbf_setting_is_refused_by_the_fmu_in_the_laws_words(name, value, 
     assert out.splitlines()[-1] == "status 3"
 
 
+def test_a_bad_signal_parameter_is_refused_by_the_signal_fmu():
+    # The Signal FMU's one check (resolve over its parameters), past the orchestrator's min/max.
+    out = host(SIMULATE, ensure_built("Signal"), "off", json.dumps({"period": 0.0}))
+    assert out.count("[ERROR] Signal: period must be > 0, received 0.0") == 1, out
+    assert out.splitlines()[-1] == "status 3"
+
+
 @pytest.mark.parametrize("logging, categories", [
     ("off", []),
     ("on", []),  # all categories: pythonfmu passes it on

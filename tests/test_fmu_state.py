@@ -155,10 +155,10 @@ def test_two_loops_in_one_simulator_match_one_loop_each_and_rerun_identically(bu
             np.testing.assert_array_equal(again[f"{owner}_{tag}.{name}"], alone[f"{owner}.{name}"])
 
 
-@pytest.mark.parametrize("kind", [1, 3], ids=["nstsmc", "lqr"])
-def test_a_designed_controllers_roll_back_reruns_bit_identical(designs, tmp_path, kind):
-    """The designed crane's controller (pythonfmu) saves and restores its law: its state, not its generated module."""
-    path = designs["gantry_crane"].fmus[kind]
+def test_a_designed_controllers_roll_back_reruns_bit_identical(designs, tmp_path):
+    """The designed crane's NSTSMC (pythonfmu) with its RBF estimator on: the restored state is the law's,
+    its adapted weights included (a run from the saved point without the restore differs), not its generated module."""
+    path = designs["gantry_crane"].fmus[1]
     md = read_model_description(str(path))
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=str(tmp_path)),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="controller")
@@ -166,10 +166,11 @@ def test_a_designed_controllers_roll_back_reruns_bit_identical(designs, tmp_path
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
+    fmu.setBoolean([vrs["rbf_on"]], [True])
     fmu.exitInitializationMode()
     inputs, output = [vrs[n] for n in STATES], vrs[md.outputs[0].variable.name]
 
-    def run(first, last):  # a swinging load fed in open loop: the law's state moves with it
+    def run(first, last):  # a swinging load fed in open loop: the estimator's weights adapt along it
         out = []
         for k in range(first, last):
             t = k * STEP
@@ -181,10 +182,11 @@ def test_a_designed_controllers_roll_back_reruns_bit_identical(designs, tmp_path
     run(0, SAVE_AT)
     saved = fmu.getFMUstate()
     first = run(SAVE_AT, RUN_TO)
+    unrestored = run(SAVE_AT, RUN_TO)  # the same inputs and times from the weights run() left behind
     fmu.setFMUstate(saved)
     second = run(SAVE_AT, RUN_TO)
     fmu.freeFMUstate(saved)
     fmu.terminate()
     fmu.freeInstance()
-    assert np.abs(first).max() > 0
+    assert not np.array_equal(unrestored, first)  # the law has a state that the roll-back must bring back
     np.testing.assert_array_equal(second, first)

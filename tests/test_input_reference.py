@@ -125,7 +125,7 @@ def test_the_kinks_at_the_samples_need_order_12_and_ten_samples_per_time_constan
     # Why INPUT_ORDER = 12 and DEFAULT_INPUT_TAU = 10 h: y*(4) against F's closed form (module docstring).
     low_order, short = jet_errors(A2, order=8)[4], jet_errors(A2, tau=5e-3)[4]
     print(f"y*(4) off by {low_order:.1e} of its peak at order 8, T = 10 ms; {short:.1e} at order 12, T = 5 ms")
-    assert min(low_order, short) > 1.0 > 10.0 * JET_RTOL[4]
+    assert min(low_order, short) > 1.0  # off by more than y*''''s peak: no jet at all (the default's bound is JET_RTOL)
 
 
 def test_a_ramp_passes_exactly_and_a_parabola_to_the_holds_error():

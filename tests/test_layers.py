@@ -91,6 +91,7 @@ def test_the_builders_import_no_fmu_wrapper() -> None:
     graph = import_graph(("fmus", "controllers"))
     for builder in ("fmus.build", "fmus.builder.scripts", "fmus.builder.archive", "fmus.builder.binary",
                     "fmus.native.build"):
+        assert builder in graph, f"{builder} is not in the import graph: the list of builders is stale"
         reached, todo = set(), [builder]
         while todo:
             for target in graph.get(todo.pop(), ()):

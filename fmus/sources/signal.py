@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from controllers.parameters import ANY, POSITIVE, REFERENCE_SHAPES, Parameter, check_value
-from controllers.reference import Reference
+from controllers.parameters import ANY, POSITIVE, REFERENCE_SHAPES, Parameter, resolve
+from controllers.reference import trusted_reference
 from fmus.slave import Kit, guard, keep_state
 
 __all__ = ["PARAMETERS", "SignalAdapter"]
@@ -60,9 +60,8 @@ class SignalAdapter:
         """Build the signal from the parameters (``exit_initialization_mode``); a bad one is named in the log."""
         slave = self._slave
         with guard(slave):
-            for name, par in PARAMETERS.items():
-                check_value(name, getattr(slave, name), par.valid)
-            self._signal = Reference(*(getattr(slave, name) for name in PARAMETERS))
+            values = resolve({"signal": PARAMETERS}, "signal", {name: getattr(slave, name) for name in PARAMETERS})
+            self._signal = trusted_reference(*values.values())  # checked once, by resolve
         self._out = self._signal.derivatives(self._time)[0]
 
     def step(self, current_time: float, step_size: float) -> bool:

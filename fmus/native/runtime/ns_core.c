@@ -382,7 +382,15 @@ static int controller_start(ns_instance *in)
     if (reference_start(in) != NS_OK) return NS_ERROR;
     if (m->kind == NS_NSTSMC) {
         in->s.rbf_n = 0;
-        if (V(in, NS_RBF_ON) != 0.0) rbf_start(in);  /* rbf_nodes checked: its declared max is NS_RBF_MAX_NODES */
+        if (V(in, NS_RBF_ON) != 0.0) {
+            /* run_checks held rbf_nodes to its declared range; this guards the arrays' size should the two part */
+            if (V(in, NS_RBF_NODES) > NS_RBF_MAX_NODES) {
+                ns_logf(in, NS_ERROR, "%s: rbf_nodes must be at most %d (this runtime's arrays), received %g", in->name,
+                        NS_RBF_MAX_NODES, V(in, NS_RBF_NODES));
+                return NS_ERROR;
+            }
+            rbf_start(in);
+        }
     }
     if (m->kind == NS_LQR) {
         double q[NS_MAX_STATES], a[NS_MAX_STATES * NS_MAX_STATES], b[NS_MAX_STATES], r = V(in, NS_R_U);

@@ -174,7 +174,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         }
         return NULL;
     }
-    if (NS_MODEL.n_vars >= NS_MAX_VARS || NS_MODEL.n_states > NS_MAX_STATES || NS_MODEL.n_params > NS_MAX_PARAMS)
+    if (NS_MODEL.n_vars > NS_MAX_VARS || NS_MODEL.n_states > NS_MAX_STATES || NS_MODEL.n_params > NS_MAX_PARAMS)
         return NULL;
     in = (fmi3_instance *)calloc(1, sizeof *in);
     if (in == NULL) return NULL;
